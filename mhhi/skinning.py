@@ -1,0 +1,158 @@
+"""Skinning: rest-pose vertices + bone weights + pose -> posed vertices, and its Jacobian.
+
+Two deformations share one interface (``method="dqs"`` or ``"lbs"``):
+
+* Linear blend skinning (LBS): ``v = Σ_b w_b (R_b x + t_b)``. Loses about 28% of a limb's
+  radius at a 90-degree elbow (candy-wrapper / collapse).
+* Dual-quaternion skinning (DQS, Kavan et al. 2008): blend the bones' unit dual
+  quaternions ``B = Σ_b w_b q̂_b`` (signs chosen so each bone lies in the hemisphere of its
+  parent), then apply ``B / |B_real|`` as a rigid motion. This is the suite's default:
+  the synthesizer and the tracker both call :func:`skin_vertices` with the actor's
+  method, so they deform identically.
+
+Jacobian. Changing DOF ``d`` (owned by joint ``j``) by ``ε`` applies one world motion
+``T_d(ε)`` to every bone in the subtree of ``j``: a rotation about world axis ``ω_d``
+through the joint centre ``o_j``, or a translation along ``e_d`` for the pelvis DOFs.
+Hence for LBS ``∂v/∂θ_d = ω_d × Σ_{b∈sub(j)} w_b (M_b x - o_j)`` (translation: ``e_d``), and
+for DQS ``∂B/∂θ_d = D_d ⊗ Σ_{b∈sub(j)} w_b q̂_b`` with the twist dual quaternion
+``D_d = ((0, ω_d/2), (0, -(ω_d × o_j)/2))`` (translation: ``((0,0), (0, e_d/2))``), pushed
+through the normalisation ``v = q(B) / |r|²`` with ``q(r, d) = (r x r*)_vec + 2 (d r*)_vec``.
+Both are exact (tested against central finite differences).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .kinematics import Posed, forward_kinematics
+from .rotation import quaternion_conjugate, quaternion_multiply, rigid_to_dual_quaternion, dual_quaternion_transform
+from .skeleton import DOF_JOINT, DOFS, N_JOINTS, PARENTS, Skeleton, descendants_mask
+
+METHODS = ("dqs", "lbs")
+_DESC = descendants_mask()  # (17 joints, 17 bones)
+_IS_TRANSLATION = np.array([d.kind == "t" for d in DOFS])
+
+
+def _check(weights: np.ndarray, rest_vertices: np.ndarray, method: str) -> None:
+    if method not in METHODS:
+        raise ValueError(f"skinning method must be one of {METHODS}, got {method!r}")
+    if weights.ndim != 2 or weights.shape[1] != N_JOINTS:
+        raise ValueError(f"weights must have shape (n_vertices, {N_JOINTS}), got {weights.shape}")
+    if rest_vertices.shape != (weights.shape[0], 3):
+        raise ValueError(f"rest_vertices must have shape ({weights.shape[0]}, 3), got {rest_vertices.shape}")
+
+
+def bone_dual_quaternions(posed: Posed, skeleton: Skeleton) -> np.ndarray:
+    """(..., 17, 8) unit dual quaternions of the skinning transforms, each in the
+    hemisphere of its parent's (so blending neighbouring bones never cancels)."""
+    R, t = posed.skinning_transforms(skeleton)
+    q = rigid_to_dual_quaternion(R, t)
+    for b in range(1, N_JOINTS):
+        p = PARENTS[b]
+        flip = np.sum(q[..., b, :4] * q[..., p, :4], axis=-1) < 0
+        q[..., b, :] = np.where(flip[..., None], -q[..., b, :], q[..., b, :])
+    return q
+
+
+def skin_vertices(
+    skeleton: Skeleton,
+    weights: np.ndarray,
+    rest_vertices: np.ndarray,
+    poses: np.ndarray,
+    *,
+    method: str = "dqs",
+    posed: Posed | None = None,
+) -> np.ndarray:
+    """Posed vertex positions.
+
+    Parameters
+    ----------
+    skeleton : the actor's rest skeleton.
+    weights : (V, 17) float, rows sum to 1.
+    rest_vertices : (V, 3) float, metres, rest-pose positions.
+    poses : (..., 39) pose vectors.
+    method : "dqs" (default) or "lbs".
+    posed : optional precomputed ``forward_kinematics(skeleton, poses)``.
+
+    Returns
+    -------
+    (..., V, 3) float, metres.
+    """
+    weights = np.asarray(weights, dtype=np.float64)
+    rest_vertices = np.asarray(rest_vertices, dtype=np.float64)
+    _check(weights, rest_vertices, method)
+    if posed is None:
+        posed = forward_kinematics(skeleton, poses)
+    if method == "lbs":
+        R, t = posed.skinning_transforms(skeleton)
+        A = np.concatenate([R.reshape(R.shape[:-2] + (9,)), t], -1)  # (..., 17, 12)
+        blend = weights @ A  # (..., V, 12)
+        M = blend[..., :9].reshape(blend.shape[:-1] + (3, 3))
+        return np.einsum("...vij,vj->...vi", M, rest_vertices) + blend[..., 9:]
+    q = bone_dual_quaternions(posed, skeleton)
+    return dual_quaternion_transform(weights @ q, rest_vertices)
+
+
+def _sandwich(a: np.ndarray, b: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Vector part of ``a ⊗ (0, x) ⊗ conj(b)`` for quaternions a, b (..., 4), x (..., 3)."""
+    xq = np.concatenate([np.zeros(x.shape[:-1] + (1,)), x], -1)
+    xq = np.broadcast_to(xq, np.broadcast_shapes(xq.shape, a.shape))
+    return quaternion_multiply(quaternion_multiply(a, xq), quaternion_conjugate(b))[..., 1:]
+
+
+def skinning_jacobian(
+    skeleton: Skeleton,
+    weights: np.ndarray,
+    rest_vertices: np.ndarray,
+    pose: np.ndarray,
+    *,
+    method: str = "dqs",
+) -> np.ndarray:
+    """Exact Jacobian of posed vertices with respect to the 39 pose parameters.
+
+    Parameters as :func:`skin_vertices`, with ``pose`` of shape (..., 39).
+
+    Returns
+    -------
+    (..., V, 39, 3) float: ``J[..., v, d, :] = ∂ vertex_v / ∂ θ_d`` (metres per radian, or
+    per metre for the pelvis translation).
+    """
+    weights = np.asarray(weights, dtype=np.float64)
+    rest_vertices = np.asarray(rest_vertices, dtype=np.float64)
+    _check(weights, rest_vertices, method)
+    posed = forward_kinematics(skeleton, pose)
+    omega = posed.dof_axes  # (..., 39, 3)
+    centre = posed.positions[..., DOF_JOINT, :]  # (..., 39, 3)
+    sub_w = weights[:, None, :] * _DESC[None, :, :]  # (V, 17 joints, 17 bones)
+    if method == "lbs":
+        R, t = posed.skinning_transforms(skeleton)
+        per_bone = np.einsum("...bij,vj->...vbi", R, rest_vertices) + t[..., None, :, :]  # (..., V, 17, 3)
+        S = np.einsum("vjb,...vbi->...vji", sub_w, per_bone)  # (..., V, 17, 3)
+        s = sub_w.sum(-1)  # (V, 17)
+        lever = S[..., DOF_JOINT, :] - s[:, DOF_JOINT, None] * centre[..., None, :, :]  # (..., V, 39, 3)
+        J = np.cross(omega[..., None, :, :], lever)
+        J[..., _IS_TRANSLATION, :] = omega[..., None, _IS_TRANSLATION, :]
+        return J
+    q = bone_dual_quaternions(posed, skeleton)  # (..., 17, 8)
+    S = np.einsum("vjb,...bk->...vjk", sub_w, q)[..., DOF_JOINT, :]  # (..., V, 39, 8)
+    D = np.zeros(omega.shape[:-1] + (8,))
+    rot = ~_IS_TRANSLATION
+    D[..., rot, 1:4] = 0.5 * omega[..., rot, :]
+    D[..., rot, 5:8] = -0.5 * np.cross(omega[..., rot, :], centre[..., rot, :])
+    D[..., _IS_TRANSLATION, 5:8] = 0.5 * omega[..., _IS_TRANSLATION, :]
+    Dq = D[..., None, :, :]  # (..., 1, 39, 8)
+    dr = quaternion_multiply(Dq[..., :4], S[..., :4])
+    dd = quaternion_multiply(Dq[..., :4], S[..., 4:]) + quaternion_multiply(Dq[..., 4:], S[..., :4])
+    B = weights @ q  # (..., V, 8)
+    r = B[..., None, :4]
+    d = B[..., None, 4:]
+    x = rest_vertices[:, None, :]
+    n2 = np.sum(r * r, -1, keepdims=True)
+    v = dual_quaternion_transform(B, rest_vertices)[..., None, :]
+    dnum = (
+        _sandwich(dr, r, x)
+        + _sandwich(r, dr, x)
+        + 2.0 * quaternion_multiply(dd, quaternion_conjugate(r))[..., 1:]
+        + 2.0 * quaternion_multiply(d, quaternion_conjugate(dr))[..., 1:]
+    )
+    dn2 = 2.0 * np.sum(r * dr, -1, keepdims=True)
+    return (dnum - v * dn2) / n2
