@@ -21,6 +21,7 @@ Both are exact (tested against central finite differences).
 """
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 from .kinematics import Posed, forward_kinematics
@@ -30,6 +31,71 @@ from .skeleton import DOF_JOINT, DOFS, N_JOINTS, PARENTS, Skeleton, descendants_
 METHODS = ("dqs", "lbs")
 _DESC = descendants_mask()  # (17 joints, 17 bones)
 _IS_TRANSLATION = np.array([d.kind == "t" for d in DOFS])
+
+
+def sparse_weights(weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Dense (V, 17) weights as ``index (V, k) int64`` and ``value (V, k) float64`` with
+    ``k`` the largest number of non-zero influences of any vertex (zero-padded)."""
+    k = max(1, int((weights > 0).sum(1).max()))
+    idx = np.argsort(-weights, axis=1, kind="stable")[:, :k]
+    return np.ascontiguousarray(idx), np.ascontiguousarray(np.take_along_axis(weights, idx, 1))
+
+
+@numba.njit(cache=True, parallel=True, fastmath=False)
+def _dqs_kernel(q, idx, val, x, out):  # pragma: no cover - compiled
+    """out[p, v] = DQS of x[v] with bone dual quaternions q[p] (see dual_quaternion_transform)."""
+    P, V, K = q.shape[0], x.shape[0], idx.shape[1]
+    for p in numba.prange(P):
+        for v in range(V):
+            b = np.zeros(8)
+            for k in range(K):
+                wk = val[v, k]
+                if wk != 0.0:
+                    for c in range(8):
+                        b[c] += wk * q[p, idx[v, k], c]
+            w, rx, ry, rz = b[0], b[1], b[2], b[3]
+            dw, dx, dy, dz = b[4], b[5], b[6], b[7]
+            n2 = w * w + rx * rx + ry * ry + rz * rz
+            px, py, pz = x[v, 0], x[v, 1], x[v, 2]
+            vv = rx * rx + ry * ry + rz * rz
+            rdot = rx * px + ry * py + rz * pz
+            # r x r* = (w^2 - |r|^2) x + 2 (r.x) r + 2 w (r cross x)
+            ox = (w * w - vv) * px + 2.0 * rdot * rx + 2.0 * w * (ry * pz - rz * py)
+            oy = (w * w - vv) * py + 2.0 * rdot * ry + 2.0 * w * (rz * px - rx * pz)
+            oz = (w * w - vv) * pz + 2.0 * rdot * rz + 2.0 * w * (rx * py - ry * px)
+            # 2 (d r*)_vec = 2 (w d_v - d_w r_v - d_v cross r_v)
+            ox += 2.0 * (w * dx - dw * rx - (dy * rz - dz * ry))
+            oy += 2.0 * (w * dy - dw * ry - (dz * rx - dx * rz))
+            oz += 2.0 * (w * dz - dw * rz - (dx * ry - dy * rx))
+            out[p, v, 0] = ox / n2
+            out[p, v, 1] = oy / n2
+            out[p, v, 2] = oz / n2
+
+
+@numba.njit(cache=True, parallel=True, fastmath=False)
+def _lbs_kernel(R, t, idx, val, x, out):  # pragma: no cover - compiled
+    """out[p, v] = sum_k val[v,k] (R[p, b] x[v] + t[p, b]) with b = idx[v, k]."""
+    P, V, K = R.shape[0], x.shape[0], idx.shape[1]
+    for p in numba.prange(P):
+        for v in range(V):
+            ox = 0.0
+            oy = 0.0
+            oz = 0.0
+            for k in range(K):
+                wk = val[v, k]
+                if wk != 0.0:
+                    b = idx[v, k]
+                    for i in range(3):
+                        s = t[p, b, i] + R[p, b, i, 0] * x[v, 0] + R[p, b, i, 1] * x[v, 1] + R[p, b, i, 2] * x[v, 2]
+                        if i == 0:
+                            ox += wk * s
+                        elif i == 1:
+                            oy += wk * s
+                        else:
+                            oz += wk * s
+            out[p, v, 0] = ox
+            out[p, v, 1] = oy
+            out[p, v, 2] = oz
 
 
 def _check(weights: np.ndarray, rest_vertices: np.ndarray, method: str) -> None:
@@ -82,6 +148,27 @@ def skin_vertices(
     _check(weights, rest_vertices, method)
     if posed is None:
         posed = forward_kinematics(skeleton, poses)
+    batch = posed.positions.shape[:-2]
+    idx, val = sparse_weights(weights)
+    out = np.empty((int(np.prod(batch, dtype=np.int64)), len(rest_vertices), 3))
+    if method == "lbs":
+        R, t = posed.skinning_transforms(skeleton)
+        _lbs_kernel(R.reshape(-1, N_JOINTS, 3, 3), t.reshape(-1, N_JOINTS, 3), idx, val, rest_vertices, out)
+    else:
+        q = bone_dual_quaternions(posed, skeleton)
+        _dqs_kernel(np.ascontiguousarray(q.reshape(-1, N_JOINTS, 8)), idx, val, rest_vertices, out)
+    return out.reshape(batch + (len(rest_vertices), 3))
+
+
+def skin_vertices_reference(
+    skeleton: Skeleton, weights: np.ndarray, rest_vertices: np.ndarray, poses: np.ndarray, *, method: str = "dqs"
+) -> np.ndarray:
+    """Plain-numpy :func:`skin_vertices` (dense weights), the reference its compiled
+    kernels are tested against."""
+    weights = np.asarray(weights, dtype=np.float64)
+    rest_vertices = np.asarray(rest_vertices, dtype=np.float64)
+    _check(weights, rest_vertices, method)
+    posed = forward_kinematics(skeleton, poses)
     if method == "lbs":
         R, t = posed.skinning_transforms(skeleton)
         A = np.concatenate([R.reshape(R.shape[:-2] + (9,)), t], -1)  # (..., 17, 12)

@@ -1,0 +1,478 @@
+"""Reading and writing camera calibration files.
+
+Formats
+-------
+* **EasyMocap** (OpenCV ``FileStorage`` YAML), a pair of files in one folder:
+
+  - ``intri.yml``: ``names`` (sequence of camera names) and per camera ``K_<name>``
+    (3x3), ``dist_<name>`` (1x5, ``k1 k2 p1 p2 k3``); this module also writes
+    ``H_<name>`` / ``W_<name>`` (image height / width, ints), which EasyMocap reads too.
+  - ``extri.yml``: ``names`` and per camera ``R_<name>`` (Rodrigues vector, 3x1),
+    ``Rot_<name>`` (3x3 rotation) and ``T_<name>`` (3x1); ``x_cam = Rot X + T``.
+
+  Units are whatever the calibration used; this suite writes metres.
+* **CMU Panoptic** ``calibration_<seq>.json``: ``{"calibDataSource": ..., "cameras":
+  [{"name", "type", "resolution": [w, h], "panel", "node", "K", "distCoef", "R",
+  "t": [[tx], [ty], [tz]]}, ...]}`` in centimetres with a Y-down world. With
+  ``convert_world=True`` we map it to this suite's frame (metres, Z up) with
+  ``X_ours = A X_pan / 100``, ``A = [[1, 0, 0], [0, 0, 1], [0, -1, 0]]``; since
+  ``x_cam[cm] = R X_pan + t``, the camera in our frame is ``R' = R A^T``, ``t' = t / 100``
+  (camera frame in metres; ``K`` and distortion unchanged).
+* **mhhi** plain JSON: ``{"format": "mhhi-calibration", "version": 1, "cameras":
+  [Camera.to_dict(), ...]}``.
+
+Every writer is atomic per file (:mod:`mhhi.atomic`: temporary sibling, then
+``os.replace``; on any error the temporary is removed and an existing file is left
+untouched). ``write_easymocap`` serialises both files in memory, writes both temporaries,
+then renames ``extri.yml`` and ``intri.yml`` in turn: a failure before the renames leaves
+both old files untouched; only a failure between the two renames (one ``os.replace``
+call) could leave a new ``extri.yml`` beside an old ``intri.yml``.
+
+All reading errors are :class:`CalibrationError` (a ``ValueError``) naming the file,
+the key, what was found and what was expected; a missing file raises
+:class:`CalibrationFileNotFoundError` (both a ``CalibrationError`` and a
+``FileNotFoundError``).
+"""
+from __future__ import annotations
+
+import json
+import os
+import re
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+
+from .atomic import atomic_path, write_json_atomic
+from .camera import Camera, Rig
+
+#: Rotation taking Panoptic world coordinates (Y down) to ours (Z up): ``X_ours = A X_pan``.
+PANOPTIC_TO_WORLD = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
+#: Panoptic length unit in metres (centimetres).
+PANOPTIC_UNIT_M = 0.01
+
+MHHI_FORMAT = "mhhi-calibration"
+MHHI_VERSION = 1
+
+INTRI_NAME = "intri.yml"
+EXTRI_NAME = "extri.yml"
+
+_EASYMOCAP_NAME_RE = re.compile(r"^[A-Za-z0-9_-]+$")
+_PANOPTIC_NAME_RE = re.compile(r"^(\d+)_(\d+)$")
+
+
+class CalibrationError(ValueError):
+    """A calibration file is malformed or inconsistent (message names file, key, value)."""
+
+
+class CalibrationFileNotFoundError(CalibrationError, FileNotFoundError):
+    """A calibration file that must exist does not."""
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+def _read_text(path: Path) -> str:
+    if not path.is_file():
+        raise CalibrationFileNotFoundError(f"calibration file {path} does not exist")
+    try:
+        return path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise CalibrationError(f"{path}: not UTF-8 text ({exc})") from exc
+
+
+def _camera(path: Any, **kw: Any) -> Camera:
+    try:
+        return Camera(**kw)
+    except ValueError as exc:
+        raise CalibrationError(f"{path}: {exc}") from exc
+
+
+def _rig(path: Any, cameras: list[Camera]) -> Rig:
+    try:
+        return Rig(cameras)
+    except ValueError as exc:
+        raise CalibrationError(f"{path}: {exc}") from exc
+
+
+def _load_json(path: Path) -> Any:
+    text = _read_text(path)
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise CalibrationError(f"{path}: invalid JSON at line {exc.lineno} column {exc.colno}: {exc.msg}") from exc
+
+
+# --------------------------------------------------------------------------- EasyMocap
+
+
+def _open_yaml(path: Path) -> cv2.FileStorage:
+    text = _read_text(path)
+    try:
+        fs = cv2.FileStorage(text, cv2.FILE_STORAGE_READ | cv2.FILE_STORAGE_MEMORY)
+        ok = fs.isOpened()
+    except Exception as exc:  # cv2.error, or SystemError from the bindings on parse errors
+        cause = exc.__cause__ or exc
+        raise CalibrationError(f"{path}: not a readable OpenCV YAML file: {str(cause).strip()}") from exc
+    if not ok:
+        raise CalibrationError(f"{path}: not a readable OpenCV YAML file")
+    return fs
+
+
+def _yaml_names(fs: cv2.FileStorage, path: Path) -> list[str]:
+    node = fs.getNode("names")
+    if node.empty() or node.isNone():
+        raise CalibrationError(f"{path}: missing key 'names' (a sequence of camera names)")
+    if not node.isSeq():
+        raise CalibrationError(f"{path}: key 'names' must be a sequence of camera names")
+    names = []
+    for i in range(node.size()):
+        el = node.at(i)
+        if el.isString():
+            names.append(el.string())
+        elif el.isInt() or (el.isReal() and float(el.real()).is_integer()):
+            names.append(str(int(el.real())))  # as EasyMocap reads unquoted numeric names
+        else:
+            raise CalibrationError(f"{path}: names[{i}] must be a string, got node type {el.type()}")
+    names = [n for n in names if n != "none"]  # OpenCV 3.4 writers' sentinel
+    if not names:
+        raise CalibrationError(f"{path}: 'names' is empty; expected at least one camera name")
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise CalibrationError(f"{path}: 'names' lists duplicated cameras {dup}")
+    return names
+
+
+def _yaml_mat(
+    fs: cv2.FileStorage, path: Path, key: str, shapes: tuple[tuple[int, int], ...], required: bool = True
+) -> np.ndarray | None:
+    node = fs.getNode(key)
+    if node.empty() or node.isNone():
+        if required:
+            raise CalibrationError(f"{path}: missing key {key!r}")
+        return None
+    try:
+        mat = node.mat() if node.isMap() else None
+    except Exception:  # cv2.error: a map that is not an opencv-matrix
+        mat = None
+    if mat is None:
+        raise CalibrationError(f"{path}: key {key!r} must be an opencv-matrix, got node type {node.type()}")
+    mat = np.asarray(mat, dtype=np.float64)
+    if mat.ndim == 1:
+        mat = mat[:, None]
+    if mat.shape not in shapes:
+        want = " or ".join(f"{r}x{c}" for r, c in shapes)
+        raise CalibrationError(
+            f"{path}: key {key!r} has shape {mat.shape[0]}x{mat.shape[1]}, expected {want}"
+        )
+    return mat
+
+
+def _yaml_int(fs: cv2.FileStorage, path: Path, key: str) -> int | None:
+    node = fs.getNode(key)
+    if node.empty() or node.isNone():
+        return None
+    if not (node.isInt() or node.isReal()) or not float(node.real()).is_integer() or node.real() <= 0:
+        raise CalibrationError(f"{path}: key {key!r} must be a positive integer image size")
+    return int(node.real())
+
+
+def read_easymocap(folder: str | os.PathLike, image_size: tuple[int, int] | None = None) -> Rig:
+    """Read EasyMocap's ``intri.yml`` / ``extri.yml`` from ``folder``.
+
+    Cameras come in the order of ``names`` in ``intri.yml``. Rotation: ``Rot_<name>`` if
+    present (it must then agree with the Rodrigues vector ``R_<name>`` to 1e-6), else
+    ``cv2.Rodrigues(R_<name>)``. ``dist_<name>`` may have 4 or 5 coefficients (k3 = 0
+    if 4). Image sizes come from ``W_<name>`` / ``H_<name>``; for cameras without them
+    ``image_size = (width, height)`` must be given (it must agree where the file has sizes).
+
+    Returns
+    -------
+    Rig with ``x_cam = Rot @ X + T`` (units as in the file).
+    """
+    folder = Path(folder)
+    intri_p, extri_p = folder / INTRI_NAME, folder / EXTRI_NAME
+    for p in (intri_p, extri_p):
+        if not p.is_file():
+            raise CalibrationFileNotFoundError(
+                f"EasyMocap calibration {p} does not exist (expected {INTRI_NAME} and {EXTRI_NAME} in {folder})"
+            )
+    if image_size is not None:
+        try:
+            iw, ih = (int(v) for v in image_size)
+        except (TypeError, ValueError) as exc:
+            raise CalibrationError(f"image_size must be (width, height) integers, got {image_size!r}") from exc
+        if iw <= 0 or ih <= 0:
+            raise CalibrationError(f"image_size must be positive (width, height), got {image_size!r}")
+    intri = _open_yaml(intri_p)
+    extri = _open_yaml(extri_p)
+    names = _yaml_names(intri, intri_p)
+    ext_names_node = extri.getNode("names")
+    if not (ext_names_node.empty() or ext_names_node.isNone()):
+        ext_names = _yaml_names(extri, extri_p)
+        if set(ext_names) != set(names):
+            raise CalibrationError(
+                f"{extri_p}: 'names' {ext_names} differ from {intri_p} 'names' {names}"
+            )
+    cams = []
+    for n in names:
+        K = _yaml_mat(intri, intri_p, f"K_{n}", ((3, 3),))
+        dist = _yaml_mat(intri, intri_p, f"dist_{n}", ((1, 5), (5, 1), (1, 4), (4, 1)))
+        dist = dist.reshape(-1)
+        if dist.size == 4:
+            dist = np.append(dist, 0.0)
+        rvec = _yaml_mat(extri, extri_p, f"R_{n}", ((3, 1), (1, 3)))
+        T = _yaml_mat(extri, extri_p, f"T_{n}", ((3, 1), (1, 3)))
+        Rot = _yaml_mat(extri, extri_p, f"Rot_{n}", ((3, 3),), required=False)
+        R_from_vec = cv2.Rodrigues(rvec.reshape(3, 1))[0]
+        if Rot is None:
+            Rot = R_from_vec
+        elif np.abs(Rot - R_from_vec).max() > 1e-6:
+            raise CalibrationError(
+                f"{extri_p}: Rot_{n} and Rodrigues(R_{n}) disagree (max difference "
+                f"{np.abs(Rot - R_from_vec).max():.3g}); expected the same rotation"
+            )
+        W = _yaml_int(intri, intri_p, f"W_{n}")
+        H = _yaml_int(intri, intri_p, f"H_{n}")
+        if (W is None) != (H is None):
+            missing = f"W_{n}" if W is None else f"H_{n}"
+            raise CalibrationError(f"{intri_p}: has one image-size key for camera {n!r} but is missing {missing!r}")
+        if W is None:
+            if image_size is None:
+                raise CalibrationError(
+                    f"{intri_p}: no image size (W_{n}/H_{n}) for camera {n!r}; "
+                    f"pass image_size=(width, height) to read_easymocap"
+                )
+            W, H = iw, ih
+        elif image_size is not None and (W, H) != (iw, ih):
+            raise CalibrationError(
+                f"{intri_p}: camera {n!r} has image size {W}x{H} (W_{n}/H_{n}) but "
+                f"image_size={tuple(image_size)!r} was passed"
+            )
+        cams.append(_camera(folder, name=n, K=K, dist=dist, R=Rot, t=T.reshape(3), width=W, height=H))
+    return _rig(folder, cams)
+
+
+def _yaml_string(filename: str, write: Any) -> str:
+    fs = cv2.FileStorage(filename, cv2.FILE_STORAGE_WRITE | cv2.FILE_STORAGE_MEMORY)
+    write(fs)
+    return fs.releaseAndGetString()
+
+
+def _write_names(fs: cv2.FileStorage, names: list[str]) -> None:
+    fs.startWriteStruct("names", cv2.FileNode_SEQ)
+    for n in names:
+        fs.write("", n)
+    fs.endWriteStruct()
+
+
+def easymocap_yaml(rig: Rig) -> tuple[str, str]:
+    """The text of ``intri.yml`` and ``extri.yml`` for ``rig`` (see :func:`write_easymocap`)."""
+    for cam in rig:
+        if not _EASYMOCAP_NAME_RE.match(cam.name):
+            raise ValueError(
+                f"camera name {cam.name!r} cannot be an EasyMocap key suffix; expected only "
+                f"letters, digits, '_' and '-'"
+            )
+
+    def intri(fs: cv2.FileStorage) -> None:
+        _write_names(fs, rig.names)
+        for c in rig:
+            fs.write(f"K_{c.name}", c.K)
+            fs.write(f"dist_{c.name}", c.dist.reshape(1, 5))
+            fs.write(f"H_{c.name}", int(c.height))
+            fs.write(f"W_{c.name}", int(c.width))
+
+    def extri(fs: cv2.FileStorage) -> None:
+        _write_names(fs, rig.names)
+        for c in rig:
+            fs.write(f"R_{c.name}", cv2.Rodrigues(c.R)[0].reshape(3, 1))
+            fs.write(f"Rot_{c.name}", c.R)
+            fs.write(f"T_{c.name}", c.t.reshape(3, 1))
+
+    return _yaml_string(INTRI_NAME, intri), _yaml_string(EXTRI_NAME, extri)
+
+
+def write_easymocap(rig: Rig, folder: str | os.PathLike) -> tuple[Path, Path]:
+    """Write ``rig`` as EasyMocap ``intri.yml`` and ``extri.yml`` in ``folder`` (created if needed).
+
+    Keys as in the module docstring; ``H_<name>``/``W_<name>`` carry the image size.
+    Camera names must consist of letters, digits, '_' and '-'. Both files are built in
+    memory first; each is written atomically. Returns the two paths.
+    """
+    intri_text, extri_text = easymocap_yaml(rig)
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    intri_p, extri_p = folder / INTRI_NAME, folder / EXTRI_NAME
+    with atomic_path(intri_p) as t_intri, atomic_path(extri_p) as t_extri:
+        with open(t_intri, "x", encoding="utf-8", newline="\n") as f:
+            f.write(intri_text)
+        with open(t_extri, "x", encoding="utf-8", newline="\n") as f:
+            f.write(extri_text)
+    return intri_p, extri_p
+
+
+# --------------------------------------------------------------------------- Panoptic
+
+
+def _pan_array(path: Path, where: str, cam: dict, key: str, shapes: tuple[tuple[int, ...], ...]) -> np.ndarray:
+    if key not in cam:
+        raise CalibrationError(f"{path}: {where} is missing key {key!r}")
+    try:
+        a = np.array(cam[key], dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise CalibrationError(f"{path}: {where} key {key!r} must be numeric, got {cam[key]!r}") from exc
+    if a.shape not in shapes:
+        want = " or ".join(str(s) for s in shapes)
+        raise CalibrationError(f"{path}: {where} key {key!r} has shape {a.shape}, expected {want}")
+    return a
+
+
+def read_panoptic(
+    path: str | os.PathLike, camera_type: str | None = "hd", convert_world: bool = True
+) -> Rig:
+    """Read a CMU Panoptic ``calibration_<seq>.json``.
+
+    Keeps the cameras whose ``type`` equals ``camera_type`` (``"hd"``, ``"vga"``,
+    ``"kinect-color"``, ...; ``None`` keeps all), in file order, named by their ``name``.
+    With ``convert_world`` (default) poses are converted to this suite's world (metres,
+    Z up): ``R' = R A^T``, ``t' = t / 100`` with ``A`` = :data:`PANOPTIC_TO_WORLD`;
+    otherwise ``R`` and ``t`` are kept as in the file (centimetres, Y down).
+    """
+    path = Path(path)
+    data = _load_json(path)
+    if not isinstance(data, dict) or "cameras" not in data:
+        keys = list(data) if isinstance(data, dict) else type(data).__name__
+        raise CalibrationError(
+            f"{path}: not a Panoptic calibration: expected a JSON object with key 'cameras', got {keys}"
+        )
+    entries = data["cameras"]
+    if not isinstance(entries, list):
+        raise CalibrationError(f"{path}: 'cameras' must be a list, got {type(entries).__name__}")
+    cams = []
+    types_found = []
+    for i, cam in enumerate(entries):
+        if not isinstance(cam, dict):
+            raise CalibrationError(f"{path}: cameras[{i}] must be an object, got {type(cam).__name__}")
+        where = f"cameras[{i}] (name {cam.get('name')!r})"
+        if camera_type is not None:
+            if "type" not in cam:
+                raise CalibrationError(f"{path}: {where} is missing key 'type' (needed to select {camera_type!r})")
+            types_found.append(cam["type"])
+            if cam["type"] != camera_type:
+                continue
+        if "name" not in cam:
+            raise CalibrationError(f"{path}: {where} is missing key 'name'")
+        name = str(cam["name"])
+        K = _pan_array(path, where, cam, "K", ((3, 3),))
+        dist = _pan_array(path, where, cam, "distCoef", ((5,), (1, 5), (5, 1)))
+        R = _pan_array(path, where, cam, "R", ((3, 3),))
+        t = _pan_array(path, where, cam, "t", ((3, 1), (3,), (1, 3))).reshape(3)
+        res = _pan_array(path, where, cam, "resolution", ((2,),))
+        if not np.all(res == np.round(res)) or np.any(res <= 0):
+            raise CalibrationError(f"{path}: {where} 'resolution' must be positive integers [w, h], got {cam['resolution']!r}")
+        if convert_world:
+            R = R @ PANOPTIC_TO_WORLD.T
+            t = t * PANOPTIC_UNIT_M
+        cams.append(_camera(path, name=name, K=K, dist=dist.reshape(5), R=R, t=t,
+                            width=int(res[0]), height=int(res[1])))
+    if not cams:
+        raise CalibrationError(
+            f"{path}: no cameras of type {camera_type!r}; types in the file: {sorted(set(map(str, types_found)))}"
+        )
+    return _rig(path, cams)
+
+
+def panoptic_dict(
+    rig: Rig, camera_type: str = "hd", convert_world: bool = True, calib_data_source: str = "mhhi"
+) -> dict[str, Any]:
+    """The Panoptic calibration object for ``rig`` (inverse of :func:`read_panoptic`).
+
+    ``R = R' A``, ``t = 100 t'`` when ``convert_world``. ``panel`` / ``node`` come from names
+    of the form ``"PP_NN"``, otherwise ``panel = 0`` and ``node`` = camera index.
+    """
+    cams = []
+    for i, c in enumerate(rig):
+        R, t = c.R, c.t
+        if convert_world:
+            R = R @ PANOPTIC_TO_WORLD
+            t = t / PANOPTIC_UNIT_M
+        m = _PANOPTIC_NAME_RE.match(c.name)
+        panel, node = (int(m.group(1)), int(m.group(2))) if m else (0, i)
+        cams.append({
+            "name": c.name,
+            "type": camera_type,
+            "resolution": [c.width, c.height],
+            "panel": panel,
+            "node": node,
+            "K": c.K.tolist(),
+            "distCoef": c.dist.tolist(),
+            "R": R.tolist(),
+            "t": t.reshape(3, 1).tolist(),
+        })
+    return {"calibDataSource": calib_data_source, "cameras": cams}
+
+
+def write_panoptic(
+    rig: Rig,
+    path: str | os.PathLike,
+    camera_type: str = "hd",
+    convert_world: bool = True,
+    calib_data_source: str = "mhhi",
+) -> Path:
+    """Write ``rig`` as a Panoptic calibration JSON at ``path`` (atomically; parent must exist).
+
+    With ``convert_world`` (default) the rig is taken to be in this suite's frame and
+    written in Panoptic's (centimetres, Y down), so :func:`read_panoptic` returns it
+    unchanged (``t`` up to float rounding of ``* 100 / 100``).
+    """
+    return write_json_atomic(path, panoptic_dict(rig, camera_type, convert_world, calib_data_source))
+
+
+# --------------------------------------------------------------------------- suite JSON
+
+
+def write_json(rig: Rig, path: str | os.PathLike) -> Path:
+    """Write ``{"format": "mhhi-calibration", "version": 1, **rig.to_dict()}`` atomically."""
+    return write_json_atomic(path, {"format": MHHI_FORMAT, "version": MHHI_VERSION, **rig.to_dict()})
+
+
+def read_json(path: str | os.PathLike) -> Rig:
+    """Read a file written by :func:`write_json` (checks the format header)."""
+    path = Path(path)
+    data = _load_json(path)
+    if not isinstance(data, dict):
+        raise CalibrationError(f"{path}: expected a JSON object, got {type(data).__name__}")
+    if data.get("format") != MHHI_FORMAT:
+        raise CalibrationError(f"{path}: 'format' is {data.get('format')!r}, expected {MHHI_FORMAT!r}")
+    if data.get("version") != MHHI_VERSION:
+        raise CalibrationError(f"{path}: 'version' is {data.get('version')!r}, expected {MHHI_VERSION}")
+    body = {k: v for k, v in data.items() if k not in ("format", "version")}
+    extra = sorted(set(body) - {"cameras"})
+    if extra:
+        raise CalibrationError(f"{path}: unexpected keys {extra}; expected 'format', 'version', 'cameras'")
+    try:
+        return Rig.from_dict(body, where=str(path))
+    except CalibrationError:
+        raise
+    except ValueError as exc:
+        raise CalibrationError(str(exc)) from exc
+
+
+__all__ = [
+    "CalibrationError",
+    "CalibrationFileNotFoundError",
+    "EXTRI_NAME",
+    "INTRI_NAME",
+    "PANOPTIC_TO_WORLD",
+    "PANOPTIC_UNIT_M",
+    "easymocap_yaml",
+    "panoptic_dict",
+    "read_easymocap",
+    "read_json",
+    "read_panoptic",
+    "write_easymocap",
+    "write_json",
+    "write_panoptic",
+]

@@ -1,0 +1,61 @@
+"""Functions over triangle meshes in array form: ``vertices (..., V, 3)``, ``faces (F, 3)`` int.
+
+Batch dimensions on ``vertices`` are allowed everywhere (many posed copies of one mesh).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+
+def face_normals(vertices: np.ndarray, faces: np.ndarray, *, normalize: bool = True) -> np.ndarray:
+    """(..., F, 3) face normals ``(v1 - v0) × (v2 - v0)`` (unit length when ``normalize``)."""
+    v = np.asarray(vertices)
+    a, b, c = v[..., faces[:, 0], :], v[..., faces[:, 1], :], v[..., faces[:, 2], :]
+    n = np.cross(b - a, c - a)
+    if normalize:
+        n = n / np.maximum(np.linalg.norm(n, axis=-1, keepdims=True), 1e-300)
+    return n
+
+
+def vertex_face_incidence(n_vertices: int, faces: np.ndarray) -> "scipy.sparse.csr_matrix":
+    """(V, F) sparse 0/1 matrix: entry (v, f) is 1 when vertex v is a corner of face f."""
+    from scipy.sparse import csr_matrix
+
+    rows = np.asarray(faces).reshape(-1)
+    cols = np.repeat(np.arange(len(faces)), 3)
+    return csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(n_vertices, len(faces)))
+
+
+def vertex_normals(vertices: np.ndarray, faces: np.ndarray, incidence=None) -> np.ndarray:
+    """(..., V, 3) unit vertex normals: the area-weighted sum of adjacent face normals.
+
+    ``incidence`` may pass a precomputed :func:`vertex_face_incidence` for speed.
+    """
+    v = np.asarray(vertices, dtype=np.float64)
+    n_v = v.shape[-2]
+    A = vertex_face_incidence(n_v, faces) if incidence is None else incidence
+    fn = face_normals(v, faces, normalize=False)  # (..., F, 3), length = 2 x area
+    batch = fn.shape[:-2]
+    flat = np.moveaxis(fn.reshape((-1,) + fn.shape[-2:]), 0, 1).reshape(fn.shape[-2], -1)  # (F, B*3)
+    out = np.asarray(A @ flat).reshape(n_v, -1, 3)
+    out = np.moveaxis(out, 1, 0).reshape(batch + (n_v, 3))
+    return out / np.maximum(np.linalg.norm(out, axis=-1, keepdims=True), 1e-300)
+
+
+def mesh_volume(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Signed volume (...,) of a closed mesh (positive for outward winding), divergence theorem:
+    ``V = Σ_f v0 · (v1 × v2) / 6``."""
+    v = np.asarray(vertices, dtype=np.float64)
+    a, b, c = v[..., faces[:, 0], :], v[..., faces[:, 1], :], v[..., faces[:, 2], :]
+    return np.einsum("...fi,...fi->...", a, np.cross(b, c)) / 6.0
+
+
+def edges_unique(faces: np.ndarray) -> np.ndarray:
+    """(E, 2) sorted unique undirected edges of a triangle mesh."""
+    e = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
+    return np.unique(np.sort(e, axis=1), axis=0)
+
+
+def euler_characteristic(n_vertices: int, faces: np.ndarray) -> int:
+    """V - E + F (2 for a closed genus-0 surface)."""
+    return int(n_vertices - len(edges_unique(faces)) + len(faces))

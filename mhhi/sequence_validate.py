@@ -1,0 +1,422 @@
+"""Validation of sequence folders and the ``mhhi inspect`` text.
+
+Three levels of checking (see docs/format.md, "Validation"):
+
+* structure (``Sequence.open``): meta.json, calibration, and directory *listings* —
+  every declared stream has a folder per camera holding exactly the frame files
+  ``000000 .. n_frames-1``, actor folders and background plates are present. Nothing is
+  decoded.
+* shallow (``validate_sequence(path)``): structure, plus the first frame of every
+  camera of every stream is decoded and checked (dtype, channels, size against the
+  calibration), the first ground-truth frame file and gt/markers.json are parsed.
+* deep (``validate_sequence(path, deep=True)``): every file is decoded and checked,
+  including label value ranges, part/person label consistency, and every actor is
+  loaded.
+
+Problems are errors (the sequence is invalid) or warnings (leftover temporary files
+from an interrupted write, unexpected extra files, undeclared folders).
+"""
+from __future__ import annotations
+
+import os
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO, Iterable
+
+import numpy as np
+
+from .atomic import is_temp_name
+from .sequence import (
+    ACTORS_DIR,
+    BACKGROUNDS_DIR,
+    CALIBRATION_DIR,
+    GT_DIR,
+    INTRI_FILE,
+    MARKERS_FILE,
+    META_FILE,
+    STREAMS,
+    Sequence,
+    SequenceError,
+    SequenceMeta,
+    _check_size,
+    check_frame_arrays,
+    decode_file,
+    frame_file,
+    parse_frame_file,
+    read_calibration,
+    read_markers_json,
+)
+from .skeleton import N_PARTS
+
+#: at most this many file names are listed in one message
+_LIST_MAX = 5
+
+
+@dataclass(frozen=True)
+class Problem:
+    """One finding. ``message`` names the file (and is the whole story); ``path`` is the
+    file or folder concerned."""
+
+    severity: str  # "error" | "warning"
+    path: str
+    message: str
+
+    def __str__(self) -> str:
+        return f"{self.severity}: {self.message}"
+
+
+@dataclass
+class ValidationReport:
+    """Result of :func:`validate_sequence`: a list of :class:`Problem`."""
+
+    path: str
+    deep: bool = False
+    problems: list[Problem] = field(default_factory=list)
+
+    @property
+    def errors(self) -> list[Problem]:
+        return [p for p in self.problems if p.severity == "error"]
+
+    @property
+    def warnings(self) -> list[Problem]:
+        return [p for p in self.problems if p.severity == "warning"]
+
+    @property
+    def ok(self) -> bool:
+        """True when there is no error (warnings allowed)."""
+        return not self.errors
+
+    def __iter__(self):
+        return iter(self.problems)
+
+    def __len__(self) -> int:
+        return len(self.problems)
+
+    def error(self, path: Path | str, message: str) -> None:
+        self.problems.append(Problem("error", str(path), message))
+
+    def warning(self, path: Path | str, message: str) -> None:
+        self.problems.append(Problem("warning", str(path), message))
+
+    def headline(self) -> str:
+        level = "deep" if self.deep else "shallow"
+        ne, nw = len(self.errors), len(self.warnings)
+        w = f", {nw} warning{'s' if nw != 1 else ''}" if nw else ""
+        if ne:
+            return f"INVALID ({level} check): {ne} error{'s' if ne != 1 else ''}{w}"
+        return f"valid ({level} check){w}"
+
+    def format(self, limit: int | None = 50) -> str:
+        lines = [self.headline()]
+        shown = self.errors + self.warnings
+        for p in shown[: limit if limit is not None else len(shown)]:
+            lines.append(f"  {p}")
+        if limit is not None and len(shown) > limit:
+            lines.append(f"  ... and {len(shown) - limit} more")
+        return "\n".join(lines)
+
+    __str__ = format
+
+    def raise_if_invalid(self) -> None:
+        """Raise SequenceError listing the errors, if any."""
+        if self.errors:
+            raise SequenceError(f"{self.path}: invalid sequence:\n" + self.format())
+
+
+def _names(files: Iterable[str]) -> str:
+    fs = sorted(files)
+    s = ", ".join(fs[:_LIST_MAX])
+    return s + (f", ... ({len(fs)} in all)" if len(fs) > _LIST_MAX else "")
+
+
+def _frame_listing(folder: Path, ext: str, n_frames: int, rep: ValidationReport, what: str) -> set[int] | None:
+    """Check that ``folder`` holds exactly frames 0..n-1 with extension ``ext``.
+
+    Returns the set of present frames (None when the folder is missing)."""
+    if not folder.is_dir():
+        rep.error(folder, f"{folder}: missing {what} folder")
+        return None
+    present: set[int] = set()
+    for entry in os.scandir(folder):
+        name = entry.name
+        if name.startswith("."):
+            if is_temp_name(name):
+                rep.warning(Path(folder, name), f"{Path(folder, name)}: leftover temporary file of an interrupted write (safe to delete)")
+            continue
+        f = parse_frame_file(name, ext) if entry.is_file() else None
+        if f is None:
+            rep.warning(Path(folder, name), f"{Path(folder, name)}: unexpected {'folder' if entry.is_dir() else 'file'} (frame files are NNNNNN.{ext})")
+            continue
+        present.add(f)
+    expected = set(range(n_frames))
+    missing = expected - present
+    extra = present - expected
+    if missing or extra:
+        parts = []
+        if missing:
+            parts.append(f"missing {_names(frame_file(f, ext) for f in missing)}")
+        if extra:
+            parts.append(f"frames beyond the last ({n_frames - 1}): {_names(frame_file(f, ext) for f in extra)}")
+        rep.error(
+            folder,
+            f"{folder}: {what} folder has {len(present)} frame files but meta.json says n_frames={n_frames}: "
+            + "; ".join(parts),
+        )
+    return present
+
+
+def structure_problems(root: Path, meta: SequenceMeta, rig=None, rep: ValidationReport | None = None) -> list[Problem]:
+    """Directory-listing checks (no file is decoded). See module docstring."""
+    root = Path(root)
+    rep = rep if rep is not None else ValidationReport(str(root))
+    start = len(rep.problems)
+    n = meta.n_frames
+    declared = set(meta.streams or ())
+    for stream in meta.streams or ():
+        spec = STREAMS[stream]
+        ext = meta.ext_of(stream)
+        base = root / stream
+        if spec.per_camera:
+            if not base.is_dir():
+                rep.error(base, f"{base}: missing {stream} folder (meta.json streams lists {stream!r})")
+                continue
+            for cam in meta.cameras:
+                _frame_listing(base / cam, ext, n, rep, f"camera {cam!r} {stream}")
+            for entry in os.scandir(base):
+                if entry.name.startswith("."):
+                    continue
+                if entry.name not in meta.cameras:
+                    rep.warning(Path(base, entry.name), f"{Path(base, entry.name)}: not a camera of meta.json (ignored)")
+        else:
+            _frame_listing(base, ext, n, rep, stream)
+    # folders of undeclared streams
+    for stream, spec in STREAMS.items():
+        if stream not in declared and (root / stream).exists():
+            rep.warning(root / stream, f"{root / stream}: folder present but {stream!r} is not in meta.json streams (ignored)")
+    if not meta.has_ground_truth and (root / GT_DIR).exists():
+        rep.warning(root / GT_DIR, f"{root / GT_DIR}: present but has_ground_truth is false (ignored)")
+    # backgrounds (optional as a whole; complete if present)
+    bg = root / BACKGROUNDS_DIR
+    if bg.is_dir():
+        for cam in meta.cameras:
+            if not (bg / f"{cam}.png").is_file():
+                rep.error(bg / f"{cam}.png", f"{bg / (cam + '.png')}: missing background plate (backgrounds/ must hold one per camera)")
+        for entry in os.scandir(bg):
+            if entry.name.startswith("."):
+                if is_temp_name(entry.name):
+                    rep.warning(Path(bg, entry.name), f"{Path(bg, entry.name)}: leftover temporary file of an interrupted write (safe to delete)")
+                continue
+            if not (entry.name.endswith(".png") and entry.name[:-4] in meta.cameras):
+                rep.warning(Path(bg, entry.name), f"{Path(bg, entry.name)}: unexpected file in backgrounds/ (ignored)")
+    # actors
+    for a in meta.actors:
+        folder = root / ACTORS_DIR / a
+        if not (folder / "actor.json").is_file():
+            msg = f"{folder}: missing actor folder (actors/<name>/actor.json)"
+            if meta.has_ground_truth:
+                rep.error(folder, msg)
+            else:
+                rep.warning(folder, msg + "; a tracker will need the actor models from elsewhere")
+    if (root / ACTORS_DIR).is_dir():
+        for entry in os.scandir(root / ACTORS_DIR):
+            if not entry.name.startswith(".") and entry.name not in meta.actors:
+                rep.warning(Path(root, ACTORS_DIR, entry.name), f"{Path(root, ACTORS_DIR, entry.name)}: not an actor of meta.json (ignored)")
+    # temp files at the top level and in calibration/ or gt/
+    for d in (root, root / CALIBRATION_DIR, root / GT_DIR):
+        if d.is_dir():
+            for entry in os.scandir(d):
+                if is_temp_name(entry.name):
+                    rep.warning(Path(d, entry.name), f"{Path(d, entry.name)}: leftover temporary file of an interrupted write (safe to delete)")
+    return rep.problems[start:]
+
+
+def _check_image(seq: Sequence, stream: str, cam: int, frame: int, rep: ValidationReport, deep: bool) -> np.ndarray | None:
+    spec = STREAMS[stream]
+    p = seq.path_of(stream, cam, frame)
+    if not p.is_file():
+        return None  # already reported by the listing
+    try:
+        arr = decode_file(p, spec.kind)
+        _check_size(arr, p, seq.rig[cam], seq.path / CALIBRATION_DIR / INTRI_FILE)
+    except SequenceError as exc:
+        rep.error(p, str(exc))
+        return None
+    if deep:
+        if spec.kind == "mask":
+            bad = np.setdiff1d(np.unique(arr), [0, 255])
+            if bad.size:
+                rep.error(p, f"{p}: mask values must be 0 or 255, found {bad[:5].tolist()}")
+        elif stream == "gt/person_labels":
+            if arr.max(initial=0) > seq.n_actors:
+                rep.error(p, f"{p}: person label {int(arr.max())} but the sequence has {seq.n_actors} actors (labels 0..{seq.n_actors})")
+        elif stream == "gt/part_labels":
+            if arr.max(initial=0) > N_PARTS:
+                rep.error(p, f"{p}: part label {int(arr.max())} exceeds {N_PARTS} (labels 0..{N_PARTS})")
+    return arr
+
+
+def _check_gt_frame(seq: Sequence, frame: int, rep: ValidationReport, n_markers: int | None) -> None:
+    p = seq.path_of("gt/frames", None, frame)
+    if not p.is_file():
+        return
+    try:
+        arrays = seq.gt._load_npz(frame)
+        check_frame_arrays(arrays, seq.n_actors, seq.n_cameras, str(p), n_markers)
+    except SequenceError as exc:
+        rep.error(p, str(exc))
+        return
+    if "markers" in arrays and not (seq.path / MARKERS_FILE).is_file():
+        rep.error(seq.path / MARKERS_FILE, f"{seq.path / MARKERS_FILE}: missing, but {p} stores markers")
+    for k in ("poses", "joints", "markers"):
+        if k in arrays and not np.all(np.isfinite(arrays[k])):
+            rep.error(p, f"{p}: {k} contains NaN or inf")
+
+
+def validate_sequence(path: str | os.PathLike, *, deep: bool = False) -> ValidationReport:
+    """Check a sequence folder; never raises for a bad sequence (problems are reported).
+
+    ``deep=False`` decodes the first frame of every camera and stream; ``deep=True``
+    decodes every file and loads every actor.
+    """
+    root = Path(path)
+    rep = ValidationReport(str(root), deep=deep)
+    if not root.is_dir():
+        rep.error(root, f"{root}: no such sequence folder")
+        return rep
+    try:
+        meta = SequenceMeta.load(root / META_FILE)
+    except SequenceError as exc:
+        rep.error(root / META_FILE, str(exc))
+        return rep
+    try:
+        rig = read_calibration(root, meta)
+    except SequenceError as exc:
+        rep.error(root / CALIBRATION_DIR, str(exc))
+        rig = None
+    structure_problems(root, meta, rig, rep)
+    if rig is None:
+        return rep
+    seq = Sequence(root, meta, rig)
+    frames = range(meta.n_frames) if deep else range(1)
+    # images and per-camera ground truth
+    for stream in meta.streams or ():
+        if not STREAMS[stream].per_camera or stream == "gt/part_labels":
+            continue
+        for c in range(meta.n_cameras):
+            for f in frames:
+                person = _check_image(seq, stream, c, f, rep, deep)
+                if stream == "gt/person_labels" and "gt/part_labels" in meta.streams:
+                    part = _check_image(seq, "gt/part_labels", c, f, rep, deep)
+                    if deep and person is not None and part is not None and person.shape == part.shape:
+                        mismatch = (person > 0) != (part > 0)
+                        if mismatch.any():
+                            p = seq.path_of("gt/part_labels", c, f)
+                            rep.error(p, f"{p}: {int(mismatch.sum())} pixels where exactly one of person and part label is background")
+    if "gt/part_labels" in (meta.streams or ()) and "gt/person_labels" not in meta.streams:
+        for c in range(meta.n_cameras):
+            for f in frames:
+                _check_image(seq, "gt/part_labels", c, f, rep, deep)
+    # backgrounds
+    if seq.has_backgrounds:
+        for c in range(meta.n_cameras):
+            p = seq.background_path(c)
+            if p.is_file():
+                try:
+                    seq.background(c)
+                except SequenceError as exc:
+                    rep.error(p, str(exc))
+    # frame ground truth and markers
+    if meta.has_ground_truth:
+        n_markers = None
+        mpath = root / MARKERS_FILE
+        if mpath.is_file():
+            try:
+                n_markers = len(read_markers_json(mpath, meta)["names"])
+            except SequenceError as exc:
+                rep.error(mpath, str(exc))
+        for f in frames:
+            _check_gt_frame(seq, f, rep, n_markers)
+    # actors
+    if deep and meta.actors:
+        try:
+            import mhhi.actor  # noqa: F401
+        except ImportError as exc:
+            rep.warning(root / ACTORS_DIR, f"{root / ACTORS_DIR}: actors not checked (cannot import mhhi.actor: {exc})")
+        else:
+            for a in meta.actors:
+                if (root / ACTORS_DIR / a / "actor.json").is_file():
+                    try:
+                        seq.actor(a)
+                    except SequenceError as exc:
+                        rep.error(root / ACTORS_DIR / a, str(exc))
+    return rep
+
+
+# --------------------------------------------------------------------------- summary / inspect
+
+
+def _size(n: int) -> str:
+    for unit in ("B", "KB", "MB", "GB", "TB"):
+        if n < 1000 or unit == "TB":
+            return f"{n:.0f} {unit}" if unit == "B" else f"{n:.1f} {unit}"
+        n /= 1000.0
+    return f"{n} B"  # pragma: no cover
+
+
+def summary_text(seq: Sequence, report: ValidationReport | None) -> str:
+    m = seq.meta
+    cams = [f"{c.name} {c.width}x{c.height}" for c in seq.rig]
+    sizes = {(c.width, c.height) for c in seq.rig}
+    if len(sizes) == 1:
+        (w, h), = sizes
+        cam_line = f"{m.n_cameras} at {w}x{h}: {', '.join(m.cameras)}"
+    else:
+        cam_line = f"{m.n_cameras}: {', '.join(cams)}"
+    if m.has_ground_truth:
+        gt = [s for s in (m.streams or ()) if STREAMS[s].ground_truth]
+        extra = " + gt/markers.json" if (seq.path / MARKERS_FILE).is_file() else ""
+        gt_line = "yes: " + ", ".join(gt) + extra
+    else:
+        gt_line = "no"
+    g = m.generator
+    gen_line = "none (real footage)" if g is None else f"{g.name} {g.version}, seed {g.seed}"
+    nbytes, nfiles = seq.disk_usage()
+    lines = [
+        f"sequence      {m.name}   ({seq.path})",
+        f"format        {m.format} v{m.format_version}",
+        f"frames        {m.n_frames} at {m.fps:g} fps = {m.duration:.2f} s",
+        f"cameras       {cam_line}",
+        f"actors        {m.n_actors}: {', '.join(m.actors) if m.actors else '-'}",
+        f"streams       {', '.join(m.streams or ())} (images .{m.image_ext})"
+        + ("; background plates" if seq.has_backgrounds else ""),
+        f"ground truth  {gt_line}",
+        f"generator     {gen_line}",
+        f"created       {m.created or '-'}",
+    ]
+    if m.notes:
+        lines.append(f"notes         {m.notes}")
+    lines.append(f"size on disk  {_size(nbytes)} in {nfiles} files")
+    if report is not None:
+        lines.append(f"validation    {report.format()}")
+    return "\n".join(lines)
+
+
+def inspect_sequence(path: str | os.PathLike, deep: bool = False, *, file: IO[str] | None = None) -> int:
+    """Print the summary and validation result of a sequence (``mhhi inspect SEQ``).
+
+    Returns the exit code: 0 when the sequence is valid (warnings allowed), 1 otherwise.
+    """
+    out = file if file is not None else sys.stdout
+    report = validate_sequence(path, deep=deep)
+    try:
+        seq = Sequence.open(path, check=False)
+    except SequenceError as exc:
+        print(f"cannot open {path}: {exc}", file=out)
+        print(f"validation    {report.format()}", file=out)
+        return 1
+    print(summary_text(seq, report), file=out)
+    return 0 if report.ok else 1
+
+
+__all__ = ["Problem", "ValidationReport", "inspect_sequence", "structure_problems", "summary_text", "validate_sequence"]

@@ -1,0 +1,423 @@
+"""Writing sequence folders (docs/format.md). Every file is written atomically.
+
+``SequenceWriter(path, meta, rig)`` creates the layout (meta.json, calibration, one
+folder per camera and stream). On an existing sequence it either resumes (same meta,
+apart from ``created``, and same calibration: nothing is rewritten and
+:meth:`SequenceWriter.missing_frames` tells what is left) or refuses with a
+:class:`~mhhi.sequence.SequenceError` saying what differs, touching nothing; with
+``overwrite=True`` the old sequence is removed first.
+"""
+from __future__ import annotations
+
+import os
+import shutil
+from collections.abc import Mapping, Sequence as SequenceABC
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .atomic import atomic_write_bytes, encode_image, is_temp_name, write_json_atomic, write_npz_atomic
+from .sequence import (
+    ACTORS_DIR,
+    BACKGROUNDS_DIR,
+    CALIBRATION_DIR,
+    DEPTH_MAX_M,
+    DEPTH_SCALE,
+    EXTRI_FILE,
+    GT_DIR,
+    GT_FRAME_KEYS,
+    INTRI_FILE,
+    MARKERS_FILE,
+    META_FILE,
+    STREAMS,
+    FrameIndexError,
+    SequenceError,
+    SequenceMeta,
+    check_frame_arrays,
+    check_markers_dict,
+    frame_file,
+    parse_frame_file,
+    read_calibration,
+)
+from .skeleton import N_PARTS
+
+#: entries of a sequence folder that ``overwrite=True`` removes (meta.json last)
+_LAYOUT_ENTRIES = (CALIBRATION_DIR, ACTORS_DIR, BACKGROUNDS_DIR, "images", "silhouettes", GT_DIR)
+
+
+class SequenceWriter:
+    """Create (or resume) a sequence folder and write its files.
+
+    Parameters
+    ----------
+    path : the sequence folder (created if missing; must be empty if it exists and is
+        not a sequence)
+    meta : :class:`SequenceMeta`; ``meta.cameras`` must equal ``rig.names`` in order
+    rig : :class:`mhhi.camera.Rig`, metres, world frame Z up
+    overwrite : replace an existing sequence whose meta or calibration differs
+    jpeg_quality : quality of ``images/`` when ``meta.image_ext == "jpg"``
+    fsync : fsync every file (power-loss durability; slow)
+    """
+
+    def __init__(self, path: str | os.PathLike, meta: SequenceMeta, rig: Any, *, overwrite: bool = False,
+                 jpeg_quality: int = 95, fsync: bool = False) -> None:
+        if not isinstance(meta, SequenceMeta):
+            raise TypeError(f"meta must be a SequenceMeta, got {type(meta).__name__}")
+        names = list(rig.names)
+        if names != list(meta.cameras):
+            raise ValueError(f"rig cameras {names} must equal meta.cameras {list(meta.cameras)} (same order)")
+        self.path = Path(path)
+        self.meta = meta
+        self.rig = rig
+        self.jpeg_quality = int(jpeg_quality)
+        self.fsync = fsync
+        self.resumed = False
+        root = self.path
+        if root.exists() and not root.is_dir():
+            raise SequenceError(f"{root}: exists and is not a directory")
+        meta_p = root / META_FILE
+        if meta_p.exists():
+            diffs = self._differences()
+            if not diffs:
+                self.resumed = True
+                self.meta = SequenceMeta.load(meta_p)  # keep its 'created'
+            elif overwrite:
+                self._clear()
+            else:
+                raise SequenceError(
+                    f"{root}: already holds a sequence whose meta differs from the new one ("
+                    + "; ".join(diffs)
+                    + "); nothing was written. Pass overwrite=True to replace it, or choose another folder"
+                )
+        elif root.is_dir() and any(not e.name.startswith(".") for e in os.scandir(root)):
+            raise SequenceError(
+                f"{root}: folder is not empty and holds no {META_FILE}; refusing to write a sequence into it"
+            )
+        self._create()
+
+    # ------------------------------------------------------------------ setup
+
+    def _differences(self) -> list[str]:
+        root = self.path
+        try:
+            old = SequenceMeta.load(root / META_FILE)
+        except SequenceError as exc:
+            return [f"existing meta.json is unreadable: {exc}"]
+        diffs = old.differences(self.meta)
+        if diffs:
+            return diffs
+        calib = root / CALIBRATION_DIR
+        if (calib / INTRI_FILE).exists() or (calib / EXTRI_FILE).exists():
+            try:
+                old_rig = read_calibration(root, old)
+            except SequenceError as exc:
+                return [f"existing calibration is unreadable: {exc}"]
+            if not old_rig.allclose(self.rig, atol=1e-9):
+                return [f"calibration in {calib} differs from the new rig"]
+        return []
+
+    def _clear(self) -> None:
+        root = self.path
+        for name in _LAYOUT_ENTRIES:
+            p = root / name
+            if p.is_dir() and not p.is_symlink():
+                shutil.rmtree(p)
+            elif p.exists() or p.is_symlink():
+                p.unlink()
+        for e in os.scandir(root):
+            if is_temp_name(e.name):
+                (shutil.rmtree if e.is_dir() else os.unlink)(e.path)
+        (root / META_FILE).unlink()
+
+    def _create(self) -> None:
+        from .calibration_io import write_easymocap
+
+        root = self.path
+        root.mkdir(parents=True, exist_ok=True)
+        if not (root / META_FILE).exists():
+            write_json_atomic(root / META_FILE, self.meta.to_dict(), fsync=self.fsync)
+        calib = root / CALIBRATION_DIR
+        if not ((calib / INTRI_FILE).is_file() and (calib / EXTRI_FILE).is_file()):
+            calib.mkdir(exist_ok=True)
+            write_easymocap(self.rig, calib)
+        for stream in self.meta.streams or ():
+            if STREAMS[stream].per_camera:
+                for cam in self.meta.cameras:
+                    (root / stream / cam).mkdir(parents=True, exist_ok=True)
+            else:
+                (root / stream).mkdir(parents=True, exist_ok=True)
+        if self.meta.actors:
+            (root / ACTORS_DIR).mkdir(exist_ok=True)
+
+    # ------------------------------------------------------------------ indices and paths
+
+    def _cam(self, cam: int | str) -> int:
+        names = self.meta.cameras
+        if isinstance(cam, str):
+            if cam not in names:
+                raise SequenceError(f"{self.path}: no camera {cam!r}; cameras are {list(names)}")
+            return names.index(cam)
+        if isinstance(cam, (int, np.integer)) and not isinstance(cam, bool) and 0 <= int(cam) < len(names):
+            return int(cam)
+        raise FrameIndexError(f"{self.path}: camera {cam!r} out of range; valid indices are 0..{len(names) - 1}")
+
+    def _frame(self, frame: int) -> int:
+        n = self.meta.n_frames
+        if isinstance(frame, (int, np.integer)) and not isinstance(frame, bool) and 0 <= int(frame) < n:
+            return int(frame)
+        raise FrameIndexError(f"{self.path}: frame {frame!r} out of range; valid frames are 0..{n - 1} (n_frames={n})")
+
+    def _stream(self, stream: str) -> None:
+        if stream not in (self.meta.streams or ()):
+            raise SequenceError(
+                f"{self.path / META_FILE}: stream {stream!r} is not declared in meta.streams {list(self.meta.streams or ())}"
+            )
+
+    def path_of(self, stream: str, cam: int | str | None, frame: int) -> Path:
+        """Path of one frame file of a stream."""
+        name = frame_file(self._frame(frame), self.meta.ext_of(stream))
+        if STREAMS[stream].per_camera:
+            return self.path / stream / self.meta.cameras[self._cam(cam)] / name
+        return self.path / stream / name
+
+    def _hw(self, cam: int) -> tuple[int, int]:
+        c = self.rig[cam]
+        return c.height, c.width
+
+    def _check_2d(self, arr: Any, cam: int, what: str) -> np.ndarray:
+        a = np.asarray(arr)
+        if a.shape != self._hw(cam):
+            h, w = self._hw(cam)
+            raise ValueError(f"{what} for camera {self.meta.cameras[cam]!r} must have shape ({h}, {w}), got {a.shape}")
+        return a
+
+    def _write_png(self, path: Path, arr: np.ndarray) -> Path:
+        return atomic_write_bytes(path, encode_image(".png", arr), fsync=self.fsync)
+
+    # ------------------------------------------------------------------ images
+
+    def write_image(self, cam: int | str, frame: int, rgb: np.ndarray) -> Path:
+        """Write a colour image: (H, W, 3) uint8 RGB (stored as BGR by OpenCV)."""
+        import cv2
+
+        self._stream("images")
+        i = self._cam(cam)
+        a = np.asarray(rgb)
+        h, w = self._hw(i)
+        if a.shape != (h, w, 3) or a.dtype != np.uint8:
+            raise ValueError(f"image for camera {self.meta.cameras[i]!r} must be ({h}, {w}, 3) uint8 RGB, got {a.dtype} {a.shape}")
+        p = self.path_of("images", i, frame)
+        bgr = cv2.cvtColor(np.ascontiguousarray(a), cv2.COLOR_RGB2BGR)
+        params = [cv2.IMWRITE_JPEG_QUALITY, self.jpeg_quality] if self.meta.image_ext == "jpg" else None
+        return atomic_write_bytes(p, encode_image(p, bgr, params), fsync=self.fsync)
+
+    @staticmethod
+    def _mask(arr: np.ndarray, what: str) -> np.ndarray:
+        if arr.dtype == bool:
+            return arr.astype(np.uint8) * np.uint8(255)
+        if arr.dtype.kind not in "iu":
+            raise ValueError(f"{what} must be bool or integer (nonzero = foreground), got {arr.dtype}")
+        return np.where(arr != 0, np.uint8(255), np.uint8(0))
+
+    def write_silhouette(self, cam: int | str, frame: int, mask: np.ndarray) -> Path:
+        """Write a foreground mask (H, W): bool, or integers with nonzero = foreground."""
+        self._stream("silhouettes")
+        i = self._cam(cam)
+        m = self._mask(self._check_2d(mask, i, "silhouette"), "silhouette")
+        return self._write_png(self.path_of("silhouettes", i, frame), m)
+
+    def write_background(self, cam: int | str, rgb: np.ndarray) -> Path:
+        """Write the clean background plate of a camera: (H, W, 3) uint8 RGB."""
+        import cv2
+
+        i = self._cam(cam)
+        a = np.asarray(rgb)
+        h, w = self._hw(i)
+        if a.shape != (h, w, 3) or a.dtype != np.uint8:
+            raise ValueError(f"background for camera {self.meta.cameras[i]!r} must be ({h}, {w}, 3) uint8 RGB, got {a.dtype} {a.shape}")
+        (self.path / BACKGROUNDS_DIR).mkdir(exist_ok=True)
+        p = self.path / BACKGROUNDS_DIR / f"{self.meta.cameras[i]}.png"
+        return self._write_png(p, cv2.cvtColor(np.ascontiguousarray(a), cv2.COLOR_RGB2BGR))
+
+    # ------------------------------------------------------------------ ground truth
+
+    def write_gt_labels(self, cam: int | str, frame: int, *, person: np.ndarray | None = None,
+                        part: np.ndarray | None = None, depth: np.ndarray | None = None,
+                        silhouette: np.ndarray | None = None) -> list[Path]:
+        """Write any of the per-camera ground-truth images of one frame.
+
+        person : (H, W) int, 0 background, ``i + 1`` for actor ``i``
+        part : (H, W) int, 0 background, ``p + 1`` for body part ``p`` (skeleton.PARTS);
+            must be nonzero exactly where ``person`` is (checked when both are given)
+        depth : (H, W) float camera-frame z in metres (NaN, inf or <= 0 = no surface),
+            stored as uint16 millimetres rounded to nearest; or (H, W) uint16 already in mm
+        silhouette : (H, W) bool exact foreground
+        """
+        i = self._cam(cam)
+        f = self._frame(frame)
+        out: list[tuple[str, np.ndarray]] = []
+        if person is not None:
+            self._stream("gt/person_labels")
+            a = self._check_2d(person, i, "person labels")
+            if a.dtype.kind not in "iub" or (a.size and (a.min() < 0 or a.max() > self.meta.n_actors)):
+                raise ValueError(f"person labels must be integers in 0..{self.meta.n_actors} (n_actors), got {a.dtype} "
+                                 f"range {a.min() if a.size else 0}..{a.max() if a.size else 0}")
+            out.append(("gt/person_labels", a.astype(np.uint8)))
+        if part is not None:
+            self._stream("gt/part_labels")
+            a = self._check_2d(part, i, "part labels")
+            if a.dtype.kind not in "iu" or (a.size and (a.min() < 0 or a.max() > N_PARTS)):
+                raise ValueError(f"part labels must be integers in 0..{N_PARTS}, got {a.dtype} "
+                                 f"range {a.min() if a.size else 0}..{a.max() if a.size else 0}")
+            if person is not None and np.any((np.asarray(person) > 0) != (a > 0)):
+                raise ValueError("part labels must be nonzero exactly where person labels are nonzero")
+            out.append(("gt/part_labels", a.astype(np.uint8)))
+        if depth is not None:
+            self._stream("gt/depth")
+            a = self._check_2d(depth, i, "depth")
+            if a.dtype == np.uint16:
+                mm = a
+            else:
+                d = a.astype(np.float64)
+                surf = np.isfinite(d) & (d > 0)
+                if np.any(d[surf] > DEPTH_MAX_M + 0.5 / DEPTH_SCALE):
+                    raise ValueError(f"depth exceeds {DEPTH_MAX_M} m, the uint16 millimetre range")
+                mm = np.zeros(d.shape, np.uint16)
+                mm[surf] = np.clip(np.rint(d[surf] * DEPTH_SCALE), 1, 65535).astype(np.uint16)
+            out.append(("gt/depth", mm))
+        if silhouette is not None:
+            self._stream("gt/silhouettes")
+            out.append(("gt/silhouettes", self._mask(self._check_2d(silhouette, i, "gt silhouette"), "gt silhouette")))
+        return [self._write_png(self.path_of(s, i, f), a) for s, a in out]
+
+    def write_gt_frame(self, frame: int, *, poses: np.ndarray, joints: np.ndarray,
+                       markers: np.ndarray | None = None, marker_visible: np.ndarray | None = None,
+                       **extra: np.ndarray) -> Path:
+        """Write ``gt/frames/<frame>.npz``.
+
+        poses (n_actors, 39), joints (n_actors, 17, 3), markers (n_actors, n_markers, 3)
+        float64 metres / radians, world frame; marker_visible (n_cameras, n_actors,
+        n_markers) bool; ``extra`` arrays are stored under their names.
+        """
+        self._stream("gt/frames")
+        f = self._frame(frame)
+        arrays: dict[str, np.ndarray] = {
+            "poses": np.asarray(poses, dtype=np.float64),
+            "joints": np.asarray(joints, dtype=np.float64),
+        }
+        if markers is not None:
+            arrays["markers"] = np.asarray(markers, dtype=np.float64)
+        if marker_visible is not None:
+            arrays["marker_visible"] = np.asarray(marker_visible, dtype=bool)
+        for k, v in extra.items():
+            if k in GT_FRAME_KEYS:  # pragma: no cover - python forbids duplicate kwargs
+                raise ValueError(f"{k!r} is a reserved ground-truth array name")
+            arrays[k] = np.asarray(v)
+        p = self.path_of("gt/frames", None, f)
+        check_frame_arrays(arrays, self.meta.n_actors, self.meta.n_cameras, str(p))
+        return write_npz_atomic(p, fsync=self.fsync, **arrays)
+
+    def write_markers_json(self, marker_sets: Mapping[str, Any] | SequenceABC[Any], names: SequenceABC[str] | None = None) -> Path:
+        """Write ``gt/markers.json``.
+
+        marker_sets : per actor (dict by name, or list in ``meta.actors`` order) a
+            :class:`mhhi.markers.MarkerSet` or a dict ``{"vertex_ids": [...], "offsets": [...]}``
+        names : marker names (default: the MarkerSet names, else mhhi.markers.MARKER_NAMES)
+        """
+        if not self.meta.has_ground_truth:
+            raise SequenceError(f"{self.path / META_FILE}: has_ground_truth is false; gt/markers.json not allowed")
+        if not isinstance(marker_sets, Mapping):
+            sets = list(marker_sets)
+            if len(sets) != self.meta.n_actors:
+                raise ValueError(f"need one marker set per actor {list(self.meta.actors)}, got {len(sets)}")
+            marker_sets = dict(zip(self.meta.actors, sets))
+        actors: dict[str, dict] = {}
+        for a in self.meta.actors:
+            if a not in marker_sets:
+                raise ValueError(f"no marker set for actor {a!r}")
+            ms = marker_sets[a]
+            d = ms.to_dict() if hasattr(ms, "to_dict") else dict(ms)
+            if names is None and "names" in d:
+                names = list(d["names"])
+            vid = [int(v) for v in np.asarray(d["vertex_ids"]).reshape(-1)]
+            off = [float(v) for v in np.asarray(d.get("offsets", np.zeros(len(vid)))).reshape(-1)]
+            actors[a] = {"vertex_ids": vid, "offsets": off}
+        if names is None:
+            from .markers import MARKER_NAMES
+
+            names = MARKER_NAMES
+        doc = {"names": list(names), "actors": actors}
+        p = self.path / MARKERS_FILE
+        check_markers_dict(doc, self.meta, str(p))
+        p.parent.mkdir(parents=True, exist_ok=True)
+        return write_json_atomic(p, doc, fsync=self.fsync)
+
+    # ------------------------------------------------------------------ actors
+
+    def actor_path(self, name: str) -> Path:
+        return self.path / ACTORS_DIR / name
+
+    def has_actor(self, name: str) -> bool:
+        return (self.actor_path(name) / "actor.json").is_file()
+
+    def write_actor(self, actor: Any, *, overwrite: bool = False) -> Path:
+        """Save an actor (``actor.save``) into ``actors/<actor.name>/``; its name must be in
+        ``meta.actors``. An existing actor folder is replaced only with ``overwrite``."""
+        name = getattr(actor, "name", None)
+        if name not in self.meta.actors:
+            raise ValueError(f"actor name {name!r} is not one of meta.actors {list(self.meta.actors)}")
+        (self.path / ACTORS_DIR).mkdir(exist_ok=True)
+        return Path(actor.save(self.actor_path(name), overwrite=overwrite))
+
+    # ------------------------------------------------------------------ progress
+
+    def _frame_streams(self) -> list[str]:
+        return list(self.meta.streams or ())
+
+    def frame_files(self, frame: int) -> list[Path]:
+        """Every file frame ``frame`` needs (all declared streams, all cameras)."""
+        files = []
+        for s in self._frame_streams():
+            if STREAMS[s].per_camera:
+                files += [self.path_of(s, c, frame) for c in range(self.meta.n_cameras)]
+            else:
+                files.append(self.path_of(s, None, frame))
+        return files
+
+    def frame_complete(self, frame: int) -> bool:
+        """True when every file of the frame (all streams, all cameras) exists. Files
+        appear only complete (atomic writes), so existence means fully written."""
+        return all(p.is_file() for p in self.frame_files(frame))
+
+    def missing_frames(self) -> list[int]:
+        """Frames not fully written, ascending (one directory listing per folder)."""
+        n = self.meta.n_frames
+        complete = set(range(n))
+        for s in self._frame_streams():
+            ext = self.meta.ext_of(s)
+            folders = [self.path / s / c for c in self.meta.cameras] if STREAMS[s].per_camera else [self.path / s]
+            for d in folders:
+                present = set()
+                if d.is_dir():
+                    for e in os.scandir(d):
+                        f = parse_frame_file(e.name, ext)
+                        if f is not None and e.is_file():
+                            present.add(f)
+                complete &= present
+        return sorted(set(range(n)) - complete)
+
+    def finalize(self, *, deep: bool = False):
+        """Validate the written sequence; raise SequenceError listing the problems if it
+        is invalid, else return the :class:`~mhhi.sequence_validate.ValidationReport`."""
+        from .sequence_validate import validate_sequence
+
+        report = validate_sequence(self.path, deep=deep)
+        report.raise_if_invalid()
+        return report
+
+    def __repr__(self) -> str:
+        return f"SequenceWriter({str(self.path)!r}, name={self.meta.name!r}, resumed={self.resumed})"
+
+
+__all__ = ["SequenceWriter"]
