@@ -116,18 +116,57 @@ def _smin(a, b, k):
 
 
 @njit(cache=True)
+def _ellipse_exact(px, py, a, b):
+    """Exact signed distance to the ellipse x^2/a^2 + y^2/b^2 = 1 (Quilez's closed form)."""
+    px = abs(px)
+    py = abs(py)
+    if abs(a - b) < 1e-7:
+        return np.sqrt(px * px + py * py) - a
+    if px > py:
+        px, py = py, px
+        a, b = b, a
+    l = b * b - a * a
+    m = a * px / l
+    m2 = m * m
+    n = b * py / l
+    n2 = n * n
+    c = (m2 + n2 - 1.0) / 3.0
+    c3 = c * c * c
+    q = c3 + m2 * n2 * 2.0
+    d = c3 + m2 * n2
+    g = m + m * n2
+    if d < 0.0:
+        h = np.arccos(min(max(q / c3, -1.0), 1.0)) / 3.0
+        s = np.cos(h)
+        t = np.sin(h) * np.sqrt(3.0)
+        rx = np.sqrt(max(-c * (s + t + 2.0) + m2, 0.0))
+        ry = np.sqrt(max(-c * (s - t + 2.0) + m2, 0.0))
+        sl = 1.0 if l > 0.0 else -1.0
+        co = (ry + sl * rx + abs(g) / max(rx * ry, 1e-300) - m) / 2.0
+    else:
+        h = 2.0 * m * n * np.sqrt(d)
+        qa = q + h
+        qb = q - h
+        s = np.cbrt(qa)
+        u = np.cbrt(qb)
+        rx = -s - u - c * 4.0 + 2.0 * m2
+        ry = (s - u) * np.sqrt(3.0)
+        rm = np.sqrt(rx * rx + ry * ry)
+        co = (ry / np.sqrt(max(rm - rx, 1e-300)) + 2.0 * g / max(rm, 1e-300) - m) / 2.0
+    co = min(max(co, 0.0), 1.0)
+    rx = a * co
+    ry = b * np.sqrt(1.0 - co * co)
+    dx = rx - px
+    dy = ry - py
+    dist = np.sqrt(dx * dx + dy * dy)
+    return dist if py > ry else -dist
+
+
+@njit(cache=True)
 def _ellipse2(x, y, a, bf, bb):
-    """Approximate distance to an ellipse with half-width a and half-depths bf (y > 0), bb."""
+    """Distance to an egg of two half-ellipses: half-width a, half-depth bf for y > 0, bb else."""
     b = bf if y > 0.0 else bb
-    qx = x / a
-    qy = y / b
-    k0 = np.sqrt(qx * qx + qy * qy)
-    rx = x / (a * a)
-    ry = y / (b * b)
-    k1 = np.sqrt(rx * rx + ry * ry)
-    if k1 < 1e-12:
-        return -min(a, b)
-    return k0 * (k0 - 1.0) / k1
+    return _ellipse_exact(x, y, a, b)
 
 
 @njit(cache=True)
@@ -437,8 +476,12 @@ class GridSample:
     n_samples: int
 
 
-def sample_grid(sdf: BodySDF, voxel: float = 0.004, *, margin: float | None = None) -> GridSample:
-    """Sample ``sdf`` on a block-sparse grid of spacing ``voxel`` metres (see module docstring)."""
+def sample_grid(sdf: BodySDF, voxel: float = 0.004, *, shift=(0.0, 0.0, 0.0), margin: float | None = None) -> GridSample:
+    """Sample ``sdf`` on a block-sparse grid of spacing ``voxel`` metres (see module docstring).
+
+    ``shift`` (3,) metres moves the lattice in x and y (z stays half a voxel off the floor);
+    ``margin`` widens the band of refined blocks (default ``2 voxel + 6 mm``).
+    """
     if not (0.001 <= voxel <= 0.05):
         raise ValueError(f"sample_grid: voxel must lie in [0.001, 0.05] m, got {voxel}")
     if margin is None:
@@ -447,7 +490,7 @@ def sample_grid(sdf: BodySDF, voxel: float = 0.004, *, margin: float | None = No
     pad = 3 * voxel
     lo = lo - pad
     hi = hi + pad
-    origin = np.floor(lo / voxel) * voxel
+    origin = np.floor(lo / voxel) * voxel + np.asarray(shift, dtype=np.float64)
     origin[2] = (np.floor(lo[2] / voxel) + 0.5) * voxel
     n = np.ceil((hi - origin) / voxel).astype(np.int64) + 1
     nb = (n + BLOCK - 1) // BLOCK

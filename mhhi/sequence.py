@@ -33,7 +33,7 @@ from typing import TYPE_CHECKING, Any, Iterable, Mapping
 
 import numpy as np
 
-from .skeleton import JOINTS, N_DOFS, N_JOINTS, N_PARTS
+from .skeleton import N_DOFS, N_JOINTS
 
 if TYPE_CHECKING:  # pragma: no cover
     from .camera import Camera, Rig
@@ -369,7 +369,7 @@ class SequenceMeta:
                 raise SequenceError(f"format must be {FORMAT!r}, got {d['format']!r}")
             kwargs = dict(d)
             if kwargs.get("created") is None:
-                kwargs.pop("created", None)
+                kwargs["created"] = ""  # unknown (hand-written meta.json); never "now"
             return cls(**kwargs)
         except SequenceError as exc:
             raise SequenceError(f"{pre}{exc}") from None
@@ -657,37 +657,40 @@ class GroundTruth:
         extra = {k: v for k, v in arrays.items() if k not in GT_FRAME_KEYS}
         return FrameTruth(f, arrays["poses"], arrays["joints"], arrays.get("markers"), arrays.get("marker_visible"), extra)
 
-    def _stack(self, key: str, frames: Iterable[int] | None) -> np.ndarray:
+    def _stack(self, key: str, frames: Iterable[int] | None, tail: tuple[int, ...]) -> np.ndarray:
+        """Stack array ``key`` over frames; ``tail`` is the per-frame shape (-1: any)."""
         seq = self._seq
         idx = range(seq.n_frames) if frames is None else [seq._frame_index(f) for f in frames]
-        out = []
+        out: list[np.ndarray] = []
         for f in idx:
             a = self._load_npz(f, [key])
             if key not in a:
                 raise SequenceError(f"{self.frame_path(f)}: missing array {key!r}")
             arr = a[key]
+            if arr.ndim != len(tail) or any(t not in (-1, s) for t, s in zip(tail, arr.shape)):
+                want = tuple("n" if t == -1 else t for t in tail)
+                raise SequenceError(f"{self.frame_path(f)}: {key} must have shape {want}, got {arr.shape}")
             if out and arr.shape != out[0].shape:
                 raise SequenceError(
                     f"{self.frame_path(f)}: {key} has shape {arr.shape}, other frames {out[0].shape}"
                 )
             out.append(arr)
-        return np.stack(out) if out else np.zeros((0,))
+        if not out:
+            return np.zeros((0,) + tuple(max(t, 0) for t in tail))
+        return np.stack(out)
 
     def poses(self, frames: Iterable[int] | None = None) -> np.ndarray:
-        """(n_frames, n_actors, 39) float64 pose vectors, read frame by frame."""
-        p = self._stack("poses", frames)
-        n = self._seq.meta.n_actors
-        if p.ndim != 3 or p.shape[1:] != (n, N_DOFS):
-            raise SequenceError(f"{self._seq.path / 'gt/frames'}: poses must be ({n}, {N_DOFS}) per frame, got {p.shape[1:]}")
-        return p
+        """(n_frames, n_actors, 39) float64 pose vectors, read frame by frame (or the
+        given frames, in the given order)."""
+        return self._stack("poses", frames, (self._seq.n_actors, N_DOFS))
 
     def joints(self, frames: Iterable[int] | None = None) -> np.ndarray:
         """(n_frames, n_actors, 17, 3) float64 world joint positions, metres."""
-        return self._stack("joints", frames)
+        return self._stack("joints", frames, (self._seq.n_actors, N_JOINTS, 3))
 
     def markers(self, frames: Iterable[int] | None = None) -> np.ndarray:
         """(n_frames, n_actors, n_markers, 3) float64 world marker positions, metres."""
-        return self._stack("markers", frames)
+        return self._stack("markers", frames, (self._seq.n_actors, -1, 3))
 
     # ------------------------------------------------------------------ markers.json
 
@@ -1057,4 +1060,3 @@ __all__ = [
     "read_calibration",
     "validate_sequence",
 ]
-_ = JOINTS, N_PARTS  # documented label conventions refer to these

@@ -249,3 +249,26 @@ def check_pose_shape(poses: np.ndarray, name: str = "poses") -> np.ndarray:
     if p.ndim == 0 or p.shape[-1] != N_DOFS:
         raise ValueError(f"{name} must have shape (..., {N_DOFS}), got {p.shape}")
     return p
+
+
+def dof_table_markdown() -> str:
+    """The DOF table of docs/skeleton.md, generated from :data:`DOFS` (a test keeps them equal)."""
+    rows = ["| # | DOF | joint | axis (joint frame) | lower | upper | positive means |", "|---|---|---|---|---|---|---|"]
+    for i, d in enumerate(DOFS):
+        ax = "".join(("-" if c < 0 else "+") + "XYZ"[k] for k, c in enumerate(d.axis) if c != 0)
+        if d.kind == "t":
+            lo, hi = "-inf", "+inf"
+        else:
+            lo = "-inf" if not np.isfinite(d.lower) else f"{np.degrees(d.lower):.0f}°"
+            hi = "+inf" if not np.isfinite(d.upper) else f"{np.degrees(d.upper):.0f}°"
+        rows.append(f"| {i} | `{d.name}` | {d.joint} | {'translation ' if d.kind == 't' else ''}{ax} | {lo} | {hi} | {d.meaning} |")
+    return "\n".join(rows)
+
+
+def part_table_markdown() -> str:
+    """The body-part table of docs/skeleton.md: label value, part, the joints whose bones form it."""
+    rows = ["| label | part | bones (joints) |", "|---|---|---|"]
+    for k, p in enumerate(PARTS):
+        bones = ", ".join(j for j, jp in zip(JOINTS, JOINT_PART) if jp == k)
+        rows.append(f"| {k + 1} | `{p}` | {bones} |")
+    return "\n".join(rows)

@@ -13,3 +13,39 @@ def rng():
 @pytest.fixture(scope="session")
 def skeleton():
     return skeleton_from_shape(ShapeParams())
+
+
+def make_capsule_actor(skeleton, name="T"):
+    """A simple rigged actor for format tests: one capsule per bone, each vertex fully
+    weighted to its bone (not watertight as a whole; that is the generator's job)."""
+    import trimesh
+
+    from mhhi.actor import Actor
+    from mhhi.skeleton import END_SITES, JOINTS, N_JOINTS, PARENTS
+
+    verts, faces, weights = [], [], []
+    children = {j: [c for c in range(N_JOINTS) if PARENTS[c] == j] for j in range(N_JOINTS)}
+    ends = {JOINTS.index(p): skeleton.end_sites[s] for s, p in END_SITES.items() if s in skeleton.end_sites}
+    for j in range(N_JOINTS):
+        a = skeleton.rest_joints[j]
+        b = skeleton.rest_joints[children[j][0]] if children[j] else ends.get(j, a + [0, 0, 0.1])
+        if j == 0:
+            b = skeleton.rest_joints[1]
+        seg = b - a
+        length = max(np.linalg.norm(seg), 1e-3)
+        cap = trimesh.creation.capsule(height=length, radius=0.03, count=[8, 8])
+        # capsule along +Z centred at the origin: align with the bone
+        T = trimesh.geometry.align_vectors([0, 0, 1], seg / length)
+        T[:3, 3] = (a + b) / 2
+        cap.apply_transform(T)
+        faces.append(cap.faces + sum(len(v) for v in verts))
+        verts.append(cap.vertices)
+        w = np.zeros((len(cap.vertices), N_JOINTS))
+        w[:, j] = 1
+        weights.append(w)
+    return Actor(name, skeleton, np.concatenate(verts), np.concatenate(faces), np.concatenate(weights))
+
+
+@pytest.fixture
+def capsule_actor(skeleton):
+    return make_capsule_actor(skeleton)

@@ -1,0 +1,124 @@
+"""A small z-buffer rasteriser for triangle meshes seen by an OpenCV camera (numba).
+
+Used for previews and contact sheets of actors, and as an independent check of projected
+geometry; photoreal rendering is the synthesizer's job (Mitsuba).
+
+For every pixel centre (integer coordinates, OpenCV convention) the nearest triangle whose
+projection covers it is found; covered means the barycentric coordinates of the pixel centre
+in the projected triangle are all >= 0 (top-left ties are not resolved: a pixel exactly on a
+shared edge goes to the nearer face). Depth is interpolated linearly in screen space
+(``1/z`` would be exact; the difference is sub-millimetre for the triangle sizes of a body).
+Lens distortion is applied to the vertices only (edges stay straight), which is exact at
+vertices and close for small triangles.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+
+@numba.njit(cache=True)
+def _raster_kernel(uv, z, faces, width, height, depth, face_id, bary):  # pragma: no cover - compiled
+    for f in range(faces.shape[0]):
+        a, b, c = faces[f, 0], faces[f, 1], faces[f, 2]
+        za, zb, zc = z[a], z[b], z[c]
+        if za <= 0.0 or zb <= 0.0 or zc <= 0.0:
+            continue
+        ax, ay = uv[a, 0], uv[a, 1]
+        bx, by = uv[b, 0], uv[b, 1]
+        cx, cy = uv[c, 0], uv[c, 1]
+        area = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+        if area == 0.0:
+            continue
+        x0 = max(int(np.ceil(min(ax, bx, cx))), 0)
+        x1 = min(int(np.floor(max(ax, bx, cx))), width - 1)
+        y0 = max(int(np.ceil(min(ay, by, cy))), 0)
+        y1 = min(int(np.floor(max(ay, by, cy))), height - 1)
+        inv = 1.0 / area
+        for py in range(y0, y1 + 1):
+            for px in range(x0, x1 + 1):
+                w0 = ((bx - px) * (cy - py) - (by - py) * (cx - px)) * inv
+                w1 = ((cx - px) * (ay - py) - (cy - py) * (ax - px)) * inv
+                w2 = 1.0 - w0 - w1
+                if w0 < 0.0 or w1 < 0.0 or w2 < 0.0:
+                    continue
+                d = w0 * za + w1 * zb + w2 * zc
+                if d < depth[py, px]:
+                    depth[py, px] = d
+                    face_id[py, px] = f
+                    bary[py, px, 0] = w0
+                    bary[py, px, 1] = w1
+                    bary[py, px, 2] = w2
+
+
+@dataclass
+class Raster:
+    """Per-pixel result: ``face_id (H, W)`` int (-1 = background), ``depth (H, W)`` camera z in
+    metres (inf = background), ``bary (H, W, 3)`` barycentric weights of the face corners."""
+
+    face_id: np.ndarray
+    depth: np.ndarray
+    bary: np.ndarray
+
+    @property
+    def mask(self) -> np.ndarray:
+        return self.face_id >= 0
+
+
+def rasterize(camera, vertices: np.ndarray, faces: np.ndarray) -> Raster:
+    """Rasterise a mesh (``vertices (V, 3)`` world metres, ``faces (F, 3)``) into ``camera``
+    (an :class:`mhhi.camera.Camera`). Both windings are drawn (no culling)."""
+    v = np.asarray(vertices, dtype=np.float64)
+    uv = np.ascontiguousarray(camera.project(v), dtype=np.float64)
+    z = np.ascontiguousarray(camera.depth(v), dtype=np.float64)
+    H, W = camera.height, camera.width
+    depth = np.full((H, W), np.inf)
+    face_id = np.full((H, W), -1, dtype=np.int64)
+    bary = np.zeros((H, W, 3))
+    _raster_kernel(uv, z, np.ascontiguousarray(faces, dtype=np.int64), W, H, depth, face_id, bary)
+    return Raster(face_id, depth, bary)
+
+
+def shade(
+    raster: Raster,
+    vertices: np.ndarray,
+    faces: np.ndarray,
+    camera,
+    *,
+    face_colors: np.ndarray | None = None,
+    uv: np.ndarray | None = None,
+    texture: np.ndarray | None = None,
+    background: tuple[float, float, float] = (1.0, 1.0, 1.0),
+) -> np.ndarray:
+    """Lambert-shaded RGB image (H, W, 3) uint8 with a head light at the camera.
+
+    Albedo per pixel from ``texture`` sampled at the interpolated per-corner ``uv (F, 3, 2)``
+    (nearest texel; uv (0,0) is the texture's top-left), else ``face_colors (F, 3)`` in [0, 1],
+    else light grey.
+    """
+    from .geometry import face_normals
+
+    H, W = raster.face_id.shape
+    img = np.empty((H, W, 3))
+    img[:] = background
+    m = raster.mask
+    f = raster.face_id[m]
+    n = face_normals(np.asarray(vertices, dtype=np.float64), faces)[f]
+    centres = np.asarray(vertices)[faces[f]].mean(1)
+    view = camera.center - centres
+    view /= np.linalg.norm(view, axis=1, keepdims=True)
+    lam = np.abs(np.sum(n * view, axis=1))
+    if texture is not None and uv is not None:
+        t = np.einsum("pc,pcd->pd", raster.bary[m], uv[f])
+        th, tw = texture.shape[:2]
+        tx = np.clip((t[:, 0] * tw).astype(int), 0, tw - 1)
+        ty = np.clip((t[:, 1] * th).astype(int), 0, th - 1)
+        albedo = texture[ty, tx, :3] / 255.0
+    elif face_colors is not None:
+        albedo = np.asarray(face_colors)[f]
+    else:
+        albedo = np.full((len(f), 3), 0.8)
+    img[m] = albedo * (0.25 + 0.75 * lam[:, None])
+    return (np.clip(img, 0, 1) * 255 + 0.5).astype(np.uint8)

@@ -1,0 +1,41 @@
+"""The preview rasteriser against hand-computed coverage and depth."""
+import numpy as np
+
+from mhhi.camera import Camera
+from mhhi.raster import rasterize
+
+
+def _cam():
+    K = np.array([[100.0, 0, 49.5], [0, 100.0, 49.5], [0, 0, 1]])
+    return Camera("c", K, np.zeros(5), np.eye(3), np.zeros(3), 100, 100)
+
+
+def _square(half, z):
+    v = np.array([[-half, -half, z], [half, -half, z], [half, half, z], [-half, half, z]])
+    return v, np.array([[0, 1, 2], [0, 2, 3]])
+
+
+def test_square_covers_the_hand_computed_pixels():
+    # x in [-0.5, 0.5] at z = 2 projects to u in [24.5, 74.5]: pixel centres 25..74
+    v, f = _square(0.5, 2.0)
+    r = rasterize(_cam(), v, f)
+    expected = np.zeros((100, 100), bool)
+    expected[25:75, 25:75] = True
+    np.testing.assert_array_equal(r.mask, expected)
+    np.testing.assert_allclose(r.depth[r.mask], 2.0)
+    np.testing.assert_allclose(r.bary[r.mask].sum(-1), 1.0)
+
+
+def test_nearer_surface_wins():
+    v1, f1 = _square(0.5, 2.0)
+    v2, f2 = _square(0.2, 1.0)
+    r = rasterize(_cam(), np.concatenate([v1, v2]), np.concatenate([f1, f2 + 4]))
+    # the small square at z = 1 covers u in [29.5, 69.5]: centres 30..69
+    assert set(np.unique(r.face_id[30:70, 30:70])) <= {2, 3}
+    np.testing.assert_allclose(r.depth[30:70, 30:70], 1.0)
+    assert set(np.unique(r.face_id[25:30, 25:75])) <= {0, 1}
+
+
+def test_behind_camera_is_not_drawn():
+    v, f = _square(0.5, -2.0)
+    assert not rasterize(_cam(), v, f).mask.any()
