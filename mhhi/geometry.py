@@ -59,3 +59,31 @@ def edges_unique(faces: np.ndarray) -> np.ndarray:
 def euler_characteristic(n_vertices: int, faces: np.ndarray) -> int:
     """V - E + F (2 for a closed genus-0 surface)."""
     return int(n_vertices - len(edges_unique(faces)) + len(faces))
+
+
+def first_ray_hits(origins: np.ndarray, directions: np.ndarray, vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Nearest intersection of each ray with a triangle mesh (Möller–Trumbore, both windings).
+
+    origins, directions : (R, 3); returns ``t (R,)`` (distance along the unit-normalised
+    direction, ``inf`` on a miss) and ``face (R,)`` (-1 on a miss). Vectorised over all
+    R x F pairs: meant for tens of rays, not millions.
+    """
+    o = np.asarray(origins, dtype=np.float64)
+    d = np.asarray(directions, dtype=np.float64)
+    d = d / np.linalg.norm(d, axis=1, keepdims=True)
+    v0, v1, v2 = (np.asarray(vertices, dtype=np.float64)[faces[:, k]] for k in range(3))
+    e1, e2 = v1 - v0, v2 - v0  # (F, 3)
+    p = np.cross(d[:, None, :], e2[None])  # (R, F, 3)
+    det = np.einsum("rfi,fi->rf", p, e1)
+    ok = np.abs(det) > 1e-15
+    inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
+    s = o[:, None, :] - v0[None]
+    u = np.einsum("rfi,rfi->rf", s, p) * inv
+    q = np.cross(s, e1[None])
+    w = np.einsum("ri,rfi->rf", d, q) * inv
+    t = np.einsum("rfi,fi->rf", q, e2) * inv
+    hit = ok & (u >= 0) & (w >= 0) & (u + w <= 1) & (t > 0)
+    t = np.where(hit, t, np.inf)
+    face = np.argmin(t, axis=1)
+    tmin = t[np.arange(len(o)), face]
+    return tmin, np.where(np.isfinite(tmin), face, -1)

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .geometry import vertex_normals
+from .geometry import first_ray_hits, vertex_normals
 from .skeleton import END_SITES, JOINTS, Skeleton
 
 
@@ -127,9 +127,6 @@ def place_markers(vertices: np.ndarray, faces: np.ndarray, skeleton: Skeleton, *
     vertices : (V, 3) rest pose; faces : (F, 3). Raises ValueError naming the site when a
     ray from the bone does not reach the surface (bone outside the mesh).
     """
-    import trimesh
-
-    mesh = trimesh.Trimesh(vertices, faces, process=False)
     origins, dirs = [], []
     for s in MARKER_SITES:
         a, b = _point(skeleton, s.joint), _point(skeleton, s.towards)
@@ -138,14 +135,12 @@ def place_markers(vertices: np.ndarray, faces: np.ndarray, skeleton: Skeleton, *
         dirs.append(d / np.linalg.norm(d))
     origins = np.array(origins)
     dirs = np.array(dirs)
-    locs, ray_idx, _ = mesh.ray.intersects_location(origins, dirs, multiple_hits=True)
+    t, _ = first_ray_hits(origins, dirs, vertices, faces)
     ids = np.empty(N_MARKERS, dtype=np.int64)
     for i, s in enumerate(MARKER_SITES):
-        hits = locs[ray_idx == i]
-        if len(hits) == 0:
+        if not np.isfinite(t[i]):
             raise ValueError(f"place_markers: the ray for marker {s.name} from bone {s.joint} does not hit the mesh")
-        # the surface where the ray first leaves the body
-        hit = hits[np.argmin(np.linalg.norm(hits - origins[i], axis=1))]
+        hit = origins[i] + t[i] * dirs[i]  # where the ray first leaves the body
         ids[i] = int(np.argmin(np.linalg.norm(vertices - hit, axis=1)))
     return MarkerSet(ids, np.full(N_MARKERS, float(offset)))
 

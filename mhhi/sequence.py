@@ -170,6 +170,8 @@ class GeneratorInfo:
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
             raise SequenceError(f"generator.name must be a non-empty string, got {self.name!r}")
+        if isinstance(self.version, numbers.Integral) and not isinstance(self.version, bool):
+            self.version = str(int(self.version))
         if not isinstance(self.version, str):
             raise SequenceError(f"generator.version must be a string, got {self.version!r}")
         if not isinstance(self.config, Mapping):
