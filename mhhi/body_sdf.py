@@ -634,7 +634,7 @@ def body_sdf(skeleton: Skeleton, shape: ShapeParams, rng: np.random.Generator) -
     def lerp(a, b):  # male value a, female value b
         return a * mas + b * fem
 
-    girth = (0.86 + 0.30 * build) * var(0.03)
+    girth = (0.88 + 0.24 * build) * var(0.03)
     g_trunk = girth * var(0.03)
     g_arm = girth * var(0.04) * lerp(1.0, 0.9)
     g_leg = girth * var(0.04) * lerp(1.0, 1.04)
@@ -665,13 +665,13 @@ def body_sdf(skeleton: Skeleton, shape: ShapeParams, rng: np.random.Generator) -
     profile = [
         # z, half width, depth front, depth back, y centre
         (zt(-0.13), lerp(0.125, 0.140) * wh, 0.080 * wh, 0.085 * wh, 0.000),
-        (zt(0.00), lerp(0.160, 0.178) * wh, 0.092 * wh, 0.092 * wh, 0.005 * s),
-        (zt(0.16), lerp(0.152, 0.160) * wh, 0.092 * wh + 0.4 * belly, 0.085 * wh, 0.010 * s),
-        (zt(0.34), lerp(0.140, 0.118) * ww, lerp(0.092, 0.082) * ww + belly, 0.078 * ww, 0.012 * s),
+        (zt(0.00), lerp(0.146, 0.168) * wh, 0.090 * wh, 0.088 * wh, 0.005 * s),
+        (zt(0.16), lerp(0.146, 0.155) * wh, 0.090 * wh + 0.4 * belly, 0.084 * wh, 0.010 * s),
+        (zt(0.34), lerp(0.144, 0.118) * ww, lerp(0.092, 0.082) * ww + belly, 0.078 * ww, 0.012 * s),
         (zt(0.55), lerp(0.150, 0.124) * wc, lerp(0.100, 0.088) * wc + 0.6 * belly, 0.088 * wc, 0.010 * s),
-        (zt(0.76), lerp(0.162, 0.134) * wc, lerp(0.108, 0.094) * wc, 0.098 * wc, 0.005 * s),
-        (zt(0.92), lerp(0.165, 0.140) * wsh, lerp(0.095, 0.085) * wc, 0.095 * wc, 0.000),
-        (zt(1.03), lerp(0.145, 0.125) * wsh, 0.070 * wc, 0.075 * wc, -0.008 * s),
+        (zt(0.76), lerp(0.170, 0.136) * wc, lerp(0.108, 0.094) * wc, 0.098 * wc, 0.005 * s),
+        (zt(0.92), lerp(0.174, 0.142) * wsh, lerp(0.095, 0.085) * wc, 0.095 * wc, 0.000),
+        (zt(1.03), lerp(0.152, 0.128) * wsh, 0.070 * wc, 0.075 * wc, -0.008 * s),
         (zt(1.10), lerp(0.110, 0.095) * wsh, 0.052 * wc, 0.060 * wc, -0.012 * s),
     ]
     z_lo, z_hi = crotch_z, zt(1.10)
@@ -680,11 +680,9 @@ def body_sdf(skeleton: Skeleton, shape: ShapeParams, rng: np.random.Generator) -
     # buttocks, belly, chest, breasts, shoulder yoke (trunk group)
     for sx, side in ((-1.0, "l"), (1.0, "r")):
         hj = j("hip_" + side)
-        c = np.array([sx * 0.068 * wh, -0.058 * wh * v_butt, hip_z - 0.012 * s])
-        B.ell(f"buttock_{side}", c, np.array([0.085 * wh, 0.062 * v_butt * wh * lerp(1.0, 1.12), 0.092 * wh]),
+        c = np.array([sx * 0.064 * wh, -0.050 * wh * v_butt, hip_z - 0.018 * s])
+        B.ell(f"buttock_{side}", c, np.array([0.074 * wh, 0.050 * v_butt * wh * lerp(1.0, 1.12), 0.080 * wh]),
               "pelvis", "trunk", 0.03, R=_rot_x(-10))
-        B.ell(f"hip_pad_{side}", np.array([sx * lerp(0.120, 0.135) * wh, 0.0, hj[2] + 0.02 * s]),
-              np.array([0.06, 0.08, 0.11]) * wh, "pelvis", "trunk", 0.04)
         chest_z = zt(0.78)
         B.ell(f"pectoral_{side}", np.array([sx * 0.070 * wc, lerp(0.070, 0.060) * wc, chest_z + 0.02 * s]),
               np.array([0.075, 0.045, 0.060]) * wc, "spine", "trunk", 0.04)
@@ -697,8 +695,8 @@ def body_sdf(skeleton: Skeleton, shape: ShapeParams, rng: np.random.Generator) -
         B.cone(f"trapezius_{side}", np.array([sx * 0.030 * s, -0.022 * s, neck_z + 0.040 * s]),
                np.array([sh[0] - sx * 0.035 * s, sh[1] - 0.008 * s, sh[2] + 0.012 * s]),
                0.042 * wsh, 0.040 * wsh, "clavicle_" + side, "trunk", 0.04)
-        B.ell(f"scapula_{side}", np.array([sx * 0.085 * wc, -0.070 * wc, zt(0.84)]),
-              np.array([0.065, 0.04, 0.085]) * wc, "spine", "trunk", 0.04)
+        B.ell(f"scapula_{side}", np.array([sx * 0.080 * wc, -0.068 * wc, zt(0.84)]),
+              np.array([0.060, 0.032, 0.080]) * wc, "spine", "trunk", 0.05)
     if belly > 0.004:
         B.ell("belly", np.array([0.0, 0.05 * ww + 0.7 * belly, zt(0.30)]),
               np.array([0.11 * ww, 0.04 * ww + 0.7 * belly, 0.10 * ww + belly]), "pelvis", "trunk", 0.05)
@@ -748,9 +746,9 @@ def body_sdf(skeleton: Skeleton, shape: ShapeParams, rng: np.random.Generator) -
         la = np.linalg.norm(el - sh)
         lf = np.linalg.norm(wr - el)
         Ra = _frame(u, (0, 0, 1))  # e1 along the arm, e2 ~ front/back, e3 up
-        B.ell(f"deltoid_{side}", sh + u * 0.018 * s + Z * 0.006 * s, np.array([0.072, 0.052, 0.050]) * ga * v_shoulder,
+        B.ell(f"deltoid_{side}", sh + u * 0.018 * s + Z * 0.006 * s, np.array([0.076, 0.057, 0.054]) * ga * v_shoulder,
               "shoulder_" + side, grp, 0.0, R=Ra)
-        B.cone(f"upper_arm_{side}", sh + u * 0.02 * s, el, 0.046 * ga, 0.036 * ga, "shoulder_" + side, grp, 0.02)
+        B.cone(f"upper_arm_{side}", sh + u * 0.02 * s, el, 0.049 * ga, 0.038 * ga, "shoulder_" + side, grp, 0.02)
         B.ell(f"biceps_{side}", sh + u * 0.55 * la + Y * 0.010 * s, np.array([0.48 * la, 0.038 * ga, 0.034 * ga]),
               "shoulder_" + side, grp, 0.02, R=Ra)
         B.ell(f"elbow_{side}", el - Y * 0.004 * s, np.array([0.035, 0.036, 0.034]) * ga, "elbow_" + side, grp, 0.02,
@@ -798,10 +796,10 @@ def body_sdf(skeleton: Skeleton, shape: ShapeParams, rng: np.random.Generator) -
         lt = np.linalg.norm(kn - hj)
         ls = np.linalg.norm(an - kn)
         # thigh: keep a gap between the inner thighs below the crotch
-        top_t = hj + np.array([sx * 0.014 * s, 0.0, 0.03 * s])
+        top_t = hj + np.array([sx * 0.004 * s, 0.0, 0.03 * s])
         kn_t = kn + Z * 0.04 * s
         r_k = 0.054 * gl
-        r_t = 0.090 * gl * lerp(1.0, 1.04)
+        r_t = 0.080 * gl * lerp(1.0, 1.06)
         zc = crotch_z - 0.02 * s
         tt = (top_t[2] - zc) / (top_t[2] - kn_t[2])
         x_c = abs(top_t[0] + (kn_t[0] - top_t[0]) * tt)
@@ -812,7 +810,12 @@ def body_sdf(skeleton: Skeleton, shape: ShapeParams, rng: np.random.Generator) -
             r_t = (r_at - r_k * tt) / (1.0 - tt)
         B.cone(f"thigh_{side}", top_t, kn_t, r_t, r_k, "hip_" + side, grp, 0.0)
         B.ell(f"quadriceps_{side}", hj + (kn - hj) * 0.45 + Y * 0.018 * s + X * sx * 0.012 * s,
-              np.array([0.062 * gl, 0.068 * gl, 0.40 * lt]), "hip_" + side, grp, 0.04)
+              np.array([0.056 * gl, 0.060 * gl, 0.40 * lt]), "hip_" + side, grp, 0.04)
+        gap_x = 0.008 * s
+        add_r = np.array([0.045, 0.055, 0.16]) * gl
+        add_c = hj + (kn - hj) * 0.28 + Y * 0.004 * s
+        add_c[0] = sx * (gap_x + add_r[0] * 1.02)
+        B.ell(f"adductor_{side}", add_c, add_r, "hip_" + side, grp, 0.04)
         B.ell(f"knee_{side}", kn + Y * 0.004 * s, np.array([0.046, 0.047, 0.055]) * gl, "knee_" + side, grp, 0.025)
         B.ell(f"kneecap_{side}", kn + Y * 0.036 * s + Z * 0.008 * s, np.array([0.028, 0.018, 0.032]) * gl,
               "knee_" + side, grp, 0.02)
@@ -835,15 +838,15 @@ def body_sdf(skeleton: Skeleton, shape: ShapeParams, rng: np.random.Generator) -
         def fp(uu, vv, zz):
             return heel + fs * (uu * eu + vv * ev) + zz * fs * Z
 
-        B.ell(f"heel_{side}", fp(0.036, 0.0, 0.034), np.array([0.037, 0.032, 0.037]) * fs, "ankle_" + side, grp, 0.0,
-              R=Rf)
-        B.ell(f"midfoot_{side}", fp(0.115, 0.006, 0.030), np.array([0.085, 0.038, 0.034]) * fs, "ankle_" + side, grp,
-              0.015, R=Rf)
-        B.ell(f"forefoot_{side}", fp(0.188, -0.002, 0.022), np.array([0.050, 0.046, 0.025]) * fs, "ankle_" + side,
-              grp, 0.012, R=Rf)
-        B.ell(f"toes_{side}", fp(0.236, -0.006, 0.016), np.array([0.030, 0.040, 0.017]) * fs, "ankle_" + side, grp,
-              0.008, R=Rf)
-        B.cone(f"instep_{side}", an + Z * 0.005 * s, fp(0.165, -0.004, 0.028), 0.033 * s, 0.018 * fs,
-               "ankle_" + side, grp, 0.03)
+        B.ell(f"heel_{side}", fp(0.040, 0.0, 0.038), np.array([0.040, 0.033, 0.041]) * fs, "ankle_" + side, grp,
+              0.02, R=Rf)
+        B.ell(f"midfoot_{side}", fp(0.118, 0.008, 0.034), np.array([0.085, 0.040, 0.036]) * fs, "ankle_" + side, grp,
+              0.02, R=Rf)
+        B.ell(f"forefoot_{side}", fp(0.190, -0.002, 0.024), np.array([0.050, 0.050, 0.027]) * fs, "ankle_" + side,
+              grp, 0.015, R=Rf)
+        B.ell(f"toes_{side}", fp(0.236, -0.008, 0.017), np.array([0.030, 0.045, 0.018]) * fs, "ankle_" + side, grp,
+              0.01, R=Rf)
+        B.cone(f"instep_{side}", an + Z * 0.005 * s, fp(0.160, -0.004, 0.032), 0.034 * s, 0.020 * fs,
+               "ankle_" + side, grp, 0.035)
 
     return B.build(group_blend=[0.0, 0.02 * s, 0.022 * s, 0.022 * s, 0.035 * s, 0.035 * s])

@@ -40,7 +40,7 @@ def _sides() -> list[MarkerSite]:
         MarkerSite("RFHD", "neck", "head_top", 0.72, (0.45, 1.0, 0.25), part="head"),
         MarkerSite("LBHD", "neck", "head_top", 0.72, (-0.45, -1.0, 0.25), part="head"),
         MarkerSite("RBHD", "neck", "head_top", 0.72, (0.45, -1.0, 0.25), part="head"),
-        MarkerSite("C7", "neck", "head_top", 0.0, (0.0, -1.0, 0.35), part="torso"),
+        MarkerSite("C7", "neck", "head_top", 0.0, (0.0, -1.0, 0.2), shift=(0.0, 0.0, -0.01), part="torso|head"),
         MarkerSite("T10", "spine", "neck", 0.35, (0.0, -1.0, 0.0), part="torso"),
         MarkerSite("CLAV", "spine", "neck", 0.88, (0.0, 1.0, 0.0), part="torso"),
         MarkerSite("STRN", "spine", "neck", 0.5, (0.0, 1.0, 0.0), part="torso"),

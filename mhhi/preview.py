@@ -37,7 +37,8 @@ def render_actor(actor, vertices: np.ndarray, view: str, style: str = "texture",
     """One panel (H, W, 3) uint8 of an actor's (posed) ``vertices``."""
     lo, hi = vertices.min(0), vertices.max(0)
     centre = (lo + hi) / 2
-    extent = max(hi[2] - lo[2], (hi[0] - lo[0]) * size[1] / size[0], (hi[1] - lo[1]) * size[1] / size[0]) * 1.08
+    across = hi[0] - lo[0] if view in ("front", "back") else hi[1] - lo[1]  # width seen by this view
+    extent = max(hi[2] - lo[2], across * size[1] / size[0]) * 1.08
     cam = view_camera(view, centre, extent, size)
     r = rasterize(cam, vertices, actor.faces)
     if style == "parts":

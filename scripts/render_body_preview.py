@@ -95,11 +95,11 @@ VIEWS = {
 
 
 def render(v, f, colours, view, centre, extent, size):
-    """(size[1], size[0], 3) uint8 image of the mesh; ``extent`` metres across the width."""
+    """(size[1], size[0], 3) uint8 image of the mesh; ``extent`` metres across the height."""
     W, H = size
     r, u, t = (np.asarray(a, float) for a in VIEWS[view])
     d = v - np.asarray(centre, float)
-    scale = W / extent
+    scale = H / extent
     px = W / 2 + (d @ r) * scale
     py = H / 2 - (d @ u) * scale
     pz = d @ t
@@ -146,15 +146,19 @@ def build_all():
 
 
 def sheet(tiles, labels, cols):
+    """Tiles in rows of ``cols``, each tile keeping its own width."""
+    rows = [list(range(i, min(i + cols, len(tiles)))) for i in range(0, len(tiles), cols)]
     h = max(t.shape[0] for t in tiles)
-    w = max(t.shape[1] for t in tiles)
-    rows = (len(tiles) + cols - 1) // cols
-    canvas = Image.new("RGB", (cols * w, rows * (h + 18)), "white")
+    width = max(sum(tiles[i].shape[1] for i in r) for r in rows)
+    canvas = Image.new("RGB", (width, len(rows) * (h + 18)), "white")
     draw = ImageDraw.Draw(canvas)
-    for i, (t, lab) in enumerate(zip(tiles, labels)):
-        x, y = (i % cols) * w, (i // cols) * (h + 18)
-        canvas.paste(Image.fromarray(t), (x, y + 18))
-        draw.text((x + 4, y + 3), lab, fill=(0, 0, 0))
+    for ri, r in enumerate(rows):
+        x = 0
+        for i in r:
+            y = ri * (h + 18)
+            canvas.paste(Image.fromarray(tiles[i]), (x, y + 18))
+            draw.text((x + 4, y + 3), labels[i], fill=(0, 0, 0))
+            x += tiles[i].shape[1]
     return canvas
 
 
@@ -184,7 +188,7 @@ def main(argv=None):
         c = np.array([0.0, 0.0, 1.0])
         tiles.append(render(v, f, col, "front", c, 2.1, (S, S)))
         labels.append(f"{label} front")
-        tiles.append(render(v, f, col, "side", c, 2.1, (S // 2, S)))
+        tiles.append(render(v, f, col, "side", c, 2.1, (S * 2 // 5, S)))
         labels.append(f"h={shape.height:.2f} b={shape.build:.2f} f={shape.femininity:.0f} side")
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     sheet(tiles, labels, 4).save(args.out)
@@ -194,9 +198,9 @@ def main(argv=None):
     for label, shape, sk, v, f, w, col in bodies:
         pv = skin_vertices(sk, w, v, posed_pose(sk), method="dqs")
         c = np.array([0.0, 0.0, 1.0])
-        tiles.append(render(pv, f, col, "front", c, 2.0, (S // 2 + 60, S)))
+        tiles.append(render(pv, f, col, "front", c, 2.0, (S * 3 // 5, S)))
         labels.append(f"{label} DQS")
-        tiles.append(render(pv, f, col, "side", c, 2.0, (S // 2 + 60, S)))
+        tiles.append(render(pv, f, col, "side", c, 2.0, (S * 3 // 5, S)))
         labels.append("side")
     sheet(tiles, labels, 4).save(args.posed)
     print("wrote", args.posed)

@@ -1,0 +1,81 @@
+"""The ``mhhi`` command line as a user runs it (a subprocess: ``python -m mhhi``)."""
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from mhhi.camera import rig_preset
+from mhhi.sequence import SequenceMeta
+from mhhi.sequence_writer import SequenceWriter
+
+SUBCOMMANDS = ["inspect", "actor", "demo", "synth", "track", "score", "bench", "leaderboard"]
+
+
+def mhhi(*args):
+    return subprocess.run([sys.executable, "-m", "mhhi", *args], capture_output=True, text=True, timeout=300)
+
+
+def test_top_level_help_lists_every_subcommand():
+    r = mhhi("--help")
+    assert r.returncode == 0
+    for s in SUBCOMMANDS:
+        assert s in r.stdout
+
+
+@pytest.mark.parametrize("sub", SUBCOMMANDS)
+def test_each_subcommand_has_help(sub):
+    r = mhhi(sub, "--help")
+    assert r.returncode == 0 and "usage: mhhi " + sub in r.stdout
+
+
+@pytest.mark.parametrize("sub", ["synth", "track", "score", "bench", "leaderboard"])
+def test_pending_subcommands_say_which_issue_brings_them(sub):
+    r = mhhi(sub, "x")
+    assert r.returncode == 2 and "not available yet" in r.stderr and "issue" in r.stderr
+
+
+@pytest.fixture
+def sequence(tmp_path):
+    rig = rig_preset("tiny", n_cameras=2)
+    meta = SequenceMeta(name="cli", fps=44, n_frames=2, cameras=rig.names, actors=[])
+    w = SequenceWriter(tmp_path / "seq", meta, rig)
+    for f in range(2):
+        for c, cam in enumerate(rig):
+            w.write_image(c, f, np.full((cam.height, cam.width, 3), 40 * (f + c + 1), np.uint8))
+    w.finalize()
+    return tmp_path / "seq"
+
+
+def test_inspect_valid_sequence(sequence):
+    r = mhhi("inspect", str(sequence), "--deep")
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "cli" in r.stdout and "cam00" in r.stdout
+
+
+def test_inspect_broken_sequence_fails_naming_the_file(sequence):
+    bad = sequence / "images" / "cam01" / "000001.png"
+    bad.write_bytes(b"\x89PNG truncated")
+    r = mhhi("inspect", str(sequence), "--deep")
+    assert r.returncode == 1
+    assert "000001.png" in r.stdout + r.stderr
+
+
+def test_inspect_missing_folder():
+    r = mhhi("inspect", "/nonexistent/seq")
+    assert r.returncode != 0 and "/nonexistent/seq" in r.stdout + r.stderr
+
+
+def test_actor_command_writes_loadable_actors_and_never_overwrites(tmp_path):
+    from mhhi.actor import Actor
+
+    out = tmp_path / "actors"
+    r = mhhi("actor", "--out", str(out), "--names", "A", "--seeds", "3", "--faces", "8000")
+    assert r.returncode == 0, r.stderr
+    a = Actor.load(out / "A")
+    assert 7000 <= len(a.faces) <= 9000 and a.markers is not None and a.texture is not None
+    assert (out / "actors_preview.png").stat().st_size > 10_000
+    before = (out / "A" / "actor.json").read_bytes()
+    r = mhhi("actor", "--out", str(out), "--names", "A", "--seeds", "4")
+    assert r.returncode == 2 and "already holds an actor" in r.stderr
+    assert (out / "A" / "actor.json").read_bytes() == before
