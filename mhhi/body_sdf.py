@@ -13,8 +13,11 @@ then smoothly blended with the trunk only, and the results are joined with a har
     f = min_g smin(trunk, group_g, k_g)
 
 so the thighs never web together and the T-pose arms stay apart from the chest, while every
-limb flows into the trunk. Finally the body is cut by the floor (``max(f, -z)``): the soles are
-flat and lie on z = 0.
+limb flows into the trunk. The legs are also cut a few millimetres short of the mid-plane x = 0
+(touching thighs would open a tunnel under the crotch: genus 1), and the four fingers overlap
+their neighbours by at least 3 mm along their whole length, so only grooves show (a marginal
+contact lets the grid open tunnels between them). Finally the body is cut by the floor
+(``max(f, -z)``): the soles are flat and lie on z = 0.
 
 Stature. The skull's top is placed at the skeleton's ``head_top`` end site and the feet reach
 below the floor before the cut, so the surface spans exactly z = 0 .. ``skeleton.stature()``.
@@ -58,7 +61,10 @@ class BodySDF:
     groups : (P,) int64, index into :data:`GROUPS`, non-decreasing.
     signs : (P,) int64, +1 union, -1 carve (smooth subtraction from its group so far).
     blend : (P,) float64, smooth-min radius of each primitive with its group so far, metres.
-    group_blend : (G,) float64, smooth-min radius of each group with the trunk, metres.
+    group_blend : (G, 5) float64 per group: smooth-min radius with the trunk (metres), then a
+        clip plane ``(nx, ny, nz, d)``: the group is cut to ``n . p + d <= 0`` (hard maximum)
+        before the blend; the legs are cut a few millimetres short of the mid-plane x = 0 so
+        they can never touch each other.
     spheres : (P, 4) float64, bounding sphere (centre, radius) of each primitive.
     boxes : (P, 6) float64, axis-aligned bounding box (lo, hi) of each primitive.
     loft : (K, 5) float64, torso profile rows ``(z, half_width, depth_front, depth_back, y_centre)``.
@@ -107,7 +113,7 @@ class BodySDF:
 # ----------------------------------------------------------------------------- numba kernels
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True)
 def _smin(a, b, k):
     if k <= 0.0:
         return min(a, b)
@@ -224,7 +230,7 @@ def _prim_dist(kind, p, loft, x, y, z):
     ROUND_CONE: p[0:3] a, p[3:6] b, p[6] ra, p[7] rb (exact, Quilez).
     ELLIPSOID: p[0:3] centre, p[3:12] rows of the local frame, p[12:15] radii (Quilez bound).
     ROUND_BOX: p[0:3] centre, p[3:12] local frame rows, p[12:15] half extents, p[15] rounding.
-    LOFT: p[0] z bottom, p[1] z top, p[2] bottom rounding, p[3] top rounding; profile in loft.
+    LOFT: p[0] z bottom, p[1] z top, p[2] bottom and p[3] top rim blend radius; profile in loft.
     """
     if kind == 0:
         bax = p[3] - p[0]
@@ -282,24 +288,18 @@ def _prim_dist(kind, p, loft, x, y, z):
         oy = max(qy, 0.0)
         oz = max(qz, 0.0)
         return np.sqrt(ox * ox + oy * oy + oz * oz) + min(max(qx, max(qy, qz)), 0.0) - r
-    # loft: an extruded profile with rounded bottom and top rims
-    zb = p[0]
-    zt = p[1]
-    rb = p[2]
-    rt = p[3]
-    zm = 0.5 * (zb + zt)
-    if z < zm:
-        r = rb
-        wy = zb + r - z
-    else:
-        r = rt
-        wy = z - zt + r
-    zc = min(max(z, zb + rb), zt - rt)
+    # loft: the profile's cross-section at (clamped) z, cut by the bottom and top planes with
+    # smooth maxima (rounded rims of about p[2], p[3])
+    zc = min(max(z, p[0]), p[1])
     a, bf, bb, yc = _loft_profile(loft, zc)
-    wx = _ellipse2(x, y - yc, a - r, bf - r, bb - r)
-    ox = max(wx, 0.0)
-    oy = max(wy, 0.0)
-    return np.sqrt(ox * ox + oy * oy) + min(max(wx, wy), 0.0) - r
+    d = _ellipse2(x, y - yc, a, bf, bb)
+    d = -_smin(-d, z - p[0], p[2])  # smooth max with the plane distance p[0] - z
+    return -_smin(-d, p[1] - z, p[3])  # smooth max with z - p[1]
+
+
+@njit(cache=True)
+def _clip(value, group_blend, g, x, y, z):
+    return max(value, group_blend[g, 1] * x + group_blend[g, 2] * y + group_blend[g, 3] * z + group_blend[g, 4])
 
 
 @njit(cache=True)
@@ -318,7 +318,7 @@ def _eval_one(x, y, z, idx, n_idx, kinds, params, groups, signs, blend, group_bl
                 trunk = cur
                 res = min(res, trunk)
             elif cur_g > 0:
-                res = min(res, _smin(trunk, cur, group_blend[cur_g]))
+                res = min(res, _smin(trunk, _clip(cur, group_blend, cur_g, x, y, z), group_blend[cur_g, 0]))
             cur = big
             cur_g = g
         d = _prim_dist(kinds[i], params[i], loft, x, y, z)
@@ -329,7 +329,7 @@ def _eval_one(x, y, z, idx, n_idx, kinds, params, groups, signs, blend, group_bl
     if cur_g == 0:
         res = min(res, cur)
     elif cur_g > 0:
-        res = min(res, _smin(trunk, cur, group_blend[cur_g]))
+        res = min(res, _smin(trunk, _clip(cur, group_blend, cur_g, x, y, z), group_blend[cur_g, 0]))
     return max(res, -z)
 
 
@@ -495,7 +495,7 @@ def sample_grid(sdf: BodySDF, voxel: float = 0.004, *, shift=(0.0, 0.0, 0.0), ma
     n = np.ceil((hi - origin) / voxel).astype(np.int64) + 1
     nb = (n + BLOCK - 1) // BLOCK
     n = nb * BLOCK
-    max_k = float(max(sdf.blend.max(), sdf.group_blend.max()))
+    max_k = float(max(sdf.blend.max(), sdf.group_blend[:, 0].max()))
     args = (sdf.kinds, sdf.params, sdf.groups, sdf.signs, sdf.blend, sdf.group_blend, sdf.loft)
     fc, active, counts = _block_pass(origin, voxel, nb, *args, sdf.spheres, margin, max_k)
     blocks = np.flatnonzero(active)
@@ -522,7 +522,8 @@ def _unit(v) -> np.ndarray:
 
 
 def _frame(u, hint=(0.0, 0.0, 1.0)) -> np.ndarray:
-    """(3, 3) rows e1 = u, e2 = the part of ``hint x u``..., e3, right-handed; e3 ~ hint."""
+    """(3, 3) orthonormal rows: e1 along ``u``, e3 the part of ``hint`` normal to ``u``,
+    e2 = e3 x e1 (a right-handed frame; local coordinates are ``rows @ (p - centre)``)."""
     e1 = _unit(u)
     h = np.asarray(hint, dtype=np.float64)
     e3 = h - e1 * (h @ e1)
@@ -658,16 +659,16 @@ def body_sdf(skeleton: Skeleton, shape: ShapeParams, rng: np.random.Generator) -
     zt = lambda t: hip_z + t * T  # noqa: E731
     crotch_z = hip_z - 0.070 * s
     wa = g_trunk * s
-    ww = wa * v_waist * (1.0 + 0.25 * (build - 0.5))
+    ww = wa * v_waist * (1.0 + 0.15 * (build - 0.5))
     wh = wa * v_hip
     wc = wa * v_chest
     wsh = wa * v_shoulder
     profile = [
         # z, half width, depth front, depth back, y centre
-        (zt(-0.13), lerp(0.125, 0.140) * wh, 0.080 * wh, 0.085 * wh, 0.000),
+        (zt(-0.13), lerp(0.125, 0.145) * wh, 0.080 * wh, 0.085 * wh, 0.000),
         (zt(0.00), lerp(0.146, 0.168) * wh, 0.090 * wh, 0.088 * wh, 0.005 * s),
-        (zt(0.16), lerp(0.146, 0.155) * wh, 0.090 * wh + 0.4 * belly, 0.084 * wh, 0.010 * s),
-        (zt(0.34), lerp(0.144, 0.118) * ww, lerp(0.092, 0.082) * ww + belly, 0.078 * ww, 0.012 * s),
+        (zt(0.16), lerp(0.146, 0.150) * wh, 0.090 * wh + 0.4 * belly, 0.084 * wh, 0.010 * s),
+        (zt(0.34), lerp(0.144, 0.124) * ww, lerp(0.092, 0.082) * ww + belly, 0.078 * ww, 0.012 * s),
         (zt(0.55), lerp(0.150, 0.124) * wc, lerp(0.100, 0.088) * wc + 0.6 * belly, 0.088 * wc, 0.010 * s),
         (zt(0.76), lerp(0.170, 0.136) * wc, lerp(0.108, 0.094) * wc, 0.098 * wc, 0.005 * s),
         (zt(0.92), lerp(0.174, 0.142) * wsh, lerp(0.095, 0.085) * wc, 0.095 * wc, 0.000),
@@ -675,14 +676,14 @@ def body_sdf(skeleton: Skeleton, shape: ShapeParams, rng: np.random.Generator) -
         (zt(1.10), lerp(0.110, 0.095) * wsh, 0.052 * wc, 0.060 * wc, -0.012 * s),
     ]
     z_lo, z_hi = crotch_z, zt(1.10)
-    B.loft("torso", z_lo, z_hi, 0.070 * wh, 0.045 * wc, J[_J["spine"], 2] - 0.06 * s, "pelvis", "spine", profile)
+    B.loft("torso", z_lo, z_hi, 0.09 * wh, 0.06 * wc, J[_J["spine"], 2] - 0.06 * s, "pelvis", "spine", profile)
 
     # buttocks, belly, chest, breasts, shoulder yoke (trunk group)
     for sx, side in ((-1.0, "l"), (1.0, "r")):
         hj = j("hip_" + side)
-        c = np.array([sx * 0.064 * wh, -0.050 * wh * v_butt, hip_z - 0.018 * s])
-        B.ell(f"buttock_{side}", c, np.array([0.074 * wh, 0.050 * v_butt * wh * lerp(1.0, 1.12), 0.080 * wh]),
-              "pelvis", "trunk", 0.03, R=_rot_x(-10))
+        c = np.array([sx * 0.062 * wh, -0.048 * wh * v_butt, hip_z - 0.010 * s])
+        B.ell(f"buttock_{side}", c, np.array([0.070 * wh, 0.047 * v_butt * wh * lerp(1.0, 1.15), 0.078 * wh]),
+              "pelvis", "trunk", 0.05, R=_rot_x(-10))
         chest_z = zt(0.78)
         B.ell(f"pectoral_{side}", np.array([sx * 0.070 * wc, lerp(0.070, 0.060) * wc, chest_z + 0.02 * s]),
               np.array([0.075, 0.045, 0.060]) * wc, "spine", "trunk", 0.04)
@@ -704,39 +705,58 @@ def body_sdf(skeleton: Skeleton, shape: ShapeParams, rng: np.random.Generator) -
     # ------------------------------------------------------------------ neck and head
     top = ends["head_top"].copy()
     hs = (0.55 + 0.45 * s) * var(0.025) * lerp(1.0, 0.96)
+    face = {k: var(sd) for k, sd in (("cranium_w", 0.03), ("cranium_l", 0.03), ("jaw_w", 0.05), ("chin", 0.12),
+                                     ("brow", 0.15), ("nose_l", 0.10), ("nose_w", 0.10), ("lips", 0.10),
+                                     ("cheeks", 0.10), ("ears", 0.08), ("eyes", 0.10), ("neck", 0.05))}
     yh = top[1] - 0.006 * s
-    nw = lerp(0.056, 0.048) * g_trunk ** 0.5 * s
+    nw = lerp(0.056, 0.048) * g_trunk ** 0.5 * s * face["neck"]
     B.cone("neck", np.array([0.0, neck[1] - 0.008 * s, neck_z - 0.010 * s]),
            np.array([0.0, yh - 0.012 * hs, top[2] - 0.170 * hs]), nw * 1.08, nw * 0.92, "neck", "head", 0.02)
     rz = 0.104 * hs
     B.ell("cranium", np.array([0.0, yh - 0.008 * hs, top[2] - rz]),
-          np.array([0.076 * hs * var(0.03), 0.096 * hs * var(0.03), rz]), "neck", "head", 0.0)
-    jaw_w = lerp(1.0, 0.92) * var(0.05)
+          np.array([0.076 * hs * face["cranium_w"], 0.096 * hs * face["cranium_l"], rz]), "neck", "head", 0.0)
+    jaw_w = lerp(1.0, 0.92) * face["jaw_w"]
     B.ell("jaw", np.array([0.0, yh + 0.030 * hs, top[2] - 0.168 * hs]),
           np.array([0.058 * jaw_w, 0.066, 0.062]) * hs, "neck", "head", 0.03, R=_rot_x(-28))
     B.ell("chin", np.array([0.0, yh + 0.074 * hs, top[2] - 0.212 * hs]),
-          np.array([0.022 * jaw_w, 0.018, 0.017]) * hs, "neck", "head", 0.015)
+          np.array([0.022 * jaw_w, 0.018 * face["chin"], 0.017]) * hs, "neck", "head", 0.015)
     B.ell("brow", np.array([0.0, yh + 0.078 * hs, top[2] - 0.098 * hs]),
-          np.array([0.056, 0.016, 0.014]) * hs, "neck", "head", 0.02)
-    nl = var(0.08)
-    B.cone("nose", np.array([0.0, yh + 0.090 * hs, top[2] - 0.112 * hs]),
-           np.array([0.0, yh + (0.090 + 0.024 * nl) * hs, top[2] - 0.150 * hs]), 0.007 * hs, 0.0105 * hs,
-           "neck", "head", 0.008)
-    B.ell("nostrils", np.array([0.0, yh + 0.097 * hs, top[2] - 0.150 * hs]), np.array([0.016, 0.012, 0.009]) * hs,
-          "neck", "head", 0.008)
-    B.ell("lips", np.array([0.0, yh + 0.093 * hs, top[2] - 0.177 * hs]), np.array([0.024, 0.012, 0.013]) * hs,
-          "neck", "head", 0.012)
+          np.array([0.056, 0.016 * face["brow"], 0.014]) * hs, "neck", "head", 0.02)
     for sx, side in ((-1.0, "l"), (1.0, "r")):
         B.ell(f"cheek_{side}", np.array([sx * 0.042 * hs, yh + 0.062 * hs, top[2] - 0.138 * hs]),
-              np.array([0.024, 0.026, 0.020]) * hs, "neck", "head", 0.02)
-        ear = var(0.08)
-        R_ear = _frame((0.0, 0.0, 1.0), (sx * 1.0, 0.25, 0.0))  # e1 up, e3 outwards-back
-        B.ell(f"ear_{side}", np.array([sx * 0.073 * hs, yh - 0.008 * hs, top[2] - 0.118 * hs]),
-              np.array([0.031 * ear, 0.019 * ear, 0.010]) * hs, "neck", "head", 0.006, R=R_ear)
-        B.ell(f"eye_{side}", np.array([sx * 0.031 * hs, yh + 0.092 * hs, top[2] - 0.118 * hs]),
-              np.array([0.017, 0.011, 0.010]) * hs, "neck", "head", 0.010, sign=-1)
+              np.array([0.024, 0.026, 0.020]) * hs * face["cheeks"], "neck", "head", 0.02)
+        # ear: a flap whose front edge is sunk into the skull, blended with a radius of about
+        # 3 voxels so its top and bottom tips merge robustly (a marginal contact would open a
+        # tunnel behind the ear)
+        ear = face["ears"]
+        R_ear = _frame((0.0, 0.0, 1.0), (sx * 1.0, 0.30, 0.0))  # e1 up, e3 outwards-back
+        B.ell(f"ear_{side}", np.array([sx * (0.076 * face["cranium_w"] - 0.004) * hs, yh - 0.010 * hs,
+                                       top[2] - 0.112 * hs]),
+              np.array([0.030 * ear, 0.019 * ear, 0.011]) * hs, "neck", "head", 0.012 * hs, R=R_ear)
+    # eye sockets are carved before the nose is added: carving after it hollowed the face behind
+    # the nose bridge and turned the nose into a handle (genus 1 per eye)
+    for sx, side in ((-1.0, "l"), (1.0, "r")):
+        B.ell(f"eye_{side}", np.array([sx * 0.032 * hs, yh + 0.092 * hs, top[2] - 0.118 * hs]),
+              np.array([0.016, 0.011 * face["eyes"], 0.010]) * hs, "neck", "head", 0.008, sign=-1)
+    nl = face["nose_l"]
+    # the nose sits on a wedge sunk into the face: a bare cone from the bridge to the tip left a
+    # hole behind it where the face recedes (a handle)
+    B.cone("nose_base", np.array([0.0, yh + 0.072 * hs, top[2] - 0.112 * hs]),
+           np.array([0.0, yh + 0.084 * hs, top[2] - 0.152 * hs]), 0.010 * hs, 0.013 * hs, "neck", "head", 0.01)
+    B.cone("nose", np.array([0.0, yh + 0.088 * hs, top[2] - 0.110 * hs]),
+           np.array([0.0, yh + (0.090 + 0.024 * nl) * hs, top[2] - 0.150 * hs]), 0.0075 * hs,
+           0.0105 * hs * face["nose_w"], "neck", "head", 0.008)
+    B.ell("nostrils", np.array([0.0, yh + 0.097 * hs, top[2] - 0.150 * hs]),
+          np.array([0.016 * face["nose_w"], 0.012, 0.009]) * hs, "neck", "head", 0.008)
+    # upper jaw between nostrils and lips: one solid muzzle, no gap for the grid to tunnel through
+    B.ell("maxilla", np.array([0.0, yh + 0.088 * hs, top[2] - 0.165 * hs]), np.array([0.026, 0.017, 0.022]) * hs,
+          "neck", "head", 0.012)
+    B.ell("lips", np.array([0.0, yh + 0.093 * hs, top[2] - 0.177 * hs]),
+          np.array([0.024, 0.012 * face["lips"], 0.013]) * hs, "neck", "head", 0.012)
 
     # ------------------------------------------------------------------ arms and hands
+    hand_w = var(0.03)
+    finger_len = var(0.03)
     for sx, side in ((-1.0, "l"), (1.0, "r")):
         grp = "arm_" + side
         sh, el, wr = j("shoulder_" + side), j("elbow_" + side), j("wrist_" + side)
@@ -771,17 +791,28 @@ def body_sdf(skeleton: Skeleton, shape: ShapeParams, rng: np.random.Generator) -
         def hp(uu, vv, ww):
             return wr + hsz * (uu * eu + vv * ev + ww * ew)
 
-        hw = hsz * var(0.03)
-        B.box(f"palm_{side}", hp(0.052, -0.001, 0.000), np.array([0.050 * hsz, 0.042 * hw, 0.0145 * hsz]),
-              0.013 * hsz, "wrist_" + side, grp, 0.012, R=Rh)
+        hw = hsz * hand_w
+        B.box(f"palm_{side}", hp(0.052, -0.001, 0.000), np.array([0.048 * hsz, 0.038 * hw, 0.0145 * hsz]),
+              0.0135 * hsz, "wrist_" + side, grp, 0.012, R=Rh)
+        B.ell(f"palm_round_{side}", hp(0.048, 0.0, -0.001), np.array([0.052 * hsz, 0.041 * hw, 0.0150 * hsz]),
+              "wrist_" + side, grp, 0.01, R=Rh)
         B.ell(f"heel_of_hand_{side}", hp(0.030, -0.018, -0.006), np.array([0.028, 0.022, 0.012]) * hsz,
               "wrist_" + side, grp, 0.01, R=Rh)
-        fingers = ((0.027, 0.072, 0.0092), (0.009, 0.082, 0.0096), (-0.009, 0.078, 0.0091), (-0.026, 0.062, 0.0082))
-        for fi, (fv, fl, fr) in enumerate(fingers):
-            fv *= hw / hsz
-            a = hp(0.092, fv, 0.002)
-            b = hp(0.092 + fl * var(0.02), fv * 1.06, -0.004)
-            B.cone(f"finger{fi + 1}_{side}", a, b, fr * hsz, fr * 0.93 * hsz, "wrist_" + side, grp, 0.003)
+        # four fingers fused side by side: neighbours overlap by at least 3 mm along their whole
+        # length (a marginal contact would let the grid open tunnels between them), so only
+        # grooves show; index, middle, ring, little
+        f_len = np.array([0.072, 0.082, 0.077, 0.062]) * finger_len
+        f_rad = np.array([0.0104, 0.0108, 0.0101, 0.0090])
+        taper = 0.93
+        f_v = np.zeros(4)
+        for fi in range(1, 4):
+            f_v[fi] = f_v[fi - 1] - (taper * (f_rad[fi - 1] + f_rad[fi]) - 0.0032)
+        f_v -= 0.5 * (f_v[0] + f_v[3]) - 0.001
+        for fi in range(4):
+            a = hp(0.090, f_v[fi], 0.002)
+            b = hp(0.090 + f_len[fi], f_v[fi], -0.004)
+            B.cone(f"finger{fi + 1}_{side}", a, b, f_rad[fi] * hsz, f_rad[fi] * taper * hsz, "wrist_" + side, grp,
+                   0.003)
         B.ell(f"thenar_{side}", hp(0.036, 0.024, -0.006), np.array([0.032, 0.020, 0.013]) * hsz, "wrist_" + side, grp,
               0.012, R=Rh)
         t0, t1, t2 = hp(0.030, 0.034, -0.006), hp(0.062, 0.058, -0.010), hp(0.094, 0.072, -0.012)
@@ -796,7 +827,7 @@ def body_sdf(skeleton: Skeleton, shape: ShapeParams, rng: np.random.Generator) -
         lt = np.linalg.norm(kn - hj)
         ls = np.linalg.norm(an - kn)
         # thigh: keep a gap between the inner thighs below the crotch
-        top_t = hj + np.array([sx * 0.004 * s, 0.0, 0.03 * s])
+        top_t = hj + np.array([sx * 0.004 * s, 0.0, 0.005 * s])
         kn_t = kn + Z * 0.04 * s
         r_k = 0.054 * gl
         r_t = 0.080 * gl * lerp(1.0, 1.06)
@@ -849,4 +880,13 @@ def body_sdf(skeleton: Skeleton, shape: ShapeParams, rng: np.random.Generator) -
         B.cone(f"instep_{side}", an + Z * 0.005 * s, fp(0.160, -0.004, 0.032), 0.034 * s, 0.020 * fs,
                "ankle_" + side, grp, 0.035)
 
-    return B.build(group_blend=[0.0, 0.02 * s, 0.022 * s, 0.022 * s, 0.035 * s, 0.035 * s])
+    half_gap = 0.006 * s
+    no_clip = (0.0, 0.0, 0.0, -1e3)
+    return B.build(group_blend=[
+        (0.0,) + no_clip,  # trunk
+        (0.02 * s,) + no_clip,  # head and neck
+        (0.022 * s,) + no_clip,  # arms
+        (0.022 * s,) + no_clip,
+        (0.045 * s, 1.0, 0.0, 0.0, half_gap),  # left leg: x <= -half_gap
+        (0.045 * s, -1.0, 0.0, 0.0, half_gap),  # right leg: x >= half_gap
+    ])

@@ -10,7 +10,11 @@ bones). ``L + M H`` does not depend on ``b``: one sparse LU factorisation serves
 Visibility. Instead of casting rays, a bone counts as visible from a vertex when its closest
 point lies behind the vertex's tangent plane (inside the half-space of the inward normal, with a
 small tolerance). That keeps, e.g., the side of the chest below a T-pose armpit off the upper
-arm even though the shoulder joint is nearer than the spine.
+arm even though the shoulder joint is nearer than the spine. A vertex whose closest point on a
+bone is that bone's start joint (shared with the parent's bone) is given to the parent, so the
+flank above a hip joint belongs to the pelvis and the thigh starts below it. Callers that know
+which bone each vertex's flesh belongs to (the primitive tags of :mod:`mhhi.body_sdf`) pass it
+as ``bone_hint`` instead.
 
 Leak control (measured on these bodies: plain bone heat leaked up to 43% weight across the
 crotch and from the thighs onto the chest): after the solve a vertex keeps weight only on the
@@ -109,12 +113,14 @@ def vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
 
 
 def _segment_distances(points, a, b):
-    """Distances (N, S) and closest points (N, S, 3) from points to segments."""
+    """Distances (N, S), closest points (N, S, 3) and 'beyond the start' flags (N, S) from
+    points to segments."""
     ab = b - a
     t = np.einsum("nsk,sk->ns", points[:, None, :] - a[None], ab) / np.maximum((ab * ab).sum(1), 1e-20)
+    before = t <= 0.0
     t = np.clip(t, 0.0, 1.0)
     c = a[None] + t[..., None] * ab[None]
-    return np.linalg.norm(points[:, None, :] - c, axis=2), c
+    return np.linalg.norm(points[:, None, :] - c, axis=2), c, before
 
 
 def skinning_weights(
@@ -125,6 +131,7 @@ def skinning_weights(
     max_influences: int = 4,
     cap: float = 0.06,
     visibility_tolerance: float = 0.1,
+    bone_hint: np.ndarray | None = None,
 ) -> np.ndarray:
     """Bone-heat skinning weights of a rest-pose mesh.
 
@@ -138,6 +145,9 @@ def skinning_weights(
         than the vertex's nearest bone.
     visibility_tolerance : a bone is visible from a vertex when the cosine between the inward
         normal and the direction to its closest point exceeds ``-visibility_tolerance``.
+    bone_hint : optional (V,) int, the bone each vertex's flesh belongs to (e.g. the tags of
+        the signed-distance primitives, ``BuildInfo.tags``); replaces the nearest visible bone
+        as heat source and family root. Negative entries fall back to the nearest visible bone.
 
     Returns
     -------
@@ -152,23 +162,37 @@ def skinning_weights(
         raise ValueError(f"skinning_weights: max_influences must lie in [1, {N_JOINTS}], got {max_influences}")
     V = len(v)
     seg_bone, sa, sb = bone_segments(skeleton)
-    dseg, cseg = _segment_distances(v, sa, sb)  # (V, S), (V, S, 3)
+    dseg, cseg, before = _segment_distances(v, sa, sb)  # (V, S), (V, S, 3), (V, S)
     # per bone: nearest segment
     d = np.full((V, N_JOINTS), np.inf)
     c = np.zeros((V, N_JOINTS, 3))
+    beyond = np.zeros((V, N_JOINTS), dtype=bool)
     for s_i, bone in enumerate(seg_bone):
         better = dseg[:, s_i] < d[:, bone]
         d[better, bone] = dseg[better, s_i]
         c[better, bone] = cseg[better, s_i]
+        beyond[better, bone] = before[better, s_i]
     n = vertex_normals(v, f)
     to_bone = c - v[:, None, :]
     cosang = -np.einsum("vbk,vk->vb", to_bone, n) / np.maximum(np.linalg.norm(to_bone, axis=2), 1e-12)
     visible = cosang > -visibility_tolerance
     none_visible = ~visible.any(1)
     visible[none_visible] = True
-    dv = np.where(visible, d, np.inf)
+    # a vertex beyond the start of a bone (closest point = its joint, shared with the parent's
+    # bone end) goes to the parent: a small penalty breaks that tie towards the proximal bone
+    dv = np.where(visible, d + 2e-3 * beyond, np.inf)
     dmin = dv.min(1)
     tie = dv <= dmin[:, None] + 5e-4
+    dmin = np.where(tie, d, np.inf).min(1)
+    if bone_hint is not None:
+        hint = np.asarray(bone_hint, dtype=np.int64).reshape(-1)
+        if hint.shape != (V,) or hint.max(initial=-1) >= N_JOINTS:
+            raise ValueError(f"skinning_weights: bone_hint must be (V,) = ({V},) joint indices < {N_JOINTS}, "
+                             f"got shape {hint.shape}")
+        ok = hint >= 0
+        tie[ok] = False
+        tie[np.flatnonzero(ok), hint[ok]] = True
+        dmin = np.where(ok, d[np.arange(V), np.maximum(hint, 0)], dmin)
     p = tie / tie.sum(1, keepdims=True)
     dmin = np.maximum(dmin, 1e-3)
 

@@ -3,8 +3,8 @@
 Usage: ``.venv/bin/python scripts/render_body_preview.py [--out out/body_preview.png]
 [--posed out/body_posed.png] [--closeups out/body_closeups.png]``
 
-Builds four bodies with different shape parameters and seeds, computes their bone-heat skinning
-weights, colours each vertex by the body part of its largest weight and renders orthographic
+Builds four bodies with different shape parameters and seeds (``mhhi.body_mesh.build_body``: mesh
+and bone-heat skinning weights), colours each vertex by the body part of its largest weight and renders orthographic
 views with a small numpy/numba z-buffer (Lambert shading plus a little ambient light). A second
 sheet shows the bodies posed with dual-quaternion skinning (arms down, one elbow and one knee
 bent 90 degrees); a third shows close-ups of the head, hand and foot of the first body.
@@ -23,10 +23,9 @@ from PIL import Image, ImageDraw
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from mhhi.body_mesh import build_body_mesh  # noqa: E402
-from mhhi.bone_heat import skinning_weights  # noqa: E402
+from mhhi.body_mesh import build_body  # noqa: E402
 from mhhi.proportions import ShapeParams, skeleton_from_shape  # noqa: E402
-from mhhi.skeleton import JOINT_PART, PARTS, dof_index  # noqa: E402
+from mhhi.skeleton import PARTS, dof_index  # noqa: E402
 from mhhi.skinning import skin_vertices  # noqa: E402
 
 PART_COLOURS = np.array([
@@ -88,15 +87,20 @@ def vertex_normals(v, f):
 VIEWS = {
     "front": ((-1, 0, 0), (0, 0, 1), (0, 1, 0)),
     "side": ((0, 1, 0), (0, 0, 1), (1, 0, 0)),  # seen from the person's right, facing right
+    "left": ((0, -1, 0), (0, 0, 1), (-1, 0, 0)),  # seen from the person's left, facing left
     "back": ((1, 0, 0), (0, 0, 1), (0, -1, 0)),
     "top": ((-1, 0, 0), (0, 1, 0), (0, 0, 1)),
     "below": ((-1, 0, 0), (0, -1, 0), (0, 0, -1)),
 }
 
 
-def render(v, f, colours, view, centre, extent, size):
-    """(size[1], size[0], 3) uint8 image of the mesh; ``extent`` metres across the height."""
+def render(v, f, colours, view, centre, extent, size, radius=None):
+    """(size[1], size[0], 3) uint8 image of the mesh; ``extent`` metres across the height.
+    With ``radius``, only faces within that distance of ``centre`` are drawn (close-ups)."""
     W, H = size
+    if radius is not None:
+        keep = np.linalg.norm(v[f].mean(1) - np.asarray(centre, float), axis=1) < radius
+        f = f[keep]
     r, u, t = (np.asarray(a, float) for a in VIEWS[view])
     d = v - np.asarray(centre, float)
     scale = H / extent
@@ -114,7 +118,7 @@ def render(v, f, colours, view, centre, extent, size):
     nn = (n[ff] * b[..., None]).sum(1)
     nn /= np.maximum(np.linalg.norm(nn, axis=1, keepdims=True), 1e-12)
     lam = np.clip(nn @ light, 0, 1)
-    col = colours[ff[:, 0]]
+    col = colours[ff[np.arange(len(ff)), b.argmax(1)]]  # colour of the nearest corner
     img[m] = col * (0.25 + 0.75 * lam[:, None])
     return (np.clip(img, 0, 1) * 255).astype(np.uint8)
 
@@ -135,13 +139,10 @@ def build_all():
             shape = ShapeParams.random(rng, femininity=1.0)
         sk = skeleton_from_shape(shape)
         t0 = time.perf_counter()
-        v, f, info = build_body_mesh(sk, shape, rng, return_info=True)
+        body = build_body(sk, shape, rng)
         t1 = time.perf_counter()
-        w = skinning_weights(v, f, sk)
-        t2 = time.perf_counter()
-        print(f"{label}: {len(f)} faces, mesh {t1 - t0:.2f} s ({info.attempts} attempt(s)), weights {t2 - t1:.2f} s")
-        part = np.asarray(JOINT_PART)[w.argmax(1)]
-        out.append((label, shape, sk, v, f, w, PART_COLOURS[part]))
+        print(f"{label}: {len(body.faces)} faces, mesh and weights {t1 - t0:.2f} s ({body.info.attempts} attempt(s))")
+        out.append((label, shape, sk, body.vertices, body.faces, body.weights, PART_COLOURS[body.parts]))
     return out
 
 
@@ -206,25 +207,26 @@ def main(argv=None):
     print("wrote", args.posed)
 
     tiles, labels = [], []
+    C = 300
     for label, shape, sk, v, f, w, col in bodies[:2]:
         top = sk.end_sites["head_top"]
         hc = top - np.array([0, 0, 0.12 * shape.height / 1.75])
-        tiles.append(render(v, f, col, "front", hc, 0.32, (S // 2, S // 2)))
-        labels.append("head front")
-        tiles.append(render(v, f, col, "side", hc, 0.32, (S // 2, S // 2)))
+        tiles.append(render(v, f, col, "front", hc, 0.32, (C, C)))
+        labels.append(f"{label}: head front")
+        tiles.append(render(v, f, col, "side", hc, 0.32, (C, C)))
         labels.append("head side")
         wr = sk.rest_joints[6]
         tip = sk.end_sites["fingertip_l"]
         hand_c = 0.5 * (wr + tip)
-        tiles.append(render(v, f, col, "top", hand_c, 0.3, (S // 2, S // 2)))
+        tiles.append(render(v, f, col, "top", hand_c, 0.25, (C, C), radius=0.16))
         labels.append("left hand from above")
-        tiles.append(render(v, f, col, "below", hand_c, 0.3, (S // 2, S // 2)))
-        labels.append("left hand from below")
+        tiles.append(render(v, f, col, "below", hand_c, 0.25, (C, C), radius=0.16))
+        labels.append("left hand from below (palm)")
         an = sk.rest_joints[16]
-        fc = an * np.array([1, 1, 0]) + np.array([0, 0.05, 0.06])
-        tiles.append(render(v, f, col, "side", fc, 0.36, (S // 2, S // 2)))
-        labels.append("right foot side")
-        tiles.append(render(v, f, col, "below", fc, 0.36, (S // 2, S // 2)))
+        fc = an * np.array([1, 1, 0]) + np.array([0, 0.05, 0.07])
+        tiles.append(render(v, f, col, "side", fc, 0.32, (C, C), radius=0.2))
+        labels.append("right foot from the right")
+        tiles.append(render(v, f, col, "below", fc, 0.32, (C, C), radius=0.2))
         labels.append("right foot sole")
     sheet(tiles, labels, 6).save(args.closeups)
     print("wrote", args.closeups)
