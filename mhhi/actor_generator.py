@@ -3,15 +3,16 @@
 Pipeline (each step its own module):
 
 1. :func:`mhhi.proportions.skeleton_from_shape` — rest skeleton with the requested stature;
-2. :func:`mhhi.body_mesh.build_body_mesh` — implicit surface of blended primitives around
-   the bones, meshed (marching cubes), decimated and gated on topology;
-3. :func:`mhhi.bone_heat.skinning_weights` — bone-heat weights, at most 4 per vertex;
-4. :func:`mhhi.uv.cylindrical_uv` and :func:`mhhi.clothing.texture_atlas` — UV atlas and
+2. :func:`mhhi.body_mesh.build_body` — implicit surface of blended primitives around the
+   bones, meshed (marching cubes), decimated and gated on topology, then bone-heat skinning
+   weights (:mod:`mhhi.bone_heat`, at most 4 per vertex);
+3. :func:`mhhi.uv.cylindrical_uv` and :func:`mhhi.clothing.texture_atlas` — UV atlas and
    clothing texture;
-5. :func:`mhhi.markers.place_markers` — the 38 marker sites.
+4. :func:`mhhi.markers.place_markers` — the 38 marker sites.
 
 The same (shape, seed, options) always gives the same actor: every random choice comes
-from ``np.random.default_rng(seed)`` split into independent streams per step.
+from ``np.random.SeedSequence(seed)``, spawned into one independent stream per step
+(shape, body details, clothing).
 """
 from __future__ import annotations
 
@@ -51,8 +52,7 @@ def generate_actor(
     marker_offset : marker centre above the skin along the normal, metres.
     skinning : "dqs" (default) or "lbs".
     """
-    from .body_mesh import build_body_mesh
-    from .bone_heat import skinning_weights
+    from .body_mesh import build_body
 
     if not (5000 <= target_faces <= 20000):
         raise ValueError(f"generate_actor: target_faces must lie in [5000, 20000], got {target_faces}")
@@ -60,9 +60,9 @@ def generate_actor(
     if shape is None:
         shape = ShapeParams.random(shape_rng)
     skeleton = skeleton_from_shape(shape)
-    vertices, faces = build_body_mesh(skeleton, shape, body_rng, voxel=voxel, target_faces=target_faces)
-    weights = skinning_weights(vertices, faces, skeleton, max_influences=4)
-    actor = Actor(name, skeleton, vertices, faces, weights, skinning=skinning)
+    body = build_body(skeleton, shape, body_rng, voxel=voxel, target_faces=target_faces, max_influences=4)
+    vertices, faces = body.vertices, body.faces
+    actor = Actor(name, skeleton, vertices, faces, body.weights, skinning=skinning)
     frames = part_frames(skeleton, vertices, actor.vertex_parts)
     actor.uv, _ = cylindrical_uv(vertices, faces, actor.vertex_parts, frames)
     actor.clothing = random_clothing(cloth_rng)

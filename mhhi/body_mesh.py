@@ -1,24 +1,31 @@
 """Rest-pose body meshes: signed-distance body -> marching cubes -> decimation -> topology gates.
 
 :func:`build_body_mesh` samples :func:`mhhi.body_sdf.body_sdf` on a 4 mm block-sparse grid,
-extracts the zero level set with ``skimage.measure.marching_cubes``, decimates it with
-``fast_simplification`` (aggressiveness 3: the default 7 left slivers and non-manifold edges
-here) and then checks every gate of :func:`mesh_gates`: closed two-manifold with consistent
-outward winding, positive volume, Euler characteristic 2 (genus 0), one connected component, no
-degenerate faces, face count 5k..20k, top at the skeleton's stature, soles on z = 0 and every
-joint centre inside. A failed gate is retried (another decimation target, then a grid shifted
-by a fraction of a voxel) and finally raised as a :class:`BodyMeshError` naming the gate and
-the shape.
+extracts the zero level set with ``skimage.measure.marching_cubes`` (tiny floating fragments,
+if any, are dropped), decimates it with ``fast_simplification`` (aggressiveness 3: the default 7
+left slivers and non-manifold edges here) to about 2/3 of the target, then splits long edges
+near the bending joints (midpoints projected back onto the surface) with Delaunay edge flips,
+so that elbows and knees keep rings of vertices (plain quadric decimation leaves 5-13 cm
+triangles along the limbs), and repairs needle and cap slivers. Every result passes the gates
+of :func:`mesh_gates`: closed two-manifold with consistent outward winding, positive volume,
+Euler characteristic 2 (genus 0: at 8 mm touching fingers gave genus 1 while still
+"watertight"), one connected component, no degenerate faces, face count 5k..20k, top at the
+skeleton's stature, soles on z = 0 and every joint centre inside. A failed gate is retried
+(another decimation target, then a grid shifted by a fraction of a voxel) and finally raised
+as a :class:`BodyMeshError` naming the gate and the shape.
+
+:func:`build_body` adds bone-heat skinning weights (:mod:`mhhi.bone_heat`) in the same call.
 """
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 
 import fast_simplification
 import numpy as np
+from numba import njit
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
-from numba import njit
 from skimage.measure import marching_cubes
 
 from .body_sdf import BodySDF, body_sdf, sample_grid
@@ -473,8 +480,6 @@ def _drop_fragments(vertices, faces, min_fraction=0.005):
 
 
 def _marching_cubes(sdf: BodySDF, voxel: float, shift: np.ndarray, info: BuildInfo, timings: dict):
-    import time
-
     t0 = time.perf_counter()
     grid = sample_grid(sdf, voxel, shift=shift)
     t1 = time.perf_counter()
@@ -522,8 +527,6 @@ def build_body_mesh(
     faces : (F, 3) int64, counter-clockwise seen from outside.
     info : :class:`BuildInfo`, only with ``return_info=True``.
     """
-    import time
-
     if not (MIN_FACES <= target_faces <= MAX_FACES):
         raise ValueError(f"build_body_mesh: target_faces must lie in [{MIN_FACES}, {MAX_FACES}], got {target_faces}")
     if max_attempts < 1:
@@ -545,7 +548,7 @@ def build_body_mesh(
             mc = _marching_cubes(sdf, voxel, shifts[n_shift % len(shifts)] * voxel, info, timings)
         v0, f0 = mc
         t1 = time.perf_counter()
-        reduction = 1.0 - DECIMATE_FRACTION * target / len(f0)
+        reduction = 1.0 - max(DECIMATE_FRACTION * target, MIN_FACES + 100) / len(f0)
         if reduction > 0:
             v, f = fast_simplification.simplify(v0, f0, reduction, agg=AGGRESSIVENESS)
         else:

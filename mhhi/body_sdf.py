@@ -2,7 +2,7 @@
 
 :func:`body_sdf` turns a rest :class:`~mhhi.skeleton.Skeleton` (T-pose facing +Y, +X is the
 person's right, Z up, metres, soles on z = 0) and :class:`~mhhi.proportions.ShapeParams` into
-a :class:`BodySDF`: about 70 primitives (round cones, ellipsoids, rounded boxes and one lofted
+a :class:`BodySDF`: about 85-90 primitives (round cones, ellipsoids, rounded boxes and one lofted
 elliptical torso), each tagged with the joint (bone) index it belongs to.
 
 Blending. Primitives belong to groups: the trunk (group 0), the head with the neck, and one
@@ -224,13 +224,17 @@ def _loft_profile(loft, z):
 
 
 @njit(cache=True)
-def _prim_dist(kind, p, loft, x, y, z):
+def _prim_dist(kind, p, loft, x, y, z, safe=False):
     """Signed distance of one primitive.
 
     ROUND_CONE: p[0:3] a, p[3:6] b, p[6] ra, p[7] rb (exact, Quilez).
     ELLIPSOID: p[0:3] centre, p[3:12] rows of the local frame, p[12:15] radii (Quilez bound).
     ROUND_BOX: p[0:3] centre, p[3:12] local frame rows, p[12:15] half extents, p[15] rounding.
     LOFT: p[0] z bottom, p[1] z top, p[2] bottom and p[3] top rim blend radius; profile in loft.
+
+    ``safe``: inside an ellipsoid return the 1-Lipschitz bound ``(|q/r| - 1) min(r)`` instead of
+    Quilez's estimate, which overshoots badly (slopes up to ~8 measured) near the axis of an
+    elongated ellipsoid; the block pass needs a field that never overstates the distance.
     """
     if kind == 0:
         bax = p[3] - p[0]
@@ -273,6 +277,8 @@ def _prim_dist(kind, p, loft, x, y, z):
             ay = ly / p[13]
             az = lz / p[14]
             k0 = np.sqrt(ax * ax + ay * ay + az * az)
+            if safe and k0 < 1.0:
+                return (k0 - 1.0) * min(p[12], min(p[13], p[14]))
             bx = ax / p[12]
             by = ay / p[13]
             bz = az / p[14]
@@ -303,7 +309,7 @@ def _clip(value, group_blend, g, x, y, z):
 
 
 @njit(cache=True)
-def _eval_one(x, y, z, idx, n_idx, kinds, params, groups, signs, blend, group_blend, loft):
+def _eval_one(x, y, z, idx, n_idx, kinds, params, groups, signs, blend, group_blend, loft, safe=False):
     """Field value at one point using primitives ``idx[:n_idx]`` (ascending, so grouped)."""
     big = 1e3
     trunk = big
@@ -321,7 +327,7 @@ def _eval_one(x, y, z, idx, n_idx, kinds, params, groups, signs, blend, group_bl
                 res = min(res, _smin(trunk, _clip(cur, group_blend, cur_g, x, y, z), group_blend[cur_g, 0]))
             cur = big
             cur_g = g
-        d = _prim_dist(kinds[i], params[i], loft, x, y, z)
+        d = _prim_dist(kinds[i], params[i], loft, x, y, z, safe)
         if signs[i] > 0:
             cur = _smin(cur, d, blend[i])
         else:
@@ -357,7 +363,7 @@ def _nearest_tags(pts, kinds, params, tags, groups, signs, blend, group_blend, l
         for i in range(kinds.shape[0]):
             if signs[i] < 0:
                 continue
-            d = _prim_dist(kinds[i], params[i], loft, x, y, z)
+            d = _prim_dist(kinds[i], params[i], loft, x, y, z, True)
             if d < best:
                 best = d
                 bt = tags[i]
@@ -387,7 +393,7 @@ def _block_pass(origin, voxel, nb, kinds, params, groups, signs, blend, group_bl
         cx = origin[0] + (bx * BLOCK) * voxel + half
         cy = origin[1] + (by * BLOCK) * voxel + half
         cz = origin[2] + (bz * BLOCK) * voxel + half
-        f = _eval_one(cx, cy, cz, idx_all, P, kinds, params, groups, signs, blend, group_blend, loft)
+        f = _eval_one(cx, cy, cz, idx_all, P, kinds, params, groups, signs, blend, group_blend, loft, True)
         fc[b] = f
         if abs(f) < hdiag + margin:
             active[b] = True
@@ -729,10 +735,10 @@ def body_sdf(skeleton: Skeleton, shape: ShapeParams, rng: np.random.Generator) -
         # 3 voxels so its top and bottom tips merge robustly (a marginal contact would open a
         # tunnel behind the ear)
         ear = face["ears"]
-        R_ear = _frame((0.0, 0.0, 1.0), (sx * 1.0, 0.30, 0.0))  # e1 up, e3 outwards-back
-        B.ell(f"ear_{side}", np.array([sx * (0.076 * face["cranium_w"] - 0.004) * hs, yh - 0.010 * hs,
+        R_ear = _frame((0.0, 0.0, 1.0), (sx * 1.0, 0.55, 0.0))  # e1 up, e3 outwards-back (~29 deg)
+        B.ell(f"ear_{side}", np.array([sx * (0.076 * face["cranium_w"] - 0.002) * hs, yh - 0.012 * hs,
                                        top[2] - 0.112 * hs]),
-              np.array([0.030 * ear, 0.019 * ear, 0.011]) * hs, "neck", "head", 0.012 * hs, R=R_ear)
+              np.array([0.030 * ear, 0.019 * ear, 0.011]) * hs, "neck", "head", 0.010 * hs, R=R_ear)
     # eye sockets are carved before the nose is added: carving after it hollowed the face behind
     # the nose bridge and turned the nose into a handle (genus 1 per eye)
     for sx, side in ((-1.0, "l"), (1.0, "r")):

@@ -16,11 +16,13 @@ flank above a hip joint belongs to the pelvis and the thigh starts below it. Cal
 which bone each vertex's flesh belongs to (the primitive tags of :mod:`mhhi.body_sdf`) pass it
 as ``bone_hint`` instead.
 
-Leak control (measured on these bodies: plain bone heat leaked up to 43% weight across the
-crotch and from the thighs onto the chest): after the solve a vertex keeps weight only on the
-bones of the family of its nearest bone (that bone, its parent and its children) that lie at
-most ``cap`` (6 cm) farther than the nearest bone; then the ``max_influences`` largest weights
-are kept and renormalised.
+Leak control (an earlier prototype here saw plain bone heat leak up to 43% weight across the
+crotch and from the thighs onto the chest; on these meshes, without the controls, about 4% of
+thigh weight reached the chest and 20-24% of the opposite thigh's weight the groin): after the
+solve a vertex keeps weight only on the bones of the family of its nearest bone (that bone, its
+parent and its children) that lie at most ``cap`` (6 cm) farther than the nearest bone, the
+bones of one side fade out within ``cross_midline`` (3 cm) beyond the body's mid-plane, and the
+``max_influences`` largest weights are kept and renormalised.
 
 Bones are segments: each joint to its child, wrists and ankles to their end sites (the foot also
 back to the heel), the neck to the head top, the spine joint to the neck, each clavicle joint to
@@ -132,6 +134,7 @@ def skinning_weights(
     cap: float = 0.06,
     visibility_tolerance: float = 0.1,
     bone_hint: np.ndarray | None = None,
+    cross_midline: float = 0.03,
 ) -> np.ndarray:
     """Bone-heat skinning weights of a rest-pose mesh.
 
@@ -148,6 +151,9 @@ def skinning_weights(
     bone_hint : optional (V,) int, the bone each vertex's flesh belongs to (e.g. the tags of
         the signed-distance primitives, ``BuildInfo.tags``); replaces the nearest visible bone
         as heat source and family root. Negative entries fall back to the nearest visible bone.
+    cross_midline : metres; the weight of a left-side bone (clavicle, arm, leg) fades linearly to
+        zero from the mid-sagittal plane (x of the pelvis) to this far into the right side, and
+        vice versa (the crotch and groin otherwise took ~20-24% weight from the opposite thigh).
 
     Returns
     -------
@@ -214,16 +220,19 @@ def skinning_weights(
     allowed = (tie.astype(np.int64) @ fam.astype(np.int64)) > 0
     allowed &= d <= dmin[:, None] + cap
     w = np.where(allowed, w, 0.0)
+    if cross_midline > 0:
+        side = np.array([(-1.0 if n.endswith("_l") else 1.0 if n.endswith("_r") else 0.0) for n in JOINTS])
+        into = (v[:, 0:1] - skeleton.rest_joints[0, 0]) * -side[None, :]  # > 0: on the far side
+        w = w * np.clip(1.0 - into / cross_midline, 0.0, 1.0)
     return _keep_largest(w, p, max_influences)
 
 
 def _keep_largest(w: np.ndarray, fallback: np.ndarray, k: int) -> np.ndarray:
     """Keep the k largest weights per row and renormalise (rows of zeros take ``fallback``)."""
+    w = w.copy()
+    bad = w.sum(1) <= 1e-12
+    w[bad] = fallback[bad]
     if k < w.shape[1]:
         idx = np.argpartition(-w, k - 1, axis=1)[:, k:]
         np.put_along_axis(w, idx, 0.0, axis=1)
-    s = w.sum(1, keepdims=True)
-    bad = s[:, 0] <= 1e-12
-    w[bad] = fallback[bad]
-    s[bad] = w[bad].sum(1, keepdims=True)
-    return w / s
+    return w / w.sum(1, keepdims=True)

@@ -11,6 +11,8 @@ them (the paper's texture correspondences); skin gets faint mottling only.
 """
 from __future__ import annotations
 
+import colorsys
+
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -65,15 +67,12 @@ class Clothing:
         return cls({k: PartClothing(**v) for k, v in d["parts"].items()}, d.get("top", "tshirt"), d.get("bottom", "trousers"))
 
 
-def _colour(rng: np.random.Generator, *, dark: bool | None = None) -> tuple[float, float, float]:
-    """A saturated garment colour from a random hue."""
-    h = rng.uniform(0, 1)
-    s = rng.uniform(0.45, 0.9)
-    v = rng.uniform(0.2, 0.45) if dark else rng.uniform(0.55, 0.95) if dark is False else rng.uniform(0.25, 0.95)
-    i = int(h * 6) % 6
-    f = h * 6 - int(h * 6)
-    p, q, t = v * (1 - s), v * (1 - f * s), v * (1 - (1 - f) * s)
-    return [(v, t, p), (q, v, p), (p, v, t), (p, q, v), (t, p, v), (v, p, q)][i]
+_DARK, _LIGHT, _ANY = (0.2, 0.45), (0.55, 0.95), (0.25, 0.95)
+
+
+def _colour(rng: np.random.Generator, value: tuple[float, float] = _ANY) -> tuple[float, float, float]:
+    """A saturated garment colour: random hue, saturation 0.45-0.9, brightness in ``value``."""
+    return colorsys.hsv_to_rgb(rng.uniform(0, 1), rng.uniform(0.45, 0.9), rng.uniform(*value))
 
 
 def random_clothing(rng: np.random.Generator) -> Clothing:
@@ -83,8 +82,8 @@ def random_clothing(rng: np.random.Generator) -> Clothing:
     skin = _SKIN_TONES[int(rng.integers(len(_SKIN_TONES)))]
     hair = _HAIR[int(rng.integers(len(_HAIR)))]
     top_base, top_acc = _colour(rng), _colour(rng)
-    bot_base, bot_acc = _colour(rng, dark=True), _colour(rng, dark=False)
-    shoe_base = _colour(rng, dark=True)
+    bot_base, bot_acc = _colour(rng, _DARK), _colour(rng, _LIGHT)
+    shoe_base = _colour(rng, _DARK)
     top_pat = str(rng.choice(["stripes", "checks", "dots", "camo"]))
     bot_pat = str(rng.choice(["checks", "camo", "dots", "stripes"]))
     top_period = float(rng.uniform(0.05, 0.12))

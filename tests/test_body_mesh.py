@@ -11,8 +11,8 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from mhhi.body_mesh import (MIN_ANGLE, BodyMeshError, build_body_mesh, face_angles, mesh_gates, signed_volume,
-                            winding_numbers)
+from mhhi.body_mesh import (MIN_ANGLE, BodyMeshError, build_body, build_body_mesh, face_angles, mesh_gates,
+                            signed_volume, winding_numbers)
 from mhhi.body_sdf import body_sdf
 from mhhi.bone_heat import bone_segments, skinning_weights
 from mhhi.kinematics import forward_kinematics
@@ -25,9 +25,9 @@ J = {n: i for i, n in enumerate(JOINTS)}
 
 def _build(shape, seed):
     sk = skeleton_from_shape(shape)
-    v, f, info = build_body_mesh(sk, shape, np.random.default_rng(seed), return_info=True)
-    w = skinning_weights(v, f, sk, bone_hint=info.tags)
-    return {"shape": shape, "skeleton": sk, "v": v, "f": f, "info": info, "w": w}
+    body = build_body(sk, shape, np.random.default_rng(seed))
+    return {"shape": shape, "skeleton": sk, "v": body.vertices, "f": body.faces, "info": body.info,
+            "w": body.weights, "parts": body.parts}
 
 
 @pytest.fixture(scope="module")
@@ -91,6 +91,17 @@ def test_joints_inside(body):
     # and the bone segments' midpoints too
     _, a, b = bone_segments(body["skeleton"])
     assert np.all(winding_numbers(body["v"], body["f"], 0.5 * (a + b)) > 0.99)
+
+
+def test_vertices_lie_on_the_signed_distance_surface(body):
+    d = body["info"].sdf.evaluate(body["v"])
+    assert np.abs(d).max() < 0.002  # metres; decimation moves vertices off by about 0.1 mm
+
+
+def test_build_body_mesh_alone_matches_build_body(male):
+    v, f = build_body_mesh(male["skeleton"], male["shape"], np.random.default_rng(0))
+    assert np.array_equal(v, male["v"]) and np.array_equal(f, male["f"])
+    assert np.array_equal(male["parts"], np.asarray(JOINT_PART)[male["w"].argmax(1)])
 
 
 def test_winding_numbers_outside_is_zero(male):
@@ -207,9 +218,11 @@ def test_no_leak_across_trunk(body):
     assert w[chest][:, legs].max() == 0.0
     below_hips = v[:, 2] < R[J["hip_l"], 2] - 0.1
     assert w[below_hips][:, arms + [J["spine"], J["neck"]]].max() == 0.0
-    # left leg weights never on the right leg
-    right_leg = (v[:, 2] < R[J["hip_l"], 2] - 0.1) & (v[:, 0] > 0)
-    assert w[right_leg][:, legs[:3]].max() == 0.0
+    # left leg weights never on the right leg, nor on the right groin (3 cm past the mid-plane)
+    right_side = (v[:, 2] < R[J["hip_l"], 2] + 0.05) & (v[:, 0] > 0.03)
+    assert w[right_side][:, legs[:3]].max() == 0.0
+    left_side = (v[:, 2] < R[J["hip_l"], 2] + 0.05) & (v[:, 0] < -0.03)
+    assert w[left_side][:, legs[3:]].max() == 0.0
 
 
 def test_weights_are_smooth(body):
