@@ -24,11 +24,10 @@ from dataclasses import dataclass, field
 import fast_simplification
 import numpy as np
 from numba import njit
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 from skimage.measure import marching_cubes
 
 from .body_sdf import BodySDF, body_sdf, sample_grid
+from .geometry import connected_components, mesh_volume, winding_numbers
 from .proportions import ShapeParams
 from .skeleton import Skeleton
 
@@ -79,31 +78,7 @@ class BuildInfo:
 
 def signed_volume(vertices: np.ndarray, faces: np.ndarray) -> float:
     """Volume enclosed by a closed triangle mesh, m^3 (positive for outward winding)."""
-    a, b, c = (vertices[faces[:, i]] for i in range(3))
-    return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
-
-
-def face_components(faces: np.ndarray, n_vertices: int) -> tuple[int, np.ndarray]:
-    """Connected components of the vertex graph: (count, (V,) label per vertex)."""
-    e = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
-    g = coo_matrix((np.ones(len(e), dtype=np.int8), (e[:, 0], e[:, 1])), shape=(n_vertices, n_vertices))
-    return connected_components(g, directed=False)
-
-
-def winding_numbers(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """Generalised winding number of a closed mesh at ``points (N, 3)`` -> (N,): ~1 inside, ~0
-    outside (solid angles, Van Oosterom & Strackee 1983)."""
-    pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-    tri = vertices[faces]  # (F, 3, 3)
-    out = np.empty(len(pts))
-    for i, p in enumerate(pts):
-        a, b, c = (tri[:, k] - p for k in range(3))
-        la, lb, lc = (np.linalg.norm(v, axis=1) for v in (a, b, c))
-        det = np.einsum("ij,ij->i", a, np.cross(b, c))
-        den = la * lb * lc + np.einsum("ij,ij->i", a, b) * lc + np.einsum("ij,ij->i", b, c) * la \
-            + np.einsum("ij,ij->i", c, a) * lb
-        out[i] = np.arctan2(det, den).sum() / (2.0 * np.pi)
-    return out
+    return float(mesh_volume(vertices, faces))
 
 
 def mesh_gates(vertices: np.ndarray, faces: np.ndarray, skeleton: Skeleton | None = None) -> dict[str, str]:
@@ -142,7 +117,7 @@ def mesh_gates(vertices: np.ndarray, faces: np.ndarray, skeleton: Skeleton | Non
     chi = len(used) - len(cnt) + F
     if chi != 2:
         fail["euler"] = f"Euler characteristic {chi} (genus {(2 - chi) / 2:g} if closed), expected 2"
-    n_comp, lab = face_components(faces, V)
+    n_comp, lab = connected_components(faces, V)
     n_comp = len(np.unique(lab[used]))
     if n_comp != 1:
         fail["components"] = f"{n_comp} connected components"
@@ -468,7 +443,7 @@ def _bend_centres(skeleton: Skeleton) -> np.ndarray:
 
 def _drop_fragments(vertices, faces, min_fraction=0.005):
     """Remove marching-cubes components holding less than ``min_fraction`` of the faces."""
-    n, lab = face_components(faces, len(vertices))
+    n, lab = connected_components(faces, len(vertices))
     if n <= 1:
         return vertices, faces, 0
     flab = lab[faces[:, 0]]

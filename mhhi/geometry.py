@@ -50,15 +50,31 @@ def mesh_volume(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     return np.einsum("...fi,...fi->...", a, np.cross(b, c)) / 6.0
 
 
-def edges_unique(faces: np.ndarray) -> np.ndarray:
-    """(E, 2) sorted unique undirected edges of a triangle mesh."""
+def connected_components(faces: np.ndarray, n_vertices: int) -> tuple[int, np.ndarray]:
+    """Connected components of a mesh's vertex graph: (count, (V,) component label per vertex)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components as _components
+
     e = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
-    return np.unique(np.sort(e, axis=1), axis=0)
+    g = coo_matrix((np.ones(len(e), dtype=np.int8), (e[:, 0], e[:, 1])), shape=(n_vertices, n_vertices))
+    return _components(g, directed=False)
 
 
-def euler_characteristic(n_vertices: int, faces: np.ndarray) -> int:
-    """V - E + F (2 for a closed genus-0 surface)."""
-    return int(n_vertices - len(edges_unique(faces)) + len(faces))
+def winding_numbers(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Generalised winding number of a closed mesh at ``points (N, 3)`` -> (N,): 1 inside, 0
+    outside, the sum of the triangles' solid angles over 4π, each from Van Oosterom & Strackee
+    (1983): ``tan(Ω/2) = a·(b×c) / (|a||b||c| + (a·b)|c| + (b·c)|a| + (c·a)|b|)``."""
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    tri = np.asarray(vertices, dtype=np.float64)[faces]  # (F, 3, 3)
+    out = np.empty(len(pts))
+    for i, p in enumerate(pts):
+        a, b, c = (tri[:, k] - p for k in range(3))
+        la, lb, lc = (np.linalg.norm(v, axis=1) for v in (a, b, c))
+        det = np.einsum("ij,ij->i", a, np.cross(b, c))
+        den = la * lb * lc + np.einsum("ij,ij->i", a, b) * lc + np.einsum("ij,ij->i", b, c) * la \
+            + np.einsum("ij,ij->i", c, a) * lb
+        out[i] = np.arctan2(det, den).sum() / (2.0 * np.pi)
+    return out
 
 
 def first_ray_hits(origins: np.ndarray, directions: np.ndarray, vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
