@@ -104,7 +104,7 @@ def random_clothing(rng: np.random.Generator) -> Clothing:
     return Clothing(parts, top, bottom)
 
 
-def _periodic_noise(phi: np.ndarray, y: np.ndarray, rng: np.random.Generator, n_around: float, length: float, scale: float, k: int = 24) -> np.ndarray:
+def _periodic_noise(phi: np.ndarray, y: np.ndarray, rng: np.random.Generator, n_around: float, scale: float, k: int = 24) -> np.ndarray:
     """Smooth noise periodic in φ: a sum of ``k`` random plane waves with integer φ-frequency
     and wavelength about ``scale`` metres. Returns values of zero mean, unit-ish variance."""
     out = np.zeros_like(phi)
@@ -135,7 +135,7 @@ def _paint_tile(pc: PartClothing, frame: PartFrame, size: int) -> np.ndarray:
         cy = (y / pc.period) % 1.0 - 0.5
         m = (cu**2 + cy**2 < 0.09).astype(float)
     elif pc.pattern == "camo":
-        m = (_periodic_noise(phi, y, rng, circ / pc.period, length, pc.period) > 0.3).astype(float)
+        m = (_periodic_noise(phi, y, rng, circ / pc.period, pc.period) > 0.3).astype(float)
     elif pc.pattern == "hair":
         # hair over the top and the back of the head; the face (φ = 1/2) stays skin.
         # s runs from the neck (0) to the top of the head (1).
@@ -162,7 +162,7 @@ def _paint_tile(pc: PartClothing, frame: PartFrame, size: int) -> np.ndarray:
     grain = 0.04 if pc.pattern not in ("skin", "hair") else 0.02
     img = img * (1.0 + grain * rng.standard_normal(phi.shape)[..., None])
     if pc.pattern in ("skin", "hair"):
-        img = img * (1.0 + 0.05 * _periodic_noise(phi, y, rng, circ / 0.03, length, 0.03, 12)[..., None])
+        img = img * (1.0 + 0.05 * _periodic_noise(phi, y, rng, circ / 0.03, 0.03, 12)[..., None])
     if pc.pattern == "hair":
         # eyes, brows and mouth on the face
         dphi = ((phi - 0.5 + 0.5) % 1.0 - 0.5) * circ

@@ -97,3 +97,23 @@ def test_markers_follow_the_skin(actor_a):
 def test_bad_face_budget_is_rejected():
     with pytest.raises(ValueError, match="target_faces"):
         generate_actor("A", seed=0, target_faces=100)
+
+
+def test_texture_is_periodic_across_the_uv_seam(actor_a, actor_b):
+    """The tile holds φ in [0, 1 + WRAP]; columns φ and φ + 1 must show the same cloth, so
+    faces straddling the seam are textured seamlessly."""
+    from mhhi.uv import tile_coordinates
+
+    for a in (actor_a, actor_b):
+        tile = a.texture.shape[0] // GRID
+        phi, _ = tile_coordinates(tile)
+        phi = phi[0]
+        for part in ("torso", "thigh_l", "upper_arm_r"):
+            k = PARTS.index(part)
+            r, c = divmod(k, GRID)
+            t = a.texture[r * tile:(r + 1) * tile, c * tile:(c + 1) * tile].astype(float)
+            i0 = int(np.argmin(np.abs(phi - 0.05)))
+            i1 = int(np.argmin(np.abs(phi - 1.05)))
+            seam = np.abs(t[:, i0] - t[:, i1]).mean()
+            neighbours = np.abs(t[:, i0] - t[:, i0 + 1]).mean()  # fabric grain + pattern edges
+            assert seam < 1.5 * neighbours + 2, (a.name, part, seam, neighbours)
