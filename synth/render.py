@@ -1,0 +1,339 @@
+"""Mitsuba 3 rendering of actors in a studio: label images (person, part, depth) and
+path-traced colour images for the cameras of an :class:`mhhi.camera.Rig`.
+
+This is the only module (besides :mod:`synth.mitsuba_variant`) that imports Mitsuba / Dr.Jit.
+The variant is chosen by :func:`synth.mitsuba_variant.choose_variant` when the first
+:class:`Renderer` is built.
+
+Conventions
+-----------
+* OpenCV cameras: pixel centres at integer coordinates. Mitsuba's film puts pixel ``i`` over
+  ``[i, i + 1]`` with its centre at ``i + 0.5``; :func:`camera_to_sensor_dict` shifts the
+  principal point by that half pixel, so Mitsuba's pixel ``(i, j)`` is exactly OpenCV's pixel
+  ``(u, v) = (i, j)``.
+* Label images: ``person`` 0 = background, ``k + 1`` = actor ``k``; ``part`` 0 = background,
+  ``p + 1`` = body part ``p`` (0..14) of the face hit at the pixel centre; ``depth`` camera-frame
+  z in metres (NaN where no actor). Floor, backdrop and lights are background.
+* Labels are rendered at 1 sample per pixel exactly at the pixel centre (a ``stratified`` sampler
+  without jitter) with a box filter, so they are exact integers and agree with a z-buffer that
+  samples pixel centres (:func:`mhhi.raster.rasterize`).
+* Texture coordinates: ``actor.uv`` has (0, 0) at the top-left of ``actor.texture``; Mitsuba's
+  ``bitmap`` texture also looks up row 0 at v = 0, so UVs are passed through unchanged
+  (checked by rendering a quad with a marked texture corner).
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from mhhi.camera import Camera, Rig
+
+from .mitsuba_variant import choose_variant
+
+_mi = None
+_dr = None
+
+
+def _mitsuba():
+    """Import Mitsuba / Dr.Jit and set the variant (once per process)."""
+    global _mi, _dr
+    if _mi is None:
+        import drjit as dr
+        import mitsuba as mi
+
+        variant = choose_variant()
+        if mi.variant() != variant:
+            mi.set_variant(variant)
+        _mi, _dr = mi, dr
+    return _mi, _dr
+
+
+# --------------------------------------------------------------------------- cameras
+
+
+def _check_representable(camera: Camera) -> None:
+    if np.any(camera.dist):
+        raise NotImplementedError(
+            f"camera {camera.name!r}: lens distortion {camera.dist.tolist()} cannot be represented by "
+            "Mitsuba's perspective sensor (render undistorted and warp with cv2.remap)"
+        )
+    K = camera.K
+    if K[0, 1] != 0:
+        raise NotImplementedError(f"camera {camera.name!r}: skew K[0, 1] = {K[0, 1]} is not supported")
+    if abs(K[0, 0] - K[1, 1]) > 1e-9 * K[0, 0]:
+        raise NotImplementedError(
+            f"camera {camera.name!r}: non-square pixels (fx={K[0, 0]}, fy={K[1, 1]}) are not supported "
+            "by Mitsuba's perspective sensor"
+        )
+
+
+def _to_world(camera: Camera) -> np.ndarray:
+    """Mitsuba's camera-to-world matrix: ``[R^T | C] diag(-1, -1, 1, 1)`` (Mitsuba's camera
+    looks along +z with +x left and +y up; OpenCV's has +x right and +y down)."""
+    M = np.eye(4)
+    M[:3, :3] = camera.R.T
+    M[:3, 3] = camera.center
+    return M @ np.diag([-1.0, -1.0, 1.0, 1.0])
+
+
+def camera_to_sensor_dict(camera: Camera, *, labels: bool = False) -> dict:
+    """An OpenCV camera as a Mitsuba ``perspective`` sensor dict.
+
+    ``fov = 2 atan(W / (2 fx))`` along x; ``principal_point_offset_x = (W/2 - 0.5 - cx) / W`` and
+    ``principal_point_offset_y = (H/2 - 0.5 - cy) / H`` (the ``- 0.5`` moves OpenCV's pixel
+    centres at integers to Mitsuba's at ``i + 0.5``); ``to_world`` from R, t (see
+    :func:`_to_world`); an ``hdrfilm`` of the camera's size with a box filter. With ``labels``
+    the sampler takes one sample exactly at each pixel centre (for exact integer AOVs);
+    otherwise an independent sampler (jittered within the pixel: anti-aliased colour). The box
+    filter also keeps colour renders bit-identical for the same seed: a Gaussian filter's
+    splatting into neighbouring pixels is not (atomic float adds in varying order).
+
+    Raises NotImplementedError (naming the camera) for lens distortion, skew or fx != fy.
+    """
+    mi, _ = _mitsuba()
+    _check_representable(camera)
+    W, H = camera.width, camera.height
+    fx, cx, cy = camera.K[0, 0], camera.K[0, 2], camera.K[1, 2]
+    # box filter for both: integer AOVs must not blend, and a wider filter splats samples into
+    # neighbouring pixels with atomic adds whose order (and so the float sum) varies run to run
+    film: dict[str, Any] = {"type": "hdrfilm", "width": W, "height": H, "pixel_format": "rgb",
+                            "rfilter": {"type": "box"}}
+    if labels:
+        sampler = {"type": "stratified", "sample_count": 1, "jitter": False}
+    else:
+        sampler = {"type": "independent", "sample_count": 16}
+    return {
+        "type": "perspective",
+        "fov": math.degrees(2.0 * math.atan(W / (2.0 * fx))),
+        "fov_axis": "x",
+        "principal_point_offset_x": (W / 2.0 - 0.5 - cx) / W,
+        "principal_point_offset_y": (H / 2.0 - 0.5 - cy) / H,
+        "near_clip": NEAR_CLIP,
+        "far_clip": 1000.0,
+        "to_world": mi.ScalarTransform4f(_to_world(camera).tolist()),
+        "film": film,
+        "sampler": sampler,
+    }
+
+
+#: Near clip plane of the sensors (metres). Mitsuba starts camera rays on this plane, so the
+#: ``depth`` AOV (ray distance) misses the stretch from the centre: z = t * cos + NEAR_CLIP.
+NEAR_CLIP = 0.01
+
+
+def _ray_z_factor(camera: Camera) -> np.ndarray:
+    """(H, W) ``z / distance`` of the ray through each pixel centre: ``1 / |K^-1 [u, v, 1]|``."""
+    K = camera.K
+    u = np.arange(camera.width, dtype=np.float64)
+    v = np.arange(camera.height, dtype=np.float64)
+    x = (u[None, :] - K[0, 2]) / K[0, 0]
+    y = (v[:, None] - K[1, 2]) / K[1, 1]
+    return 1.0 / np.sqrt(x * x + y * y + 1.0)
+
+
+# --------------------------------------------------------------------------- studio
+
+
+def studio_scene_dict(
+    *,
+    floor_size: float = 20.0,
+    floor_albedo: float = 0.5,
+    backdrop_radius: float = 7.5,
+    backdrop_height: float = 6.0,
+    backdrop_albedo: float = 0.5,
+    light_height: float = 4.0,
+    light_size: float = 1.5,
+    light_offsets: Sequence[tuple[float, float]] = ((-1.0, -1.0), (1.0, -1.0), (-1.0, 1.0), (1.0, 1.0)),
+    light_radiance: float = 6.0,
+    ambient: float = 0.1,
+    max_depth: int = 6,
+) -> dict:
+    """A plain-dict studio scene (without actors): a light-grey floor (square of side
+    ``floor_size`` at z = 0), a grey cylindrical backdrop (open, radius ``backdrop_radius``,
+    well outside the 4.5 m camera ring), square area lights of side ``light_size`` facing down
+    at ``light_height`` above the given (x, y) offsets (soft shadows), a dim constant
+    environment ``ambient`` and a ``path`` integrator. All lengths in metres. At the default
+    height of 4 m the lights stay out of the studio cameras' views (the 1.2 m cameras see up to
+    about 3.3 m at the far side of the capture area)."""
+    mi, _ = _mitsuba()
+    T = mi.ScalarTransform4f
+    grey = lambda a: {"type": "diffuse", "reflectance": {"type": "rgb", "value": [a, a, a]}}  # noqa: E731
+    d: dict[str, Any] = {
+        "type": "scene",
+        "integrator": {"type": "path", "max_depth": max_depth},
+        "floor": {
+            "type": "rectangle",
+            "to_world": T().scale([floor_size / 2, floor_size / 2, 1.0]),
+            "bsdf": grey(floor_albedo),
+        },
+        "backdrop": {
+            "type": "cylinder",
+            "p0": [0.0, 0.0, -0.01],
+            "p1": [0.0, 0.0, backdrop_height],
+            "radius": backdrop_radius,
+            "bsdf": {"type": "twosided", "bsdf": grey(backdrop_albedo)},
+        },
+        "ambient": {"type": "constant", "radiance": {"type": "rgb", "value": [ambient] * 3}},
+    }
+    for k, (x, y) in enumerate(light_offsets):
+        d[f"light{k}"] = {
+            "type": "rectangle",
+            # the rectangle faces +z; turn it over so it shines down
+            "to_world": T().translate([x, y, light_height]) @ T().rotate([1, 0, 0], 180) @ T().scale(
+                [light_size / 2, light_size / 2, 1.0]
+            ),
+            "emitter": {"type": "area", "radiance": {"type": "rgb", "value": [light_radiance] * 3}},
+        }
+    return d
+
+
+# --------------------------------------------------------------------------- renderer
+
+
+def _linear_to_srgb8(img: np.ndarray) -> np.ndarray:
+    x = np.clip(np.nan_to_num(img, nan=0.0), 0.0, 1.0)
+    s = np.where(x <= 0.0031308, 12.92 * x, 1.055 * np.power(x, 1.0 / 2.4) - 0.055)
+    return np.round(s * 255.0).astype(np.uint8)
+
+
+class Renderer:
+    """Render actors in the studio with Mitsuba.
+
+    Parameters
+    ----------
+    rig : the cameras (undistorted, square pixels).
+    actors : the :class:`mhhi.actor.Actor` s; actor ``k`` gets person label ``k + 1``.
+    studio : keyword overrides for :func:`studio_scene_dict`.
+
+    The actors start in their rest poses; :meth:`set_poses` moves them.
+    """
+
+    def __init__(self, rig: Rig, actors: Sequence[Any], studio: dict | None = None):
+        mi, dr = _mitsuba()
+        self.rig = rig if isinstance(rig, Rig) else Rig(list(rig))
+        self.actors = list(actors)
+        if not self.actors:
+            raise ValueError("Renderer needs at least one actor")
+        for cam in self.rig:
+            _check_representable(cam)
+        self._label_sensors = [mi.load_dict(camera_to_sensor_dict(c, labels=True)) for c in self.rig]
+        self._color_sensors = [mi.load_dict(camera_to_sensor_dict(c, labels=False)) for c in self.rig]
+        self._z_factor = [_ray_z_factor(c) for c in self.rig]
+        self._aov = mi.load_dict({"type": "aov", "aovs": "dd:depth,pi:prim_index,si:shape_index"})
+
+        scene = studio_scene_dict(**(studio or {}))
+        self._vertex_index, self._part_lut, self._keys = [], [], []
+        for k, actor in enumerate(self.actors):
+            vi, uv, faces = actor.render_arrays()
+            key = f"actor{k}"
+            props = mi.Properties()
+            if actor.texture is not None:
+                refl = {"type": "bitmap", "bitmap": mi.Bitmap(np.ascontiguousarray(actor.texture, dtype=np.uint8)),
+                        "wrap_mode": "clamp"}
+            else:
+                refl = {"type": "rgb", "value": [0.6, 0.6, 0.6]}
+            props["bsdf"] = mi.load_dict({"type": "diffuse", "reflectance": refl})
+            mesh = mi.Mesh(key, len(vi), len(faces), props, has_vertex_normals=True, has_vertex_texcoords=True)
+            p = mi.traverse(mesh)
+            p["vertex_positions"] = mi.Float(actor.vertices[vi].astype(np.float32).ravel())
+            p["vertex_texcoords"] = mi.Float(np.asarray(uv, dtype=np.float32).ravel())
+            p["faces"] = mi.UInt32(np.asarray(faces, dtype=np.uint32).ravel())
+            p.update()
+            scene[key] = mesh
+            self._vertex_index.append(np.asarray(vi, dtype=np.int64))
+            # part label of each face (render faces are in the order of actor.faces)
+            self._part_lut.append((np.asarray(actor.face_parts, dtype=np.int64) + 1).astype(np.uint8))
+            self._keys.append(key)
+        self.scene = mi.load_dict(scene)
+        self._params = mi.traverse(self.scene)
+        by_id = {s.id(): s for s in self.scene.shapes()}
+        self._shape_ids = np.array(
+            [int(dr.reinterpret_array(mi.UInt32, mi.ShapePtr(by_id[k]))[0]) for k in self._keys], dtype=np.int64
+        )
+        other = [int(dr.reinterpret_array(mi.UInt32, mi.ShapePtr(s))[0]) for i, s in by_id.items() if i not in self._keys]
+        if len(set(self._shape_ids.tolist()) | set(other)) != len(by_id) or 0 in self._shape_ids:
+            raise RuntimeError("Mitsuba shape identifiers are not unique; cannot map shape_index to actors")
+
+    # ------------------------------------------------------------------ poses
+
+    def set_poses(self, vertices_per_actor: Sequence[np.ndarray]) -> None:
+        """Move every actor to posed vertices ``(V_k, 3)`` (world metres; e.g. ``actor.skin(pose)``).
+        Updates the meshes in place (BVH and normals are rebuilt by Mitsuba)."""
+        mi, _ = _mitsuba()
+        if len(vertices_per_actor) != len(self.actors):
+            raise ValueError(f"set_poses needs {len(self.actors)} vertex arrays, got {len(vertices_per_actor)}")
+        for k, (verts, actor) in enumerate(zip(vertices_per_actor, self.actors)):
+            v = np.asarray(verts, dtype=np.float64)
+            if v.shape != (actor.n_vertices, 3):
+                raise ValueError(f"actor {actor.name}: vertices must be ({actor.n_vertices}, 3), got {v.shape}")
+            self._params[f"{self._keys[k]}.vertex_positions"] = mi.Float(
+                v[self._vertex_index[k]].astype(np.float32).ravel()
+            )
+        self._params.update()
+
+    # ------------------------------------------------------------------ rendering
+
+    def render_labels(self, cam_index: int) -> dict[str, np.ndarray]:
+        """Label images of camera ``cam_index``: ``person (H, W) uint8``, ``part (H, W) uint8``,
+        ``depth (H, W) float32`` camera z in metres (NaN where no actor)."""
+        mi, _ = _mitsuba()
+        img = mi.render(self.scene, sensor=self._label_sensors[cam_index], integrator=self._aov, spp=1, seed=0)
+        a = np.array(img)  # one evaluation of the whole render
+        dist, prim = a[..., 0], np.rint(a[..., 1]).astype(np.int64)
+        sid = np.rint(a[..., 2]).astype(np.int64)
+        person = np.zeros(sid.shape, np.uint8)
+        part = np.zeros(sid.shape, np.uint8)
+        for k, s in enumerate(self._shape_ids):  # loop over actors, not pixels
+            m = sid == s
+            person[m] = k + 1
+            lut = self._part_lut[k]
+            part[m] = lut[np.clip(prim[m], 0, len(lut) - 1)]
+        # the ray starts on the near plane (z = NEAR_CLIP): camera z = t * (z / distance) + NEAR_CLIP
+        z = dist.astype(np.float64) * self._z_factor[cam_index] + NEAR_CLIP
+        depth = np.where(person > 0, z, np.nan).astype(np.float32)
+        return {"person": person, "part": part, "depth": depth}
+
+    def render_color(self, cam_index: int, spp: int = 16, seed: int = 0) -> np.ndarray:
+        """Path-traced colour image ``(H, W, 3) uint8`` sRGB of camera ``cam_index``; the same
+        ``seed`` gives a bit-identical image."""
+        mi, _ = _mitsuba()
+        img = mi.render(self.scene, sensor=self._color_sensors[cam_index], spp=int(spp), seed=int(seed))
+        return _linear_to_srgb8(np.array(img)[..., :3])
+
+
+# --------------------------------------------------------------------------- pictures
+
+#: Outline colours (RGB) of persons 1, 2, ...
+OUTLINE_COLORS = ((230, 30, 30), (40, 90, 255), (30, 200, 60), (240, 200, 20))
+
+
+def label_outlines(image: np.ndarray, person: np.ndarray) -> np.ndarray:
+    """``image`` with the boundary pixels of each person's mask painted (red, blue, ...)."""
+    import cv2
+
+    out = image.copy()
+    kernel = np.ones((3, 3), np.uint8)
+    for k in range(1, int(person.max(initial=0)) + 1):
+        m = (person == k).astype(np.uint8)
+        edge = (m > 0) & (cv2.erode(m, kernel) == 0)
+        out[edge] = OUTLINE_COLORS[(k - 1) % len(OUTLINE_COLORS)]
+    return out
+
+
+def contact_sheet(renderer: Renderer, cam_indices: Sequence[int], spp: int = 16, seed: int = 0,
+                  columns: int = 2) -> np.ndarray:
+    """(H, W, 3) uint8: colour views of ``cam_indices`` with person outlines overlaid, in a grid."""
+    import cv2
+
+    tiles = []
+    for c in cam_indices:
+        img = label_outlines(renderer.render_color(c, spp=spp, seed=seed), renderer.render_labels(c)["person"])
+        cv2.putText(img, renderer.rig[c].name, (5, 14), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (255, 255, 255), 1, cv2.LINE_AA)
+        tiles.append(img)
+    while len(tiles) % columns:
+        tiles.append(np.zeros_like(tiles[0]))
+    rows = [np.concatenate(tiles[i:i + columns], 1) for i in range(0, len(tiles), columns)]
+    return np.concatenate(rows, 0)
