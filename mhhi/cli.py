@@ -10,7 +10,6 @@ import sys
 
 # Subcommands that later issues fill in: name -> (help, what brings it).
 _PENDING = {
-    "synth": ("render a synthetic two-person sequence with ground truth", "the synthesizer issue (#3)"),
     "track": ("run a tracker on a sequence", "the metrics/benchmark issue (#4)"),
     "score": ("score a tracker run against ground truth", "the metrics/benchmark issue (#4)"),
     "bench": ("run a benchmark suite of (sequence, tracker) jobs", "the metrics/benchmark issue (#4)"),
@@ -39,9 +38,17 @@ def _actor(args: argparse.Namespace) -> int:
 
 
 def _demo(args: argparse.Namespace) -> int:
+    from synth.cli_entry import demo_sequence
+
     from .demo import run_demo
 
-    return run_demo(args.out)
+    return run_demo(args.out, synth_demo=demo_sequence)
+
+
+def _synth(args: argparse.Namespace) -> int:
+    from synth.cli_entry import run_synth
+
+    return run_synth(args)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -68,6 +75,21 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("demo", help="the main job: what the suite can do today, end to end")
     s.add_argument("--out", default="out/demo", help="output folder (default: out/demo)")
     s.set_defaults(func=_demo)
+
+    s = sub.add_parser("synth", help="render a synthetic two-person sequence with ground truth")
+    s.add_argument("--preset", choices=["paper", "small", "tiny"], default=None,
+                   help="paper: 12 x 1296x972; small: 12 x 324x243; tiny: 4 x 96x72 (default small)")
+    s.add_argument("--interaction", default=None,
+                   help="dance, martial-arts, hug, handshake, leapfrog, walk-around, bvh (default handshake)")
+    s.add_argument("--seed", type=int, default=None, help="seed of motion, renders and noise (default 0)")
+    s.add_argument("--frames", type=int, default=None, help="number of frames (default 44)")
+    s.add_argument("--out", required=True, help="output sequence folder (an existing one with the same config resumes)")
+    s.add_argument("--spp", type=int, default=None, help="samples per pixel of the colour images (default 16)")
+    s.add_argument("--config", default=None, help="JSON synth config (keys of synth.pipeline.SynthConfig); options given here override it")
+    s.add_argument("--workers", type=int, default=None, help="local worker processes (1 = in this process; default: one per core)")
+    s.add_argument("--scheduler", default=None, help="Dask scheduler address (tcp://host:8786) to render frames on a cluster")
+    s.add_argument("--bvh", nargs=2, metavar=("A.bvh", "B.bvh"), default=None, help="drive the two actors from two BVH files (interaction bvh)")
+    s.set_defaults(func=_synth)
 
     for name, (help_text, _) in _PENDING.items():
         s = sub.add_parser(name, help=f"{help_text} (not available yet)")

@@ -1,9 +1,12 @@
 """``mhhi demo`` (``make demo``): what the suite does today, end to end, in about a minute.
 
-Today (foundation issue): two procedural actors are generated and saved, the paper's
-12-camera studio is calibrated and written as EasyMocap YAML, and two pictures show the
-actors (textures, body parts, a posed body) and the two actors together in four studio
-views. Mitsuba-rendered multi-view sequences join the demo with the synthesizer issue.
+Two procedural actors are generated and saved, the paper's 12-camera studio is calibrated
+and written as EasyMocap YAML, and two pictures show the actors (textures, body parts, a
+posed body) and the two actors together in four studio views. Then (when the ``mhhi demo``
+command passes the synthesizer's ``synth_demo`` hook; ``mhhi`` itself never imports
+``synth``) a 10-frame Mitsuba-rendered ``small`` sequence (12 cameras, 324x243, 16 spp) is
+synthesized into ``<out>/sequence``, validated, and ``<out>/contact_sheet.png`` shows its 12
+views of one frame with person outlines.
 """
 from __future__ import annotations
 
@@ -50,7 +53,9 @@ def studio_views(actors, poses, rig, cameras=(0, 3, 6, 9)) -> np.ndarray:
     return np.concatenate([top, bottom], 0)
 
 
-def run_demo(out: str | Path = "out/demo") -> int:
+def run_demo(out: str | Path = "out/demo", synth_demo=None) -> int:
+    """Run the demo into ``out``. ``synth_demo(out) -> dict`` (``synth.cli_entry.demo_sequence``)
+    adds the rendered sequence and its contact sheet; without it only the core part runs."""
     import cv2
 
     from .actor_generator import generate_actor
@@ -80,6 +85,10 @@ def run_demo(out: str | Path = "out/demo") -> int:
     views = studio_views(actors, facing_pair(*actors), small)
     write_image_atomic(out / "studio_views.png", cv2.cvtColor(views, cv2.COLOR_RGB2BGR))
     print(f"  picture: {out / 'studio_views.png'}")
-    print(f"mhhi demo: done in {time.perf_counter() - t0:.0f} s. Rendered multi-view sequences "
-          "(mhhi synth) arrive with the synthesizer issue.")
+    if synth_demo is not None:
+        print("mhhi demo: synthesizing a 10-frame 'small' sequence (12 cameras, Mitsuba) ...", flush=True)
+        r = synth_demo(out)
+        print(f"  sequence: {r['sequence']} ({r['report']}; motion: {r['motion']}; {r['seconds']:.0f} s)")
+        print(f"  picture: {r['contact_sheet']} (all 12 views of frame {r['frame']}, person outlines)")
+    print(f"mhhi demo: done in {time.perf_counter() - t0:.0f} s.")
     return 0

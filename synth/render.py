@@ -145,19 +145,24 @@ def studio_scene_dict(
     backdrop_height: float = 6.0,
     backdrop_albedo: float = 0.5,
     light_height: float = 4.0,
-    light_size: float = 1.5,
-    light_offsets: Sequence[tuple[float, float]] = ((-1.0, -1.0), (1.0, -1.0), (-1.0, 1.0), (1.0, 1.0)),
-    light_radiance: float = 6.0,
+    light_size: float = 3.0,
+    light_radiance: float = 4.4,
     ambient: float = 0.1,
     max_depth: int = 6,
 ) -> dict:
     """A plain-dict studio scene (without actors): a light-grey floor (square of side
     ``floor_size`` at z = 0), a grey cylindrical backdrop (open, radius ``backdrop_radius``,
-    well outside the 4.5 m camera ring), square area lights of side ``light_size`` facing down
-    at ``light_height`` above the given (x, y) offsets (soft shadows), a dim constant
-    environment ``ambient`` and a ``path`` integrator. All lengths in metres. At the default
-    height of 4 m the lights stay out of the studio cameras' views (the 1.2 m cameras see up to
-    about 3.3 m at the far side of the capture area)."""
+    well outside the 4.5 m camera ring), one square area light of side ``light_size`` facing
+    down at ``light_height`` above the centre (soft shadows), a dim constant environment
+    ``ambient`` and a ``path`` integrator. All lengths in metres. At the default height of 4 m
+    the light stays out of the studio cameras' views (the 1.2 m cameras see up to about 3.3 m
+    at the far side of the capture area).
+
+    One light, not several: Mitsuba orders a scene's shapes (and so its emitters) differently
+    from one load to the next, and with several emitters the same seed then samples different
+    lights, so two renderers of the same scene gave different images (measured here: mean
+    difference 0.04 linear at 4 spp). With one area emitter and the environment the order
+    cannot change and the same seed gives bit-identical images across renderers."""
     mi, _ = _mitsuba()
     T = mi.ScalarTransform4f
     grey = lambda a: {"type": "diffuse", "reflectance": {"type": "rgb", "value": [a, a, a]}}  # noqa: E731
@@ -178,15 +183,14 @@ def studio_scene_dict(
         },
         "ambient": {"type": "constant", "radiance": {"type": "rgb", "value": [ambient] * 3}},
     }
-    for k, (x, y) in enumerate(light_offsets):
-        d[f"light{k}"] = {
-            "type": "rectangle",
-            # the rectangle faces +z; turn it over so it shines down
-            "to_world": T().translate([x, y, light_height]) @ T().rotate([1, 0, 0], 180) @ T().scale(
-                [light_size / 2, light_size / 2, 1.0]
-            ),
-            "emitter": {"type": "area", "radiance": {"type": "rgb", "value": [light_radiance] * 3}},
-        }
+    d["light"] = {
+        "type": "rectangle",
+        # the rectangle faces +z; turn it over so it shines down
+        "to_world": T().translate([0.0, 0.0, light_height]) @ T().rotate([1, 0, 0], 180) @ T().scale(
+            [light_size / 2, light_size / 2, 1.0]
+        ),
+        "emitter": {"type": "area", "radiance": {"type": "rgb", "value": [light_radiance] * 3}},
+    }
     return d
 
 

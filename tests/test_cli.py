@@ -29,7 +29,7 @@ def test_each_subcommand_has_help(sub):
     assert r.returncode == 0 and "usage: mhhi " + sub in r.stdout
 
 
-@pytest.mark.parametrize("sub", ["synth", "track", "score", "bench", "leaderboard"])
+@pytest.mark.parametrize("sub", ["track", "score", "bench", "leaderboard"])
 def test_pending_subcommands_say_which_issue_brings_them(sub):
     r = mhhi(sub, "x")
     assert r.returncode == 2 and "not available yet" in r.stderr and "issue" in r.stderr

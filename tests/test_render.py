@@ -205,6 +205,14 @@ def test_colour_is_deterministic(scene, colour):
     assert not np.array_equal(colour, other)
 
 
+def test_colour_is_identical_across_renderer_instances(scene, colour):
+    """A new Renderer of the same scene gives the same image for the same seed (Mitsuba's
+    shape order varies between loads; the single-emitter studio keeps sampling fixed)."""
+    fresh = render.Renderer(scene["rig"], scene["actors"])
+    fresh.set_poses(scene["verts"])
+    assert np.array_equal(fresh.render_color(1, spp=16, seed=3), colour)
+
+
 def test_colour_shows_textured_actors(scene, colour):
     import cv2
 

@@ -1,0 +1,494 @@
+"""The synthesizer pipeline: a :class:`SynthConfig` in, a validated sequence folder out.
+
+``synthesize(config, out)`` does, in order (every file through
+:class:`mhhi.sequence_writer.SequenceWriter`, so atomically):
+
+1. generates the two actors (``mhhi.actor_generator.generate_actor``, seeded);
+2. generates the motion with ``synth.interactions.generate_interaction`` (or takes the
+   ``poses`` given);
+3. writes ``meta.json`` (the generator block holds the full config, the seed and, for given
+   poses, a hash of them), the calibration, the actors and ``gt/markers.json``;
+4. renders one clean background plate per camera: the actors are moved 50 m below the floor
+   (out of every view and below the floor, so they cast no shadow) and the studio is rendered
+   at ``plate_spp`` (default 4 x spp);
+5. renders every missing frame (frames are independent jobs on :func:`mhhi.executor.make_executor`):
+   skin both actors, per camera render colour (``spp``), labels and depth, derive the
+   foreground silhouette by background subtraction, and write images, silhouettes, gt labels,
+   depth, gt silhouettes (person > 0) and the gt frame (poses, joints, markers, marker
+   visibility, ``penetration_mm``);
+6. validates the folder (``SequenceWriter.finalize``).
+
+Background subtraction (``silhouettes/``)
+------------------------------------------
+A pixel is foreground when the largest per-channel absolute difference between the rendered
+frame and the camera's plate (both 8-bit sRGB, as written) exceeds ``bg_threshold`` levels;
+the mask is then opened and closed with a ``bg_morph_px`` x ``bg_morph_px`` square (removes
+isolated noise pixels, fills pin holes). Shadows on the floor and path-tracing noise make it
+imperfect on purpose, like real footage; ``gt/silhouettes`` holds the exact mask.
+
+Marker visibility
+-----------------
+Marker ``m`` of actor ``a`` is visible in camera ``c`` when it projects inside the image, lies
+in front of the camera and its camera depth is within :data:`MARKER_DEPTH_TOL_M` (2 cm) of the
+rendered depth (``gt/depth`` before millimetre rounding) at the nearest pixel centre.
+
+Determinism and resuming
+------------------------
+Every random number comes from ``config.seed``: actor seeds are explicit, and the colour render
+of (frame ``f``, camera ``c``) uses the Mitsuba seed ``SeedSequence([seed, f, c])``, the plate of
+camera ``c`` ``SeedSequence([seed, PLATE, c])``; sensor and marker noise use their own streams.
+So the same config gives identical labels and ground truth and bit-identical images, whichever
+worker renders a frame. Rerunning on an existing output with the same config resumes:
+only :meth:`SequenceWriter.missing_frames` are rendered.
+
+Workers build their renderer once per process (Mitsuba objects do not pickle): a cache keyed by
+the sequence path holds the actors (loaded from the sequence folder, so every process renders the
+same meshes), the plates (read back from disk) and the :class:`synth.render.Renderer`.
+"""
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import os
+import time
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+GENERATOR_NAME = "mhhi.synth"
+GENERATOR_VERSION = "1"
+#: preset -> (rig preset of :func:`mhhi.camera.rig_preset`, frames per second)
+PRESETS: dict[str, tuple[str, float]] = {"paper": ("studio", 44.0), "small": ("small", 44.0), "tiny": ("tiny", 44.0)}
+MARKER_DEPTH_TOL_M = 0.02
+#: how far below the floor the actors are put for the background plates (metres)
+PLATE_DROP_M = 50.0
+_PLATE = 2**31 - 1  # SeedSequence entropy word of the plates (no frame has this index)
+_SENSOR, _MARKER = 1, 2  # noise stream tags
+
+
+class ConfigError(ValueError):
+    """A synthesizer configuration that cannot be used; the message names the key."""
+
+
+@dataclass
+class SynthConfig:
+    """Everything that determines a synthetic sequence.
+
+    preset : ``paper`` (12 cameras 1296x972), ``small`` (12 x 324x243), ``tiny`` (4 x 96x72); 44 fps
+    interaction : motion generator name (``synth.interactions``: dance, martial-arts, hug,
+        handshake, leapfrog, walk-around, bvh)
+    interaction_params : keyword arguments of the generator
+    seed : seeds the motion, the colour renders and the noise
+    n_frames : number of frames
+    spp : samples per pixel of the colour images (labels are always 1 exact sample)
+    n_cameras : use only the first ``n_cameras`` of the preset (None = all)
+    name : sequence name (default ``<interaction>-<preset>-s<seed>``)
+    actor_names, actor_seeds : the two actors and their generator seeds
+    actor_shapes : per actor a :class:`mhhi.proportions.ShapeParams` dict or None (random from the seed)
+    actor_faces, texture_size : triangle budget and clothing-atlas size of the actors
+    sensor_noise_sigma : std of Gaussian sensor noise added to the colour images, 8-bit levels (0 = off)
+    marker_noise_mm : std of Gaussian noise on the written marker positions, mm (0 = off;
+        visibility is computed from the exact positions)
+    plate_spp : samples per pixel of the background plates (None = 4 x spp: a clean plate is
+        normally an average of many empty frames, so it is less noisy than one frame)
+    bg_threshold : background subtraction threshold, 8-bit levels (max over channels)
+    bg_morph_px : side of the square of the morphological open/close (0 or 1 = none)
+    image_ext : ``png`` or ``jpg``
+    """
+
+    preset: str = "small"
+    interaction: str = "handshake"
+    interaction_params: dict = field(default_factory=dict)
+    seed: int = 0
+    n_frames: int = 44
+    spp: int = 16
+    n_cameras: int | None = None
+    name: str | None = None
+    actor_names: tuple[str, str] = ("A", "B")
+    actor_seeds: tuple[int, int] = (1, 2)
+    actor_shapes: tuple[dict | None, dict | None] = (None, None)
+    actor_faces: int = 15000
+    texture_size: int = 2048
+    sensor_noise_sigma: float = 0.0
+    marker_noise_mm: float = 0.0
+    plate_spp: int | None = None
+    bg_threshold: float = 30.0
+    bg_morph_px: int = 3
+    image_ext: str = "png"
+
+    def __post_init__(self) -> None:
+        if self.preset not in PRESETS:
+            raise ConfigError(f"preset must be one of {sorted(PRESETS)}, got {self.preset!r}")
+        if not isinstance(self.interaction, str) or not self.interaction:
+            raise ConfigError(f"interaction must be a generator name, got {self.interaction!r}")
+        if not isinstance(self.interaction_params, dict):
+            raise ConfigError(f"interaction_params must be a dict, got {self.interaction_params!r}")
+        for key in ("seed", "n_frames", "spp", "actor_faces", "texture_size", "bg_morph_px"):
+            v = getattr(self, key)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
+                raise ConfigError(f"{key} must be an integer, got {v!r}")
+            setattr(self, key, int(v))
+        if self.n_frames < 1 or self.spp < 1:
+            raise ConfigError(f"n_frames and spp must be >= 1, got n_frames={self.n_frames}, spp={self.spp}")
+        if self.plate_spp is not None:
+            if isinstance(self.plate_spp, bool) or int(self.plate_spp) < 1:
+                raise ConfigError(f"plate_spp must be a positive integer or null, got {self.plate_spp!r}")
+            self.plate_spp = int(self.plate_spp)
+        if self.n_cameras is not None and (isinstance(self.n_cameras, bool) or int(self.n_cameras) < 1):
+            raise ConfigError(f"n_cameras must be a positive integer or null, got {self.n_cameras!r}")
+        self.actor_names = tuple(self.actor_names)
+        self.actor_seeds = tuple(int(s) for s in self.actor_seeds)
+        self.actor_shapes = tuple(None if s is None else dict(s) for s in self.actor_shapes)
+        if not (len(self.actor_names) == len(self.actor_seeds) == len(self.actor_shapes) == 2):
+            raise ConfigError("actor_names, actor_seeds and actor_shapes need one entry per actor (2)")
+        for key in ("sensor_noise_sigma", "marker_noise_mm", "bg_threshold"):
+            v = float(getattr(self, key))
+            if not (np.isfinite(v) and v >= 0):
+                raise ConfigError(f"{key} must be a non-negative number, got {getattr(self, key)!r}")
+            setattr(self, key, v)
+        if self.image_ext not in ("png", "jpg"):
+            raise ConfigError(f"image_ext must be 'png' or 'jpg', got {self.image_ext!r}")
+
+    # ------------------------------------------------------------------ derived
+
+    @property
+    def sequence_name(self) -> str:
+        return self.name or f"{self.interaction}-{self.preset}-s{self.seed}"
+
+    @property
+    def fps(self) -> float:
+        return PRESETS[self.preset][1]
+
+    def rig(self):
+        from mhhi.camera import rig_preset
+
+        rig = rig_preset(PRESETS[self.preset][0])
+        if self.n_cameras is not None:
+            if self.n_cameras > len(rig):
+                raise ConfigError(f"n_cameras={self.n_cameras} but preset {self.preset!r} has {len(rig)} cameras")
+            rig = rig.subset(rig.names[: self.n_cameras])
+        return rig
+
+    # ------------------------------------------------------------------ dict / JSON
+
+    def to_dict(self) -> dict:
+        d = dataclasses.asdict(self)
+        return json.loads(json.dumps(d, allow_nan=False))  # tuples -> lists, JSON-able
+
+    @classmethod
+    def from_dict(cls, d: Any, source: str | None = None) -> "SynthConfig":
+        pre = f"{source}: " if source else ""
+        if not isinstance(d, dict):
+            raise ConfigError(f"{pre}config must be a JSON object, got {type(d).__name__}")
+        known = [f.name for f in fields(cls)]
+        for k in d:
+            if k not in known:
+                raise ConfigError(f"{pre}unknown key {k!r} in synth config (valid keys: {', '.join(known)})")
+        try:
+            return cls(**d)
+        except ConfigError as exc:
+            raise ConfigError(f"{pre}{exc}") from None
+
+    @classmethod
+    def load(cls, path: str | os.PathLike, **overrides: Any) -> "SynthConfig":
+        """Read a JSON config file; ``overrides`` (non-None values) replace its keys."""
+        p = Path(path)
+        try:
+            d = json.loads(p.read_text(encoding="utf-8"))
+        except (OSError, json.JSONDecodeError) as exc:
+            raise ConfigError(f"{p}: cannot read synth config: {exc}") from None
+        if isinstance(d, dict):
+            d.update({k: v for k, v in overrides.items() if v is not None})
+        return cls.from_dict(d, source=str(p))
+
+    def save(self, path: str | os.PathLike) -> Path:
+        from mhhi.atomic import write_json_atomic
+
+        return write_json_atomic(Path(path), self.to_dict())
+
+
+# --------------------------------------------------------------------------- seeds and helpers
+
+
+def frame_seed(seed: int, frame: int, cam: int) -> int:
+    """Mitsuba seed (uint32) of the colour render of (frame, camera)."""
+    return int(np.random.SeedSequence([int(seed), int(frame), int(cam)]).generate_state(1)[0])
+
+
+def _noise_rng(seed: int, tag: int, frame: int, cam: int = 0) -> np.random.Generator:
+    return np.random.default_rng(np.random.SeedSequence([int(seed), 1000 + tag, int(frame), int(cam)]))
+
+
+def background_subtraction(image: np.ndarray, plate: np.ndarray, threshold: float, morph_px: int = 3) -> np.ndarray:
+    """(H, W) bool foreground: ``max_channel |image - plate| > threshold``, then a morphological
+    open and close with a ``morph_px`` square (see the module doc)."""
+    import cv2
+
+    diff = np.abs(image.astype(np.int16) - plate.astype(np.int16)).max(axis=2)
+    m = (diff > threshold).astype(np.uint8)
+    if morph_px > 1:
+        k = np.ones((morph_px, morph_px), np.uint8)
+        m = cv2.morphologyEx(m, cv2.MORPH_OPEN, k)
+        m = cv2.morphologyEx(m, cv2.MORPH_CLOSE, k)
+    return m > 0
+
+
+def marker_visibility(camera, markers: np.ndarray, depth: np.ndarray, tol: float = MARKER_DEPTH_TOL_M) -> np.ndarray:
+    """(N,) bool: markers (N, 3) seen by ``camera`` given its rendered depth image (H, W)
+    (camera z in metres, NaN = no surface); see the module doc."""
+    pts = np.asarray(markers, dtype=np.float64).reshape(-1, 3)
+    z = camera.depth(pts)
+    uv = camera.project(pts)
+    ok = (z > 0) & np.all(np.isfinite(uv), axis=1)
+    iu = np.rint(np.where(ok, uv[:, 0], -1)).astype(np.int64)
+    iv = np.rint(np.where(ok, uv[:, 1], -1)).astype(np.int64)
+    ok &= (iu >= 0) & (iu < camera.width) & (iv >= 0) & (iv < camera.height)
+    d = np.full(len(pts), np.nan)
+    d[ok] = depth[iv[ok], iu[ok]]
+    vis = np.zeros(len(pts), bool)
+    vis[ok] = np.isfinite(d[ok]) & (np.abs(z[ok] - d[ok]) <= tol)
+    return vis
+
+
+# --------------------------------------------------------------------------- worker side
+
+_WORKER: dict[str, dict] = {}
+
+
+def _config_from_meta(meta) -> SynthConfig:
+    d = dict(meta.generator.config)
+    d.pop("motion", None)
+    return SynthConfig.from_dict(d)
+
+
+def _worker_state(path: str) -> dict:
+    """Per process, per sequence: writer, config, actors, plates and renderer (built once)."""
+    key = path + ":" + hashlib.sha256((Path(path) / "meta.json").read_bytes()).hexdigest()
+    st = _WORKER.get(key)
+    if st is None:
+        from mhhi.actor import Actor
+        from mhhi.sequence import Sequence
+        from mhhi.sequence_writer import SequenceWriter
+
+        from .render import Renderer
+
+        seq = Sequence.open(path, check=False)
+        config = _config_from_meta(seq.meta)
+        actors = [Actor.load(seq.actor_path(a)) for a in seq.meta.actors]
+        st = {
+            "seq": seq,
+            "config": config,
+            "writer": SequenceWriter(path, seq.meta, seq.rig),
+            "actors": actors,
+            "renderer": Renderer(seq.rig, actors),
+            "plates": {},
+        }
+        _WORKER.clear()  # one sequence at a time per process: free the previous renderer
+        _WORKER[key] = st
+    return st
+
+
+def _plate(st: dict, cam: int) -> np.ndarray:
+    if cam not in st["plates"]:
+        st["plates"][cam] = st["seq"].background(cam)
+    return st["plates"][cam]
+
+
+def render_plates(path: str, cams: list[int]) -> None:
+    """Render and write the clean background plates of ``cams`` (actors dropped below the floor)."""
+    st = _worker_state(path)
+    cfg, r, w = st["config"], st["renderer"], st["writer"]
+    drop = np.array([0.0, 0.0, -PLATE_DROP_M])
+    r.set_poses([a.vertices + drop for a in st["actors"]])
+    for c in cams:
+        w.write_background(c, r.render_color(c, spp=cfg.plate_spp or 4 * cfg.spp, seed=frame_seed(cfg.seed, _PLATE, c)))
+    st["plates"].clear()
+
+
+def render_frame(job: tuple) -> dict:
+    """One frame, every camera: render, derive, write. ``job = (path, frame, poses (2, 39),
+    penetration_mm or None)``. Returns seconds per stage and the number of colour renders."""
+    path, f, poses, penetration = job
+    t = {"skin": 0.0, "color": 0.0, "labels": 0.0, "derive": 0.0, "io": 0.0}
+    t0 = time.perf_counter()
+    st = _worker_state(path)
+    cfg, r, w, actors, rig = st["config"], st["renderer"], st["writer"], st["actors"], st["seq"].rig
+    t["setup"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    poses = np.asarray(poses, dtype=np.float64)
+    verts = [a.skin(p) for a, p in zip(actors, poses)]
+    joints = np.stack([a.joints(p) for a, p in zip(actors, poses)])
+    markers = np.stack([a.marker_positions(p, v) for a, p, v in zip(actors, poses, verts)])
+    r.set_poses(verts)
+    t["skin"] += time.perf_counter() - t0
+    visible = np.zeros((len(rig), len(actors), markers.shape[1]), bool)
+    for c, cam in enumerate(rig):
+        t0 = time.perf_counter()
+        rgb = r.render_color(c, spp=cfg.spp, seed=frame_seed(cfg.seed, f, c))
+        t1 = time.perf_counter()
+        lab = r.render_labels(c)
+        t2 = time.perf_counter()
+        if cfg.sensor_noise_sigma > 0:
+            noise = _noise_rng(cfg.seed, _SENSOR, f, c).normal(0.0, cfg.sensor_noise_sigma, rgb.shape)
+            rgb = np.clip(np.rint(rgb + noise), 0, 255).astype(np.uint8)
+        sil = background_subtraction(rgb, _plate(st, c), cfg.bg_threshold, cfg.bg_morph_px)
+        for k in range(len(actors)):
+            visible[c, k] = marker_visibility(cam, markers[k], lab["depth"])
+        t3 = time.perf_counter()
+        w.write_image(c, f, rgb)
+        w.write_silhouette(c, f, sil)
+        w.write_gt_labels(c, f, person=lab["person"], part=lab["part"], depth=lab["depth"], silhouette=lab["person"] > 0)
+        t4 = time.perf_counter()
+        t["color"] += t1 - t0
+        t["labels"] += t2 - t1
+        t["derive"] += t3 - t2
+        t["io"] += t4 - t3
+    t0 = time.perf_counter()
+    out_markers = markers
+    if cfg.marker_noise_mm > 0:
+        out_markers = markers + _noise_rng(cfg.seed, _MARKER, f).normal(0.0, cfg.marker_noise_mm / 1000.0, markers.shape)
+    extra = {} if penetration is None else {"penetration_mm": np.float64(penetration)}
+    # the gt frame last: a frame is complete only when all its files exist
+    w.write_gt_frame(f, poses=poses, joints=joints, markers=out_markers, marker_visible=visible, **extra)
+    t["io"] += time.perf_counter() - t0
+    return {"frame": f, "seconds": t, "color_renders": len(rig)}
+
+
+# --------------------------------------------------------------------------- main side
+
+
+def generate_actors(config: SynthConfig) -> list:
+    from mhhi.actor_generator import generate_actor
+    from mhhi.proportions import ShapeParams
+
+    return [
+        generate_actor(n, None if s is None else ShapeParams(**s), seed=sd,
+                       target_faces=config.actor_faces, texture_size=config.texture_size)
+        for n, sd, s in zip(config.actor_names, config.actor_seeds, config.actor_shapes)
+    ]
+
+
+def generate_motion(config: SynthConfig, actors: list) -> tuple[np.ndarray, np.ndarray | None]:
+    """(poses (T, 2, 39), penetration_mm (T,) or None) from ``synth.interactions``."""
+    try:
+        from .interactions import generate_interaction
+    except ImportError as exc:
+        raise ImportError(
+            f"synth.interactions is not available ({exc}); pass poses=... to synthesize() explicitly"
+        ) from None
+    clip = generate_interaction(config.interaction, actors, config.n_frames, config.fps, config.seed,
+                                **config.interaction_params)
+    pen = getattr(clip, "penetration_mm", None)
+    return np.asarray(clip.poses, dtype=np.float64), (None if pen is None else np.asarray(pen, dtype=np.float64))
+
+
+def _poses_digest(poses: np.ndarray) -> str:
+    return hashlib.sha256(np.ascontiguousarray(poses, dtype=np.float64).tobytes()).hexdigest()
+
+
+def synthesize(config: SynthConfig, out: str | os.PathLike, *, poses: np.ndarray | None = None,
+               penetration_mm: np.ndarray | None = None, workers: int | None = None,
+               scheduler: Any = None, progress: bool = True, timings: dict | None = None,
+               overwrite: bool = False) -> Path:
+    """Render the sequence of ``config`` into ``out`` (resuming an existing one) and validate it.
+
+    poses : (n_frames, 2, 39) motion to use instead of ``synth.interactions`` (its SHA-256 is
+        saved in meta.json, so a resume with other poses is refused); ``penetration_mm``
+        (n_frames,) goes with it (optional)
+    workers, scheduler : see :func:`mhhi.executor.make_executor`; ``workers=1`` renders here
+    overwrite : replace an existing sequence in ``out`` whose meta differs (else refused)
+    timings : a dict filled with ``frames_rendered``, ``color_renders``, per-stage seconds
+        summed over frames (``skin``, ``color``, ``labels``, ``derive``, ``io``, ``setup``),
+        ``actors``, ``motion``, ``plates`` and ``total`` seconds
+    Returns the sequence folder. Raises :class:`mhhi.sequence.SequenceError` when ``out``
+    holds a different sequence or the result does not validate, RuntimeError when frames
+    failed (after the others were written).
+    """
+    from mhhi.executor import make_executor
+    from mhhi.sequence import GeneratorInfo, SequenceMeta
+    from mhhi.sequence_writer import SequenceWriter
+
+    T0 = time.perf_counter()
+    stats: dict[str, Any] = {} if timings is None else timings
+    out = Path(out)
+    rig = config.rig()
+    t0 = time.perf_counter()
+    actors = generate_actors(config)
+    stats["actors"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    gen_config = config.to_dict()
+    if poses is None:
+        poses, pen = generate_motion(config, actors)
+        gen_config["motion"] = {"source": f"synth.interactions:{config.interaction}", "sha256": _poses_digest(poses)}
+    else:
+        poses = np.asarray(poses, dtype=np.float64)
+        pen = None if penetration_mm is None else np.asarray(penetration_mm, dtype=np.float64)
+        gen_config["motion"] = {"source": "given", "sha256": _poses_digest(poses)}
+    stats["motion"] = time.perf_counter() - t0
+    if poses.shape != (config.n_frames, len(actors), 39):
+        raise ValueError(f"poses must be ({config.n_frames}, {len(actors)}, 39), got {poses.shape}")
+    if pen is not None and pen.shape != (config.n_frames,):
+        raise ValueError(f"penetration_mm must be ({config.n_frames},), got {pen.shape}")
+
+    meta = SequenceMeta(
+        name=config.sequence_name, fps=config.fps, n_frames=config.n_frames, cameras=rig.names,
+        actors=list(config.actor_names), image_ext=config.image_ext, has_ground_truth=True,
+        generator=GeneratorInfo(GENERATOR_NAME, GENERATOR_VERSION, gen_config, config.seed),
+        notes=f"synthetic {config.interaction} ({config.preset} preset), rendered with Mitsuba at {config.spp} spp",
+    )
+    w = SequenceWriter(out, meta, rig, overwrite=overwrite)
+    for a in actors:
+        if not w.has_actor(a.name):
+            w.write_actor(a)
+    if not (out / "gt" / "markers.json").is_file():
+        w.write_markers_json([a.markers for a in actors])
+    path = str(out.resolve())
+    t0 = time.perf_counter()
+    missing_plates = [c for c in range(len(rig)) if not (out / "backgrounds" / f"{rig.names[c]}.png").is_file()]
+    if missing_plates:
+        render_plates(path, missing_plates)
+    stats["plates"] = time.perf_counter() - t0
+
+    todo = w.missing_frames()
+    jobs = [(path, f, poses[f], None if pen is None else float(pen[f])) for f in todo]
+    sums = {k: 0.0 for k in ("setup", "skin", "color", "labels", "derive", "io")}
+    failures: list[tuple[int, BaseException]] = []
+    n_color = 0
+    bar = None
+    if progress and jobs:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(jobs) * len(rig), unit="view", desc=f"synth {meta.name}")
+    # with one job or one worker, render here (the plates' renderer is already built)
+    ex = make_executor(1 if len(jobs) <= 1 and scheduler is None else workers, scheduler)
+    try:
+        for job, res in ex.map(render_frame, jobs):
+            if isinstance(res, BaseException):
+                failures.append((job[1], res))
+            else:
+                n_color += res["color_renders"]
+                for k, v in res["seconds"].items():
+                    sums[k] = sums.get(k, 0.0) + v
+            if bar is not None:
+                bar.update(len(rig))
+    finally:
+        ex.close()
+        if bar is not None:
+            bar.close()
+    stats.update(sums)
+    stats["frames_rendered"] = len(jobs) - len(failures)
+    stats["color_renders"] = n_color
+    if failures:
+        f, exc = failures[0]
+        raise RuntimeError(f"{len(failures)} of {len(jobs)} frames failed (first: frame {f}: {exc!r}); "
+                           f"rerun with the same config to resume") from exc
+    w.finalize()
+    stats["total"] = time.perf_counter() - T0
+    return out
+
+
+__all__ = ["SynthConfig", "ConfigError", "synthesize", "background_subtraction", "marker_visibility",
+           "frame_seed", "render_frame", "render_plates", "generate_actors", "generate_motion", "PRESETS"]

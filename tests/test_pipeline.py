@@ -1,0 +1,236 @@
+"""synth.pipeline: a tiny synthetic sequence end to end — validation, determinism, resume,
+background subtraction against the exact silhouette, marker visibility, config round trip.
+
+Actors are small (5000 faces, 256 px atlas); the motion is an explicit array of real poses
+(synth.cli_entry.wave_motion), so these tests do not depend on synth.interactions.
+"""
+import json
+
+import numpy as np
+import pytest
+
+pytest.importorskip("mitsuba")
+
+from mhhi.sequence import Sequence, SequenceError  # noqa: E402
+from mhhi.sequence_validate import validate_sequence  # noqa: E402
+from mhhi.sequence_writer import SequenceWriter  # noqa: E402
+from synth import pipeline  # noqa: E402
+from synth.cli_entry import wave_motion  # noqa: E402
+from synth.pipeline import ConfigError, SynthConfig, synthesize  # noqa: E402
+
+CFG = dict(preset="tiny", n_frames=3, spp=4, seed=7, actor_faces=5000, texture_size=256, interaction="wave")
+
+
+@pytest.fixture(scope="module")
+def actors():
+    return pipeline.generate_actors(SynthConfig(**CFG))
+
+
+@pytest.fixture
+def cached_actors(monkeypatch, actors):
+    """Skip regenerating the (deterministic, tested elsewhere) actors in every run."""
+    monkeypatch.setattr(pipeline, "generate_actors", lambda cfg: actors)
+
+
+@pytest.fixture(scope="module")
+def poses(actors):
+    return wave_motion(actors, CFG["n_frames"])
+
+
+@pytest.fixture(scope="module")
+def clean(tmp_path_factory, poses):
+    out = tmp_path_factory.mktemp("clean") / "seq"
+    timings = {}
+    synthesize(SynthConfig(**CFG), out, poses=poses, penetration_mm=np.zeros(3), workers=1, progress=False, timings=timings)
+    assert timings["frames_rendered"] == 3 and timings["color_renders"] == 3 * 4
+    return out
+
+
+def _all_arrays(path):
+    seq = Sequence.open(path)
+    d = {}
+    for f in range(seq.n_frames):
+        for c in range(seq.n_cameras):
+            d[f, c, "image"] = seq.image(c, f)
+            d[f, c, "sil"] = seq.silhouette(c, f)
+            d[f, c, "person"] = seq.gt.person_labels(c, f)
+            d[f, c, "part"] = seq.gt.part_labels(c, f)
+            d[f, c, "depth"] = seq.gt.depth_mm(c, f)
+        for k, v in seq.gt.frame(f).to_dict().items():
+            d[f, k] = v
+    for c in range(seq.n_cameras):
+        d["bg", c] = seq.background(c)
+    return d
+
+
+def _assert_same(a, b):
+    """Everything bit-identical: images, plates, silhouettes, labels, depth and gt frames
+    (the studio has a single area light so Mitsuba's emitter order, which varies between
+    scene loads, cannot change the sampling; see synth.render.studio_scene_dict)."""
+    da, db = _all_arrays(a), _all_arrays(b)
+    assert da.keys() == db.keys()
+    for k in da:
+        assert np.array_equal(da[k], db[k], equal_nan=da[k].dtype.kind == "f"), k
+
+
+def test_sequence_validates_and_saves_its_config(clean):
+    rep = validate_sequence(clean, deep=True)
+    assert rep.ok, rep.format()
+    seq = Sequence.open(clean)
+    assert seq.n_cameras == 4 and seq.n_frames == 3 and seq.fps == 44 and seq.actor_names == ("A", "B")
+    gen = seq.meta.generator
+    assert gen.seed == 7 and gen.config["spp"] == 4 and gen.config["motion"]["source"] == "given"
+    fr = seq.gt.frame(1)
+    assert fr.poses.shape == (2, 39) and fr.joints.shape == (2, 17, 3) and fr.markers.shape == (2, 38, 3)
+    assert fr.marker_visible.shape == (4, 2, 38) and float(fr["penetration_mm"]) == 0.0
+    person = seq.gt.person_labels(0, 0)
+    assert set(np.unique(person)) == {0, 1, 2}
+    assert np.array_equal(seq.gt.silhouette(0, 0), person > 0)
+    assert seq.background(0).shape == (72, 96, 3)
+
+
+def test_same_config_gives_identical_sequence(clean, tmp_path, poses, cached_actors):
+    synthesize(SynthConfig(**CFG), tmp_path / "again", poses=poses, penetration_mm=np.zeros(3), workers=1, progress=False)
+    _assert_same(clean, tmp_path / "again")
+
+
+def test_other_seed_changes_images_not_labels(clean, tmp_path, poses, cached_actors):
+    synthesize(SynthConfig(**{**CFG, "seed": 8}), tmp_path / "s8", poses=poses, penetration_mm=np.zeros(3), workers=1, progress=False)
+    a, b = Sequence.open(clean), Sequence.open(tmp_path / "s8")
+    assert np.array_equal(a.gt.person_labels(1, 1), b.gt.person_labels(1, 1))
+    assert not np.array_equal(a.image(1, 1), b.image(1, 1))
+
+
+def _count_color_renders(monkeypatch):
+    from synth import render
+
+    calls = []
+    orig = render.Renderer.render_color
+
+    def counting(self, cam, spp=16, seed=0):
+        calls.append((cam, seed))
+        return orig(self, cam, spp=spp, seed=seed)
+
+    monkeypatch.setattr(render.Renderer, "render_color", counting)
+    return calls
+
+
+def test_resume_after_deleting_a_frame_renders_only_that_frame(clean, tmp_path, poses, cached_actors, monkeypatch):
+    import shutil
+
+    out = tmp_path / "resume"
+    shutil.copytree(clean, out)
+    (out / "images" / "cam02" / "000001.png").unlink()
+    (out / "gt" / "frames" / "000001.npz").unlink()
+    calls = _count_color_renders(monkeypatch)
+    timings = {}
+    synthesize(SynthConfig(**CFG), out, poses=poses, penetration_mm=np.zeros(3), workers=1, progress=False, timings=timings)
+    assert timings["frames_rendered"] == 1 and len(calls) == 4  # one frame, four cameras, no plates
+    assert sorted(seed for _, seed in calls) == sorted(pipeline.frame_seed(7, 1, c) for c in range(4))
+    _assert_same(clean, out)
+
+
+def test_interrupted_run_resumes_to_the_clean_result(clean, tmp_path, poses, cached_actors, monkeypatch):
+    out = tmp_path / "interrupted"
+    orig = SequenceWriter.write_gt_frame
+
+    def crash_after_frame_1(self, frame, **kw):
+        if frame >= 1:
+            raise OSError("simulated disk failure")
+        return orig(self, frame, **kw)
+
+    monkeypatch.setattr(SequenceWriter, "write_gt_frame", crash_after_frame_1)
+    with pytest.raises(RuntimeError, match="2 of 3 frames failed"):
+        synthesize(SynthConfig(**CFG), out, poses=poses, penetration_mm=np.zeros(3), workers=1, progress=False)
+    monkeypatch.setattr(SequenceWriter, "write_gt_frame", orig)
+    assert SequenceWriter(out, Sequence.open(out, check=False).meta, Sequence.open(out, check=False).rig).missing_frames() == [1, 2]
+    calls = _count_color_renders(monkeypatch)
+    synthesize(SynthConfig(**CFG), out, poses=poses, penetration_mm=np.zeros(3), workers=1, progress=False)
+    assert len(calls) == 2 * 4
+    _assert_same(clean, out)
+
+
+def test_resume_with_other_poses_is_refused(clean, tmp_path, poses, cached_actors):
+    import shutil
+
+    out = tmp_path / "other"
+    shutil.copytree(clean, out)
+    with pytest.raises(SequenceError, match="generator"):
+        synthesize(SynthConfig(**CFG), out, poses=poses + 0.01, penetration_mm=np.zeros(3), workers=1, progress=False)
+
+
+def test_dask_cluster_renders_the_same_sequence(clean, tmp_path, poses, cached_actors):
+    distributed = pytest.importorskip("dask.distributed")
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None) as cluster:
+        synthesize(SynthConfig(**CFG), tmp_path / "dask", poses=poses, penetration_mm=np.zeros(3),
+                   scheduler=cluster, progress=False)
+    _assert_same(clean, tmp_path / "dask")
+
+
+def test_marker_visibility_is_consistent_with_labels(clean):
+    seq = Sequence.open(clean)
+    n_vis = n_on_own = 0
+    for f in range(seq.n_frames):
+        fr = seq.gt.frame(f)
+        for c, cam in enumerate(seq.cameras):
+            person = seq.gt.person_labels(c, f)
+            for k in range(2):
+                vis = fr.marker_visible[c, k]
+                uv = np.rint(cam.project(fr.markers[k][vis])).astype(int)
+                n_vis += len(uv)
+                n_on_own += int(np.sum(person[uv[:, 1], uv[:, 0]] == k + 1))
+    total = fr.marker_visible.size * seq.n_frames
+    assert 0.2 * total < n_vis < 0.9 * total  # some seen, some hidden (the far side of the bodies)
+    assert n_on_own >= 0.97 * n_vis, (n_on_own, n_vis)
+
+
+def test_background_subtraction_matches_the_exact_silhouette(tmp_path, actors, cached_actors):
+    # 324x243 (the small rig, 2 cameras): at 96x72 a forearm is 2 pixels wide and the
+    # anti-aliased boundary alone costs ~0.3 IoU
+    cfg = SynthConfig(**{**CFG, "preset": "small", "n_cameras": 2, "n_frames": 1, "spp": 16, "plate_spp": 32})
+    out = synthesize(cfg, tmp_path / "bg", poses=wave_motion(actors, 3)[2:], workers=1, progress=False)
+    seq = Sequence.open(out)
+    for c in range(2):
+        g, s = seq.gt.silhouette(c, 0), seq.silhouette(c, 0)
+        assert (g & s).sum() / (g | s).sum() > 0.8, c
+
+
+def test_background_subtraction_function():
+    plate = np.full((20, 20, 3), 100, np.uint8)
+    img = plate.copy()
+    img[5:15, 5:15] = 200  # a person
+    img[1, 1] = 255  # one noisy pixel: removed by the opening
+    img[10, 10] = 100  # a pin hole: filled by the closing
+    m = pipeline.background_subtraction(img, plate, threshold=30, morph_px=3)
+    assert m[5:15, 5:15].all() and m.sum() == 100
+
+
+def test_config_round_trip_json_file_and_unknown_key(tmp_path):
+    cfg = SynthConfig(preset="tiny", interaction="hug", interaction_params={"strength": 0.5}, seed=3,
+                      actor_shapes=({"height": 1.7}, None), sensor_noise_sigma=2.0)
+    assert SynthConfig.from_dict(cfg.to_dict()) == cfg
+    p = tmp_path / "c.json"
+    cfg.save(p)
+    assert SynthConfig.load(p) == cfg
+    assert SynthConfig.load(p, seed=9, spp=None).seed == 9
+    with pytest.raises(ConfigError, match="'frames'"):
+        SynthConfig.from_dict({"preset": "tiny", "frames": 3})
+    p.write_text(json.dumps({"colour": 1}))
+    with pytest.raises(ConfigError, match="c.json.*'colour'"):
+        SynthConfig.load(p)
+    with pytest.raises(ConfigError, match="preset"):
+        SynthConfig(preset="huge")
+    assert SynthConfig(preset="paper").rig()[0].width == 1296 and SynthConfig(preset="small").fps == 44
+
+
+def test_cli_arguments_become_a_config(tmp_path):
+    from mhhi.cli import build_parser
+    from synth.cli_entry import config_from_args
+
+    p = tmp_path / "c.json"
+    SynthConfig(preset="tiny", spp=2, seed=1).save(p)
+    args = build_parser().parse_args(["synth", "--out", "x", "--config", str(p), "--seed", "5", "--frames", "4",
+                                      "--bvh", "a.bvh", "b.bvh"])
+    cfg = config_from_args(args)
+    assert (cfg.preset, cfg.spp, cfg.seed, cfg.n_frames, cfg.interaction) == ("tiny", 2, 5, 4, "bvh")
+    assert cfg.interaction_params["files"] == ["a.bvh", "b.bvh"]
