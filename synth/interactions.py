@@ -369,6 +369,35 @@ INTERACTIONS: dict[str, Interaction] = {
 }
 
 
+BVH_DEFAULTS = {"files": None, "start": 1}
+
+
+def _from_bvh(actors, n_frames: int, fps: float, seed: int, params: dict) -> MotionClip:
+    """Two recorded people, one BVH file each (``params["files"] = [a, b]``), retargeted with
+    one shared world transform (:func:`synth.bvh.retarget`), so their recorded relation is
+    kept; resampled to ``fps`` by nearest recorded frame from BVH frame ``start`` on (CMU's
+    frame 0 is a static reference pose). Interpenetration is measured, not resolved: the
+    recorded relation is the ground truth."""
+    from .bvh import read_bvh, retarget
+    from .contact import measure
+
+    files = params.get("files")
+    if not files or len(files) != 2:
+        raise ValueError("interaction 'bvh' needs params files=[A.bvh, B.bvh] (two files, one actor each)")
+    t = np.arange(n_frames) / float(fps)
+    out = []
+    for actor, f in zip(actors, files):
+        motion = read_bvh(f)
+        idx = int(params.get("start", 1)) + np.round(t * motion.fps).astype(int)
+        if idx[-1] >= motion.n_frames:
+            raise ValueError(f"{f}: {n_frames} frames at {fps} fps need {idx[-1] + 1} BVH frames, the file has {motion.n_frames}")
+        out.append(retarget(motion, actor.skeleton, frames=idx))
+    poses = np.stack(out, 1)
+    depth, dist = measure(actors, poses)
+    return MotionClip("bvh", poses, float(fps), int(seed), {**BVH_DEFAULTS, **params, "files": [str(f) for f in files]},
+                      depth * 1000.0, dist * 1000.0)
+
+
 def generate_interaction(name: str, actors, n_frames: int, fps: float = 44.0, seed: int = 0, **params) -> MotionClip:
     """Generate a two-person clip of interaction ``name`` (see :data:`INTERACTIONS`).
 
@@ -377,8 +406,13 @@ def generate_interaction(name: str, actors, n_frames: int, fps: float = 44.0, se
     Raises ValueError for an unknown name (listing the valid ones) or parameter (naming it),
     and RuntimeError if interpenetration cannot be resolved.
     """
+    if name == "bvh":
+        unknown = sorted(set(params) - set(BVH_DEFAULTS))
+        if unknown:
+            raise ValueError(f"interaction 'bvh': unknown parameter(s) {unknown}; valid: {sorted(BVH_DEFAULTS)}")
+        return _from_bvh(actors, int(n_frames), fps, seed, params)
     if name not in INTERACTIONS:
-        raise ValueError(f"unknown interaction {name!r}; valid names: {', '.join(sorted(INTERACTIONS))}")
+        raise ValueError(f"unknown interaction {name!r}; valid names: {', '.join(sorted(INTERACTIONS))}, bvh")
     spec = INTERACTIONS[name]
     unknown = sorted(set(params) - set(spec.defaults))
     if unknown:

@@ -143,3 +143,30 @@ def test_deterministic_and_seeded(name, actors):
     z = generate_interaction(name, actors, 8, seed=4)
     np.testing.assert_array_equal(x.poses, y.poses)
     assert not np.allclose(x.poses, z.poses)
+
+
+def test_bvh_interaction_keeps_the_recorded_relation(tmp_path):
+    """Two copies of the CMU file, the second shifted 1 m along BVH x: the retargeted pelvises
+    stay exactly that far apart (one shared world transform), and poses respect the limits."""
+    from pathlib import Path
+
+    from mhhi.actor_generator import generate_actor
+    from mhhi.skeleton import within_limits
+    from synth.bvh import read_bvh, write_bvh
+    from synth.interactions import generate_interaction
+
+    src = Path(__file__).resolve().parents[2] / "shared" / "fixtures" / "mocap" / "cmu_19_01.bvh"
+    if not src.exists():
+        pytest.skip(f"fixture {src} not present")
+    m = read_bvh(src)
+    root_x = m.channels[0].index("Xposition")  # the root's channels come first in a motion line
+    m.motion[:, root_x] += 1.0 / 0.056444  # one metre in CMU units
+    shifted = tmp_path / "shifted.bvh"
+    write_bvh(shifted, m)
+    actors = [generate_actor("A", seed=11, target_faces=5000), generate_actor("B", seed=12, target_faces=5000)]
+    clip = generate_interaction("bvh", actors, 12, fps=44.0, files=[src, shifted])
+    assert clip.poses.shape == (12, 2, 39) and np.all(within_limits(clip.poses))
+    d = clip.poses[:, 1, :2] - clip.poses[:, 0, :2]
+    np.testing.assert_allclose(np.linalg.norm(d, axis=1), 1.0, atol=1e-4)
+    with pytest.raises(ValueError, match="files"):
+        generate_interaction("bvh", actors, 12)
