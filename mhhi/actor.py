@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from .clothing import Clothing
+from .geometry import face_majority
 from .kinematics import end_site_positions, forward_kinematics
 from .markers import MarkerSet
 from .skeleton import JOINT_PART, N_JOINTS, Skeleton, check_pose_shape
@@ -99,9 +100,7 @@ class Actor:
     @property
     def face_parts(self) -> np.ndarray:
         """(F,) int body part of each face: the majority part of its corners."""
-        fp = self.vertex_parts[self.faces]
-        maj = np.where(fp[:, 1] == fp[:, 2], fp[:, 1], fp[:, 0])
-        return np.where(fp[:, 0] == fp[:, 1], fp[:, 0], maj)
+        return face_majority(self.vertex_parts, self.faces)
 
     def rest_pose(self) -> np.ndarray:
         return self.skeleton.rest_pose()

@@ -34,6 +34,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
+from .geometry import vertex_normals
 from .skeleton import JOINTS, N_JOINTS, PARENTS, Skeleton
 
 _J = {name: i for i, name in enumerate(JOINTS)}
@@ -103,15 +104,6 @@ def cotangent_laplacian(vertices: np.ndarray, faces: np.ndarray) -> tuple[sp.csc
     W.data = np.maximum(W.data, 0.0)
     L = sp.diags(np.asarray(W.sum(1)).ravel()) - W
     return L.tocsc(), area
-
-
-def vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    """(V, 3) area-weighted unit vertex normals (outward for outward-wound faces)."""
-    fn = np.cross(vertices[faces[:, 1]] - vertices[faces[:, 0]], vertices[faces[:, 2]] - vertices[faces[:, 0]])
-    n = np.zeros_like(vertices)
-    for k in range(3):
-        np.add.at(n, faces[:, k], fn)
-    return n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-20)
 
 
 def _segment_distances(points, a, b):

@@ -42,6 +42,14 @@ def vertex_normals(vertices: np.ndarray, faces: np.ndarray, incidence=None) -> n
     return out / np.maximum(np.linalg.norm(out, axis=-1, keepdims=True), 1e-300)
 
 
+def face_majority(vertex_labels: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """(F,) label of each face: the label two or three of its corners share, else its first
+    corner's (``vertex_labels (V,)`` int)."""
+    fp = np.asarray(vertex_labels)[faces]
+    maj = np.where(fp[:, 1] == fp[:, 2], fp[:, 1], fp[:, 0])
+    return np.where(fp[:, 0] == fp[:, 1], fp[:, 0], maj)
+
+
 def mesh_volume(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """Signed volume (...,) of a closed mesh (positive for outward winding), divergence theorem:
     ``V = Σ_f v0 · (v1 × v2) / 6``."""

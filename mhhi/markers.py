@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .geometry import first_ray_hits, vertex_normals
-from .skeleton import END_SITES, JOINTS, Skeleton
+from .skeleton import Skeleton
 
 
 @dataclass(frozen=True)
@@ -76,12 +76,6 @@ N_MARKERS = len(MARKER_SITES)
 assert N_MARKERS == 38
 
 
-def _point(skeleton: Skeleton, name: str) -> np.ndarray:
-    if name in END_SITES:
-        return skeleton.end_sites[name]
-    return skeleton.rest_joints[JOINTS.index(name)]
-
-
 @dataclass
 class MarkerSet:
     """Markers attached to mesh vertices.
@@ -129,7 +123,7 @@ def place_markers(vertices: np.ndarray, faces: np.ndarray, skeleton: Skeleton, *
     """
     origins, dirs = [], []
     for s in MARKER_SITES:
-        a, b = _point(skeleton, s.joint), _point(skeleton, s.towards)
+        a, b = skeleton.point(s.joint), skeleton.point(s.towards)
         origins.append(a + s.fraction * (b - a) + np.asarray(s.shift))
         d = np.asarray(s.direction, dtype=np.float64)
         dirs.append(d / np.linalg.norm(d))

@@ -206,6 +206,12 @@ class Skeleton:
                 off[j] = self.rest_joints[j] - self.rest_joints[p]
         return off
 
+    def point(self, name: str) -> np.ndarray:
+        """(3,) rest position of a joint (``JOINTS``) or an end site (``END_SITES``)."""
+        if name in END_SITES:
+            return self.end_sites[name]
+        return self.rest_joints[JOINTS.index(name)]
+
     def rest_pose(self) -> np.ndarray:
         """(39,) pose vector of the rest pose: all angles 0, pelvis at its rest position."""
         pose = np.zeros(N_DOFS)

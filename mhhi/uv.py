@@ -21,7 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .skeleton import END_SITES, JOINTS, JOINT_PART, N_PARTS, PARTS, Skeleton
+from .geometry import face_majority
+from .skeleton import JOINT_PART, JOINTS, N_PARTS, PARTS, Skeleton
 
 GRID = 4
 WRAP = 0.15  # extra φ range per tile for faces across the seam
@@ -43,10 +44,6 @@ for _k in list(_PART_AXES):
     if _k.endswith("_l"):
         a, b, r = _PART_AXES[_k]
         _PART_AXES[_k[:-2] + "_r"] = (a[:-2] + "_r", b[:-2] + "_r", r)
-
-
-def _pt(skeleton: Skeleton, name: str) -> np.ndarray:
-    return skeleton.end_sites[name] if name in END_SITES else skeleton.rest_joints[JOINTS.index(name)]
 
 
 @dataclass
@@ -75,9 +72,9 @@ def part_frames(skeleton: Skeleton, vertices: np.ndarray, vertex_parts: np.ndarr
     frames = []
     for k, part in enumerate(PARTS):
         a_name, b_name, ref = _PART_AXES[part]
-        a, b = _pt(skeleton, a_name), _pt(skeleton, b_name)
+        a, b = skeleton.point(a_name), skeleton.point(b_name)
         if part == "pelvis":
-            a = 0.5 * (_pt(skeleton, "hip_l") + _pt(skeleton, "hip_r"))
+            a = 0.5 * (skeleton.point("hip_l") + skeleton.point("hip_r"))
         e = (b - a) / np.linalg.norm(b - a)
         r = np.asarray(ref, dtype=np.float64)
         r = r - (r @ e) * e
@@ -105,9 +102,7 @@ def cylindrical_uv(
     Returns ``uv (F, 3, 2)`` in [0, 1] and ``face_parts (F,)``: the part of each face
     (majority of its corners, ties to the first corner).
     """
-    fp = vertex_parts[faces]  # (F, 3)
-    maj = np.where(fp[:, 1] == fp[:, 2], fp[:, 1], fp[:, 0])
-    face_parts = np.where(fp[:, 0] == fp[:, 1], fp[:, 0], maj)
+    face_parts = face_majority(vertex_parts, faces)
     origin = np.array([f.origin for f in frames])[face_parts]  # (F, 3)
     e = np.array([f.axis for f in frames])[face_parts]
     r = np.array([f.ref for f in frames])[face_parts]
