@@ -31,3 +31,11 @@ if ! have_llvm; then
         echo "setup: no libLLVM >= 16 found and cannot install it here (needs root on Debian); Mitsuba will run on its slower scalar_rgb variant"
     fi
 fi
+# The leaderboard test renders the HTML page in a real headless browser (Debian's chromium).
+if ! command -v chromium >/dev/null 2>&1 && ! command -v chromium-browser >/dev/null 2>&1; then
+    if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1 && grep -qi debian /etc/os-release 2>/dev/null; then
+        echo "setup: installing Debian's chromium for the leaderboard page test"
+        (apt-get install -y -qq chromium >/dev/null 2>&1 || { apt-get update -qq >/dev/null && apt-get install -y -qq chromium >/dev/null; }) \
+            || echo "setup: could not install chromium; the leaderboard browser test will be skipped"
+    fi
+fi

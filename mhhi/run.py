@@ -1,0 +1,249 @@
+"""Tracker results ("runs"): the folder a tracker writes and the metrics read.
+
+A run holds, for a contiguous range of a sequence's frames, each actor's estimated pose,
+optionally its estimated surface, optionally per-view person labels (trackers that segment),
+and per-frame timings split by stage. The layout (``docs/format.md``, section *Run format*)::
+
+    RUN/
+      run.json                       metadata: tracker, params, sequence, actors, frames, stages
+      poses.npy                      (T, n_actors, 39) float64 estimated pose vectors
+      vertices/<actor>.npy           (T, V, 3) float32 estimated surface (optional; without it
+                                     the surface is the actor model skinned with ``poses``)
+      labels/<cam>/<frame:06d>.png   uint8 person labels, 0 background, i + 1 = actors[i]
+                                     (optional, all cameras and frames when present)
+      timings.csv                    frame, stage, seconds (one row per frame and stage)
+      overlays/...                   pictures for people (free form, never read back)
+
+Writes are atomic per file (:mod:`mhhi.atomic`); ``run.json`` is written last by
+:meth:`RunWriter.finalize`, so a folder without it is an unfinished run, and
+:meth:`Run.open` refuses it with a message that says so.
+"""
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .atomic import atomic_path, atomic_write_text, write_image_atomic, write_json_atomic
+from .sequence import decode_file, frame_file, now_iso
+from .skeleton import DOFS
+
+RUN_FORMAT = "mhhi-run"
+RUN_FORMAT_VERSION = 1
+
+__all__ = ["RunError", "RunMeta", "RunWriter", "Run", "RUN_FORMAT", "RUN_FORMAT_VERSION"]
+
+
+class RunError(ValueError):
+    """A run folder is missing, unfinished or inconsistent (the message names the file)."""
+
+
+@dataclass
+class RunMeta:
+    """Contents of ``run.json``.
+
+    tracker : registry name of the tracker; params : its parameters (JSON values).
+    sequence : path of the sequence as given to the tracker; sequence_name : its ``meta.name``.
+    actors, cameras : names, in the sequence's order. frames : sequence frame indices of the
+    rows of ``poses.npy`` (contiguous, increasing). stages : timing stage names.
+    has_vertices, has_labels : which optional parts exist.
+    """
+
+    tracker: str
+    params: dict
+    sequence: str
+    sequence_name: str
+    actors: list[str]
+    cameras: list[str]
+    frames: list[int]
+    stages: list[str] = field(default_factory=list)
+    has_vertices: bool = False
+    has_labels: bool = False
+    created: str = ""
+    format: str = RUN_FORMAT
+    format_version: int = RUN_FORMAT_VERSION
+    extra: dict = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        return {k: getattr(self, k) for k in self.__dataclass_fields__}
+
+    @classmethod
+    def from_dict(cls, d: Any, where: str) -> "RunMeta":
+        if not isinstance(d, dict):
+            raise RunError(f"{where}: expected a JSON object")
+        if d.get("format") != RUN_FORMAT:
+            raise RunError(f"{where}: 'format' must be {RUN_FORMAT!r}, got {d.get('format')!r}")
+        if d.get("format_version") != RUN_FORMAT_VERSION:
+            raise RunError(f"{where}: unsupported format_version {d.get('format_version')!r} (this reader: {RUN_FORMAT_VERSION})")
+        unknown = sorted(set(d) - set(cls.__dataclass_fields__))
+        if unknown:
+            raise RunError(f"{where}: unknown key(s) {unknown}")
+        missing = [k for k in ("tracker", "params", "sequence", "sequence_name", "actors", "cameras", "frames") if k not in d]
+        if missing:
+            raise RunError(f"{where}: missing key(s) {missing}")
+        return cls(**d)
+
+
+class RunWriter:
+    """Write a run folder: ``write_labels`` / ``write_overlay`` as frames are done, then
+    ``finalize(poses, vertices, timings)``.
+
+    Refuses (RunError) a folder that already holds a finished run unless ``overwrite``;
+    an unfinished folder (no ``run.json``) is reused.
+    """
+
+    def __init__(self, path: str | os.PathLike, *, tracker: str, params: dict, sequence, frames, overwrite: bool = False):
+        self.path = Path(path)
+        if (self.path / "run.json").exists() and not overwrite:
+            raise RunError(f"{self.path}: already holds a finished run (run.json); choose another --out or remove it")
+        if self.path.exists() and not self.path.is_dir():
+            raise RunError(f"{self.path}: exists and is not a folder")
+        self.path.mkdir(parents=True, exist_ok=True)
+        self.frames = [int(f) for f in frames]
+        if not self.frames or any(b != a + 1 for a, b in zip(self.frames, self.frames[1:])):
+            raise RunError(f"{self.path}: frames must be a non-empty contiguous increasing range, got {self.frames[:5]}...")
+        self.meta = RunMeta(tracker=str(tracker), params=_jsonable(params), sequence=str(sequence.path),
+                            sequence_name=sequence.name, actors=list(sequence.actor_names),
+                            cameras=list(sequence.camera_names), frames=self.frames)
+        self._labels: set[tuple[str, int]] = set()
+
+    def write_labels(self, cam: str, frame: int, labels: np.ndarray) -> None:
+        """Person labels of camera ``cam`` at sequence frame ``frame`` ((H, W) ints 0..n_actors)."""
+        lab = np.asarray(labels)
+        if lab.ndim != 2 or lab.min() < 0 or lab.max() > len(self.meta.actors):
+            raise RunError(f"labels {cam} frame {frame}: must be (H, W) with values 0..{len(self.meta.actors)}")
+        if cam not in self.meta.cameras:
+            raise RunError(f"labels: unknown camera {cam!r}")
+        write_image_atomic(self.path / "labels" / cam / frame_file(frame, "png"), lab.astype(np.uint8))
+        self._labels.add((cam, int(frame)))
+
+    def write_overlay(self, relpath: str, rgb: np.ndarray) -> Path:
+        """A picture (RGB uint8) under ``overlays/``."""
+        p = self.path / "overlays" / relpath
+        write_image_atomic(p, np.ascontiguousarray(np.asarray(rgb, dtype=np.uint8)[..., ::-1]))
+        return p
+
+    def finalize(self, poses: np.ndarray, *, vertices: dict[str, np.ndarray] | None = None,
+                 timings: dict[str, np.ndarray] | None = None, extra: dict | None = None) -> "Run":
+        """Write poses (T, n_actors, 39), optional vertices {actor: (T, V, 3)}, timings
+        {stage: (T,) seconds}, then ``run.json``. Returns the opened run."""
+        T, N = len(self.frames), len(self.meta.actors)
+        poses = np.asarray(poses, dtype=np.float64)
+        if poses.shape != (T, N, len(DOFS)):
+            raise RunError(f"{self.path}: poses must be {(T, N, len(DOFS))}, got {poses.shape}")
+        if not np.all(np.isfinite(poses)):
+            raise RunError(f"{self.path}: poses contain NaN or inf")
+        with atomic_path(self.path / "poses.npy") as tmp:
+            with open(tmp, "wb") as fh:
+                np.save(fh, poses)
+        if vertices:
+            for name, v in vertices.items():
+                if name not in self.meta.actors:
+                    raise RunError(f"{self.path}: vertices for unknown actor {name!r}")
+                v = np.asarray(v, dtype=np.float32)
+                if v.ndim != 3 or v.shape[0] != T or v.shape[2] != 3:
+                    raise RunError(f"{self.path}: vertices of {name} must be (T={T}, V, 3), got {v.shape}")
+                with atomic_path(self.path / "vertices" / f"{name}.npy") as tmp:
+                    with open(tmp, "wb") as fh:
+                        np.save(fh, v)
+            self.meta.has_vertices = True
+        timings = timings or {}
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(["frame", "stage", "seconds"])
+        for stage, sec in timings.items():
+            sec = np.asarray(sec, dtype=np.float64)
+            if sec.shape != (T,):
+                raise RunError(f"{self.path}: timings[{stage!r}] must have one value per frame ({T}), got {sec.shape}")
+            for f, s in zip(self.frames, sec):
+                w.writerow([f, stage, f"{s:.6f}"])
+        atomic_write_text(self.path / "timings.csv", buf.getvalue())
+        self.meta.stages = list(timings)
+        if self._labels:
+            need = {(c, f) for c in self.meta.cameras for f in self.frames}
+            if need - self._labels:
+                raise RunError(f"{self.path}: labels written for {len(self._labels)} of {len(need)} (camera, frame) pairs; "
+                               "a segmenting tracker must write all")
+            self.meta.has_labels = True
+        self.meta.extra = _jsonable(extra or {})
+        self.meta.created = now_iso()
+        write_json_atomic(self.path / "run.json", self.meta.to_dict())
+        return Run.open(self.path)
+
+
+class Run:
+    """Read a finished run folder. ``Run.open(path)``."""
+
+    def __init__(self, path: Path, meta: RunMeta, poses: np.ndarray):
+        self.path, self.meta, self.poses = path, meta, poses
+
+    @classmethod
+    def open(cls, path: str | os.PathLike) -> "Run":
+        path = Path(path)
+        mj = path / "run.json"
+        if not path.is_dir():
+            raise RunError(f"{path}: no such run folder")
+        if not mj.is_file():
+            raise RunError(f"{mj}: missing; the run is unfinished (the tracker did not complete) or this is not a run folder")
+        try:
+            meta = RunMeta.from_dict(json.loads(mj.read_text(encoding="utf-8")), str(mj))
+        except json.JSONDecodeError as e:
+            raise RunError(f"{mj}: invalid JSON ({e})") from None
+        pp = path / "poses.npy"
+        try:
+            poses = np.load(pp, allow_pickle=False)
+        except (OSError, ValueError) as e:
+            raise RunError(f"{pp}: cannot read ({e})") from None
+        want = (len(meta.frames), len(meta.actors), len(DOFS))
+        if poses.shape != want:
+            raise RunError(f"{pp}: shape {poses.shape}, run.json implies {want}")
+        return cls(path, meta, poses)
+
+    @property
+    def tracker(self) -> str:
+        return self.meta.tracker
+
+    @property
+    def frames(self) -> list[int]:
+        return list(self.meta.frames)
+
+    @property
+    def n_frames(self) -> int:
+        return len(self.meta.frames)
+
+    def vertices(self, actor: str | int) -> np.ndarray | None:
+        """(T, V, 3) float64 estimated surface of ``actor``, or None if the run has none."""
+        name = self.meta.actors[actor] if isinstance(actor, int) else actor
+        p = self.path / "vertices" / f"{name}.npy"
+        if not self.meta.has_vertices or not p.is_file():
+            return None
+        return np.load(p, allow_pickle=False).astype(np.float64)
+
+    def labels(self, cam: str | int, frame: int) -> np.ndarray | None:
+        """(H, W) uint8 person labels at sequence frame ``frame``, or None without labels."""
+        if not self.meta.has_labels:
+            return None
+        name = self.meta.cameras[cam] if isinstance(cam, int) else cam
+        return decode_file(self.path / "labels" / name / frame_file(frame, "png"), "label")
+
+    def timings(self):
+        """pandas DataFrame (frame, stage, seconds)."""
+        import pandas as pd
+
+        return pd.read_csv(self.path / "timings.csv")
+
+    def seconds_per_frame(self) -> np.ndarray:
+        """(T,) total seconds per frame over all stages (zeros if no timings)."""
+        df = self.timings()
+        tot = df.groupby("frame")["seconds"].sum()
+        return np.array([float(tot.get(f, 0.0)) for f in self.frames])
+
+
+def _jsonable(obj: Any) -> Any:
+    return json.loads(json.dumps(obj, default=lambda o: o.tolist() if hasattr(o, "tolist") else str(o)))
