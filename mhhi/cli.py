@@ -8,22 +8,6 @@ from __future__ import annotations
 import argparse
 import sys
 
-# Subcommands that later issues fill in: name -> (help, what brings it).
-_PENDING = {
-    "track": ("run a tracker on a sequence", "the metrics/benchmark issue (#4)"),
-    "score": ("score a tracker run against ground truth", "the metrics/benchmark issue (#4)"),
-    "bench": ("run a benchmark suite of (sequence, tracker) jobs", "the metrics/benchmark issue (#4)"),
-    "leaderboard": ("rank trackers and gate CI on accuracy numbers", "the metrics/benchmark issue (#4)"),
-}
-
-
-def _pending(name: str):
-    def run(args: argparse.Namespace) -> int:
-        print(f"mhhi {name}: not available yet; it arrives with {_PENDING[name][1]}.", file=sys.stderr)
-        return 2
-
-    return run
-
 
 def _inspect(args: argparse.Namespace) -> int:
     from .sequence import inspect_sequence
@@ -49,6 +33,30 @@ def _synth(args: argparse.Namespace) -> int:
     from synth.cli_entry import run_synth
 
     return run_synth(args)
+
+
+def _track(args: argparse.Namespace) -> int:
+    from tracker.cli_entry import run_track
+
+    return run_track(args)
+
+
+def _score(args: argparse.Namespace) -> int:
+    from metrics.cli_entry import run_score
+
+    return run_score(args)
+
+
+def _bench(args: argparse.Namespace) -> int:
+    from benchmark.cli_entry import run_bench
+
+    return run_bench(args)
+
+
+def _leaderboard(args: argparse.Namespace) -> int:
+    from leaderboards.cli_entry import run_leaderboard
+
+    return run_leaderboard(args)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -91,10 +99,41 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--bvh", nargs=2, metavar=("A.bvh", "B.bvh"), default=None, help="drive the two actors from two BVH files (interaction bvh)")
     s.set_defaults(func=_synth)
 
-    for name, (help_text, _) in _PENDING.items():
-        s = sub.add_parser(name, help=f"{help_text} (not available yet)")
-        s.add_argument("rest", nargs=argparse.REMAINDER, help=argparse.SUPPRESS)
-        s.set_defaults(func=_pending(name))
+    s = sub.add_parser("track", help="run a tracker on a sequence and write a run folder")
+    s.add_argument("sequence", nargs="?", help="sequence folder")
+    s.add_argument("--tracker", default="liu2011", help="registered tracker name (see --list; default liu2011)")
+    s.add_argument("--out", help="run folder to write")
+    s.add_argument("--param", action="append", metavar="KEY=VALUE", help="tracker parameter (repeatable; VALUE read as JSON)")
+    s.add_argument("--first", type=int, default=0, help="first frame to track (default 0)")
+    s.add_argument("--frames", type=int, default=None, help="number of frames to track (default: to the end)")
+    s.add_argument("--init", default=None, help=".npy of first-frame poses (n_actors, 39) (default: the ground truth)")
+    s.add_argument("--overwrite", action="store_true", help="replace a finished run in --out")
+    s.add_argument("--list", action="store_true", help="list the registered trackers and exit")
+    s.set_defaults(func=_track)
+
+    s = sub.add_parser("score", help="score a tracker run against the sequence's ground truth")
+    s.add_argument("sequence", help="sequence folder")
+    s.add_argument("run", help="run folder (written by mhhi track)")
+    s.add_argument("--json", action="store_true", help="machine-readable JSON instead of the table")
+    s.add_argument("--details", action="store_true", help="with --json: also per-frame, per-marker and per-view tables")
+    s.set_defaults(func=_score)
+
+    s = sub.add_parser("bench", help="run a benchmark suite of (sequence, tracker) jobs into one results table")
+    s.add_argument("suite", help="suite file (.toml or .json; see benchmark/suites/)")
+    s.add_argument("--out", required=True, help="results folder (a rerun skips finished jobs)")
+    s.add_argument("--workers", type=int, default=None, help="local worker processes (1 = in this process; default: one per core)")
+    s.add_argument("--scheduler", default=None, help="Dask scheduler address (tcp://host:8786) to run jobs on a cluster")
+    s.add_argument("--sequences", default=None, help="folder for synthesized suite sequences (default OUT/sequences)")
+    s.set_defaults(func=_bench)
+
+    s = sub.add_parser("leaderboard", help="rank trackers (Markdown + HTML), or gate CI on a baseline")
+    s.add_argument("action", nargs="?", choices=["build", "check", "baseline"], default="build",
+                   help="build (default): write the leaderboard; check: compare with the baseline; baseline: rewrite it")
+    s.add_argument("results", help="results folder written by mhhi bench")
+    s.add_argument("--out", default=None, help="build: output folder (default RESULTS/leaderboard)")
+    s.add_argument("--baseline", default="leaderboards/baseline.json", help="check/baseline: baseline file (default leaderboards/baseline.json)")
+    s.add_argument("--title", default=None, help="build: page title (default: the suite name)")
+    s.set_defaults(func=_leaderboard)
     return p
 
 

@@ -120,12 +120,15 @@ class RunWriter:
             raise RunError(f"labels {cam} frame {frame}: must be (H, W) with values 0..{len(self.meta.actors)}")
         if cam not in self.meta.cameras:
             raise RunError(f"labels: unknown camera {cam!r}")
-        write_image_atomic(self.path / "labels" / cam / frame_file(frame, "png"), lab.astype(np.uint8))
+        d = self.path / "labels" / cam
+        d.mkdir(parents=True, exist_ok=True)
+        write_image_atomic(d / frame_file(frame, "png"), lab.astype(np.uint8))
         self._labels.add((cam, int(frame)))
 
     def write_overlay(self, relpath: str, rgb: np.ndarray) -> Path:
         """A picture (RGB uint8) under ``overlays/``."""
         p = self.path / "overlays" / relpath
+        p.parent.mkdir(parents=True, exist_ok=True)
         write_image_atomic(p, np.ascontiguousarray(np.asarray(rgb, dtype=np.uint8)[..., ::-1]))
         return p
 
@@ -143,6 +146,7 @@ class RunWriter:
             with open(tmp, "wb") as fh:
                 np.save(fh, poses)
         if vertices:
+            (self.path / "vertices").mkdir(exist_ok=True)
             for name, v in vertices.items():
                 if name not in self.meta.actors:
                     raise RunError(f"{self.path}: vertices for unknown actor {name!r}")

@@ -29,10 +29,22 @@ def test_each_subcommand_has_help(sub):
     assert r.returncode == 0 and "usage: mhhi " + sub in r.stdout
 
 
-@pytest.mark.parametrize("sub", ["track", "score", "bench", "leaderboard"])
-def test_pending_subcommands_say_which_issue_brings_them(sub):
-    r = mhhi(sub, "x")
-    assert r.returncode == 2 and "not available yet" in r.stderr and "issue" in r.stderr
+@pytest.mark.parametrize("args, names", [
+    (["track", "/nonexistent/seq", "--tracker", "oracle", "--out", "/tmp/never"], "/nonexistent/seq"),
+    (["score", "/nonexistent/seq", "/nonexistent/run"], "/nonexistent/seq"),
+    (["bench", "/nonexistent/suite.toml", "--out", "/tmp/never"], "/nonexistent/suite.toml"),
+    (["track", "/nonexistent/seq", "--tracker", "no-such-tracker", "--out", "/tmp/never"], "no-such-tracker"),
+])
+def test_bad_input_gets_one_clear_error_naming_it(args, names):
+    r = mhhi(*args)
+    assert r.returncode == 2 and names in r.stderr and "Traceback" not in r.stderr, r.stderr
+
+
+def test_track_list_names_the_baselines():
+    r = mhhi("track", "--list")
+    assert r.returncode == 0
+    for n in ("oracle", "frozen", "noisy-oracle"):
+        assert n in r.stdout
 
 
 @pytest.fixture

@@ -1,0 +1,199 @@
+"""Run a benchmark suite: every (sequence, tracker) job tracked and scored, one tidy table.
+
+``run_suite(suite, out)`` (``mhhi bench SUITE --out DIR``):
+
+1. sequences: ``synth`` entries are synthesized into ``<sequences>/<name>`` (default
+   ``OUT/sequences``; resumable, skipped when already complete with the same config);
+   ``path`` entries are opened where they are;
+2. jobs: one per (sequence, tracker), run on :func:`mhhi.executor.make_executor` (a local
+   process pool by default, a Dask cluster with ``scheduler``). A job tracks into
+   ``OUT/jobs/<sequence>/<tracker>/run`` and writes ``score.json`` there last; a job whose
+   ``score.json`` exists for the same job spec is skipped on a rerun. A failing job is
+   reported with its error in ``failures.csv`` and does not affect the others;
+3. tables, assembled from every finished job's ``score.json`` (atomically written):
+   ``results.csv`` (sequence, tracker, actor, metric, value, unit: one row per sequence,
+   tracker, actor and metric), ``per_frame.csv``, ``per_marker.csv``, ``per_view.csv``
+   (see :class:`metrics.score.Score`), ``failures.csv`` (sequence, tracker, error) and
+   ``suite.json`` (the suite as run).
+
+The ``tracker`` column holds the suite's tracker label (``TrackerSpec.name``).
+"""
+from __future__ import annotations
+
+import json
+import os
+import time
+import traceback
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from mhhi.atomic import atomic_write_text, write_json_atomic
+
+from .suite import SequenceEntry, Suite, TrackerSpec, load_suite
+
+__all__ = ["run_suite", "BenchResult", "prepare_sequence", "run_job", "TABLES"]
+
+TABLES = ("results", "per_frame", "per_marker", "per_view")
+
+
+@dataclass
+class BenchResult:
+    out: Path
+    results: pd.DataFrame
+    failures: list[tuple[str, str, str]] = field(default_factory=list)
+    ran: int = 0
+    skipped: int = 0
+    seconds: float = 0.0
+
+    @property
+    def ok(self) -> bool:
+        return not self.failures
+
+
+def prepare_sequence(entry: SequenceEntry, seq_root: Path, *, workers=None, scheduler=None, progress=True) -> Path:
+    """The folder of ``entry``'s sequence, synthesizing it first when needed."""
+    if entry.path is not None:
+        from mhhi.sequence import Sequence
+
+        Sequence.open(entry.path)  # SequenceError naming the folder if it is not one
+        return Path(entry.path)
+    from synth.pipeline import SynthConfig, synthesize
+
+    cfg = SynthConfig.from_dict({"name": entry.name, **entry.synth})
+    out = seq_root / entry.name
+    if (out / "meta.json").is_file():
+        try:
+            from mhhi.sequence import Sequence
+
+            seq = Sequence.open(out)
+            gen = seq.meta.generator.config if seq.meta.generator else {}
+            if {k: v for k, v in gen.items() if k != "motion"} == cfg.to_dict():
+                return out
+        except ValueError:
+            pass  # unfinished or different: synthesize resumes or refuses with a clear error
+    synthesize(cfg, out, workers=workers, scheduler=scheduler, progress=progress)
+    return out
+
+
+def _job_spec(seq_name: str, seq_path: str, spec: TrackerSpec) -> dict:
+    return {"sequence": seq_name, "sequence_path": str(seq_path), "label": spec.name, "tracker": spec.tracker,
+            "params": spec.params, "frames": spec.frames}
+
+
+def run_job(job: dict) -> dict:
+    """Track and score one job (module level, so process pools and Dask can run it).
+    Returns {"score": path of score.json, "seconds": wall time}."""
+    from metrics.score import score_run
+    from mhhi.run import Run, RunError
+    from mhhi.sequence import Sequence
+    from tracker.driver import track_sequence
+
+    t0 = time.perf_counter()
+    d = Path(job["dir"])
+    d.mkdir(parents=True, exist_ok=True)
+    seq = Sequence.open(job["sequence_path"])
+    frames = range(min(job["frames"], seq.n_frames)) if job["frames"] else None
+    try:
+        run = Run.open(d / "run")
+        want = list(frames) if frames is not None else list(range(seq.n_frames))
+        if run.meta.tracker != job["tracker"] or run.meta.params != {**run.meta.params, **job["params"]} or run.frames != want:
+            raise RunError("different job")
+    except RunError:
+        run = track_sequence(seq, job["tracker"], d / "run", params=job["params"], frames=frames, overwrite=True, progress=False)
+    score = score_run(seq, run)
+    tables = score.to_dict()
+    for t in tables["summary"]:
+        t["tracker"] = job["label"]
+    for k in ("per_frame", "per_marker", "per_view"):
+        for t in tables[k]:
+            t["tracker"] = job["label"]
+    write_json_atomic(d / "score.json", {"job": {k: v for k, v in job.items() if k != "dir"}, **tables})
+    return {"score": str(d / "score.json"), "seconds": time.perf_counter() - t0}
+
+
+def _finished(job: dict) -> bool:
+    p = Path(job["dir"]) / "score.json"
+    if not p.is_file():
+        return False
+    try:
+        old = json.loads(p.read_text(encoding="utf-8")).get("job")
+    except (OSError, json.JSONDecodeError):
+        return False
+    return old == {k: v for k, v in job.items() if k != "dir"}
+
+
+def _write_csv(path: Path, df: pd.DataFrame) -> None:
+    atomic_write_text(path, df.to_csv(index=False, lineterminator="\n"))
+
+
+def run_suite(suite: Suite | str | os.PathLike, out: str | os.PathLike, *, workers: int | None = None,
+              scheduler: Any = None, sequences_dir: str | os.PathLike | None = None, progress: bool = True) -> BenchResult:
+    """Run ``suite`` into ``out`` (see the module docstring). Returns a :class:`BenchResult`;
+    failed jobs are listed in it and in ``failures.csv``, never raised."""
+    from mhhi.executor import make_executor
+
+    T0 = time.perf_counter()
+    suite = suite if isinstance(suite, Suite) else load_suite(suite)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    seq_root = Path(sequences_dir) if sequences_dir else out / "sequences"
+    seq_root.mkdir(parents=True, exist_ok=True)
+    failures: list[tuple[str, str, str]] = []
+    jobs: list[dict] = []
+    for entry in suite.sequences:
+        try:
+            path = prepare_sequence(entry, seq_root, workers=workers, scheduler=scheduler, progress=progress)
+        except Exception as e:  # a broken sequence fails its jobs, not the suite
+            for spec in suite.trackers:
+                failures.append((entry.name, spec.name, f"sequence: {type(e).__name__}: {e}"))
+            continue
+        for spec in suite.trackers:
+            job = _job_spec(entry.name, str(path), spec)
+            job["dir"] = str(out / "jobs" / entry.name / spec.name)
+            jobs.append(job)
+    todo = [j for j in jobs if not _finished(j)]
+    skipped = len(jobs) - len(todo)
+    bar = None
+    if progress and todo:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(todo), unit="job", desc=f"bench {suite.name}")
+    ex = make_executor(1 if len(todo) <= 1 and scheduler is None else workers, scheduler)
+    try:
+        for job, res in ex.map(run_job, todo):
+            if isinstance(res, BaseException):
+                tb = getattr(res, "__traceback__", None)
+                where = traceback.extract_tb(tb)[-1] if tb else None
+                msg = f"{type(res).__name__}: {res}" + (f" ({where.filename}:{where.lineno})" if where else "")
+                failures.append((job["sequence"], job["label"], msg))
+            if bar is not None:
+                bar.update(1)
+    finally:
+        ex.close()
+        if bar is not None:
+            bar.close()
+    tables = {k: [] for k in TABLES}
+    for job in jobs:
+        p = Path(job["dir"]) / "score.json"
+        if not _finished(job):
+            continue
+        d = json.loads(p.read_text(encoding="utf-8"))
+        tables["results"] += d["summary"]
+        for k in TABLES[1:]:
+            tables[k] += d[k]
+    from metrics.score import SUMMARY_COLUMNS
+
+    cols = {"results": SUMMARY_COLUMNS,
+            "per_frame": ["sequence", "tracker", "actor", "frame", "metric", "value"],
+            "per_marker": ["sequence", "tracker", "actor", "marker", "metric", "value"],
+            "per_view": ["sequence", "tracker", "actor", "view", "metric", "value"]}
+    frames = {k: pd.DataFrame(tables[k], columns=cols[k]) for k in TABLES}
+    for k, df in frames.items():
+        _write_csv(out / f"{k}.csv", df)
+    _write_csv(out / "failures.csv", pd.DataFrame(failures, columns=["sequence", "tracker", "error"]))
+    write_json_atomic(out / "suite.json", suite.to_dict())
+    return BenchResult(out, frames["results"], failures, len(todo) - sum(1 for f in failures if not f[2].startswith("sequence:")),
+                       skipped, time.perf_counter() - T0)

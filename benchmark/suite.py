@@ -1,0 +1,154 @@
+"""Benchmark suites: which sequences, which trackers (with parameters).
+
+A suite is a small TOML (or JSON) file::
+
+    name = "ci"
+    description = "tiny sequences scored in make test"
+
+    [[sequences]]
+    name = "tiny-handshake"                 # unique; names the results rows
+    synth = { preset = "tiny", interaction = "handshake", seed = 1, n_frames = 12 }
+
+    [[sequences]]
+    name = "my-capture"
+    path = "data/my_capture"                # an existing sequence, relative to the suite file
+
+    [[trackers]]
+    name = "oracle"                         # label in the results; the registry name by default
+
+    [[trackers]]
+    name = "noisy-oracle-5deg"
+    tracker = "noisy-oracle"                # registry name (tracker.registry)
+    params = { sigma_deg = 5.0 }
+    frames = 20                             # optional: track only the first N frames
+
+A ``synth`` entry is any :class:`synth.pipeline.SynthConfig` field set (``name`` defaults to
+the entry's name); the runner synthesizes it once into its sequences folder (resumable) and
+reuses it afterwards. Unknown keys are errors that name the file and the entry.
+"""
+from __future__ import annotations
+
+import json
+import os
+import re
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+__all__ = ["Suite", "SequenceEntry", "TrackerSpec", "SuiteError", "load_suite"]
+
+_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.+-]*$")
+
+
+class SuiteError(ValueError):
+    """A suite file is invalid (the message names the file and the entry)."""
+
+
+@dataclass(frozen=True)
+class SequenceEntry:
+    name: str
+    path: str | None = None
+    synth: dict | None = None
+
+
+@dataclass(frozen=True)
+class TrackerSpec:
+    name: str
+    tracker: str
+    params: dict = field(default_factory=dict)
+    frames: int | None = None
+
+
+@dataclass(frozen=True)
+class Suite:
+    name: str
+    sequences: tuple[SequenceEntry, ...]
+    trackers: tuple[TrackerSpec, ...]
+    description: str = ""
+    source: str | None = None
+
+    def to_dict(self) -> dict:
+        return {
+            "name": self.name, "description": self.description, "source": self.source,
+            "sequences": [{k: v for k, v in vars(s).items() if v is not None} for s in self.sequences],
+            "trackers": [{k: v for k, v in vars(t).items() if v is not None} for t in self.trackers],
+        }
+
+
+def _check_keys(d: Any, allowed: set[str], required: set[str], where: str) -> dict:
+    if not isinstance(d, dict):
+        raise SuiteError(f"{where}: expected a table, got {type(d).__name__}")
+    unknown = sorted(set(d) - allowed)
+    if unknown:
+        raise SuiteError(f"{where}: unknown key(s) {unknown}; valid: {sorted(allowed)}")
+    missing = sorted(required - set(d))
+    if missing:
+        raise SuiteError(f"{where}: missing key(s) {missing}")
+    return d
+
+
+def parse_suite(d: Any, source: str = "<suite>") -> Suite:
+    """Check and build a :class:`Suite` from a parsed TOML/JSON object."""
+    _check_keys(d, {"name", "description", "sequences", "trackers"}, {"name", "sequences", "trackers"}, source)
+    name = d["name"]
+    if not isinstance(name, str) or not _NAME.match(name):
+        raise SuiteError(f"{source}: name must be letters, digits, _ . + - (got {name!r})")
+    base = Path(source).parent if source != "<suite>" else Path(".")
+    seqs, trks = [], []
+    for k, s in enumerate(d["sequences"] or []):
+        where = f"{source}: sequences[{k}]"
+        _check_keys(s, {"name", "path", "synth"}, {"name"}, where)
+        if not isinstance(s["name"], str) or not _NAME.match(s["name"]):
+            raise SuiteError(f"{where}: name must be letters, digits, _ . + - (got {s['name']!r})")
+        if ("path" in s) == ("synth" in s):
+            raise SuiteError(f"{where} ({s['name']}): give exactly one of 'path' (an existing sequence) or 'synth' (a config)")
+        if "synth" in s:
+            from synth.pipeline import ConfigError, SynthConfig
+
+            try:
+                SynthConfig.from_dict({"name": s["name"], **s["synth"]}, source=where)
+            except (ConfigError, TypeError, ValueError) as e:
+                raise SuiteError(f"{where} ({s['name']}): invalid synth config: {e}") from None
+            seqs.append(SequenceEntry(s["name"], synth=dict(s["synth"])))
+        else:
+            p = Path(s["path"])
+            seqs.append(SequenceEntry(s["name"], path=str(p if p.is_absolute() else (base / p))))
+    for k, t in enumerate(d["trackers"] or []):
+        where = f"{source}: trackers[{k}]"
+        _check_keys(t, {"name", "tracker", "params", "frames"}, {"name"}, where)
+        if not isinstance(t["name"], str) or not _NAME.match(t["name"]):
+            raise SuiteError(f"{where}: name must be letters, digits, _ . + - (got {t['name']!r})")
+        spec = TrackerSpec(t["name"], t.get("tracker", t["name"]), dict(t.get("params", {})), t.get("frames"))
+        if spec.frames is not None and (not isinstance(spec.frames, int) or spec.frames < 1):
+            raise SuiteError(f"{where} ({spec.name}): frames must be a positive integer")
+        from tracker.registry import make_tracker
+
+        try:
+            make_tracker(spec.tracker, **spec.params)
+        except ValueError as e:
+            raise SuiteError(f"{where} ({spec.name}): {e}") from None
+        trks.append(spec)
+    for what, items in (("sequences", seqs), ("trackers", trks)):
+        if not items:
+            raise SuiteError(f"{source}: '{what}' is empty")
+        names = [i.name for i in items]
+        dup = sorted({n for n in names if names.count(n) > 1})
+        if dup:
+            raise SuiteError(f"{source}: duplicate {what} name(s) {dup}")
+    return Suite(name, tuple(seqs), tuple(trks), str(d.get("description", "")), source)
+
+
+def load_suite(path: str | os.PathLike) -> Suite:
+    """Read a suite file (``.toml`` or ``.json``); SuiteError naming the file on any problem."""
+    p = Path(path)
+    if not p.is_file():
+        raise SuiteError(f"{p}: no such suite file")
+    try:
+        if p.suffix == ".json":
+            d = json.loads(p.read_text(encoding="utf-8"))
+        else:
+            d = tomllib.loads(p.read_text(encoding="utf-8"))
+    except (json.JSONDecodeError, tomllib.TOMLDecodeError) as e:
+        raise SuiteError(f"{p}: cannot parse: {e}") from None
+    return parse_suite(d, str(p))

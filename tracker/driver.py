@@ -1,0 +1,155 @@
+"""Run a tracker over a sequence and write the run folder: :func:`track_sequence`.
+
+``mhhi track SEQ --tracker NAME --out RUN`` calls this. Per frame the driver calls
+``tracker.step(frame)``, measures its wall time (``time.perf_counter``), writes the labels,
+and at the end writes poses, surfaces and timings (:class:`mhhi.run.RunWriter`) plus an
+overlay picture of the last frame (``overlays/last_frame.png``: the images of up to four
+cameras tinted with the estimated person labels, or with the projected estimated meshes
+for trackers that do not segment).
+"""
+from __future__ import annotations
+
+import os
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from mhhi.run import Run, RunWriter
+from mhhi.sequence import Sequence
+
+from .interface import FrameEstimate, Tracker, TrackerError
+from .registry import make_tracker
+
+__all__ = ["track_sequence", "label_tint"]
+
+#: RGB tint of person labels 1, 2, ... in overlays.
+PERSON_TINT = np.array([[230, 60, 50], [40, 120, 230], [60, 190, 80], [220, 180, 40]], dtype=np.float64)
+
+
+def label_tint(rgb: np.ndarray, labels: np.ndarray, alpha: float = 0.45) -> np.ndarray:
+    """``rgb`` (H, W, 3) uint8 blended with the person colour of ``labels`` where nonzero."""
+    out = rgb.astype(np.float64).copy()
+    for k in range(1, int(labels.max(initial=0)) + 1):
+        m = labels == k
+        out[m] = (1 - alpha) * out[m] + alpha * PERSON_TINT[(k - 1) % len(PERSON_TINT)]
+    return np.clip(np.rint(out), 0, 255).astype(np.uint8)
+
+
+def _overlay(seq, frame: int, est: FrameEstimate) -> np.ndarray:
+    from .baselines import projected_labels
+
+    cams = list(seq.camera_names)[:: max(1, seq.n_cameras // 4)][:4]
+    if est.labels is not None:
+        labels = est.labels
+    else:
+        verts = [est.vertices[a.name] if est.vertices and a.name in est.vertices else a.skin(p)
+                 for a, p in zip(seq.actors, est.poses)]
+        labels = projected_labels(seq, frame, verts, use_silhouette=False)
+    tiles = [label_tint(seq.image(c, frame), labels[c]) for c in cams]
+    while len(tiles) % 2 and len(tiles) > 1:
+        tiles.append(np.zeros_like(tiles[0]))
+    rows = [np.concatenate(tiles[i:i + 2], axis=1) for i in range(0, len(tiles), 2)]
+    return np.concatenate(rows, axis=0)
+
+
+def _first_poses(seq, first: int, init: str | os.PathLike | np.ndarray | None) -> np.ndarray:
+    want = (seq.n_actors, 39)
+    if init is None:
+        if not seq.has_ground_truth:
+            raise TrackerError(f"{seq.path}: no ground truth to initialise from; pass init poses (a .npy of shape {want})")
+        return seq.gt.frame(first).poses
+    if isinstance(init, np.ndarray):
+        arr = init
+    else:
+        try:
+            arr = np.load(init, allow_pickle=False)
+        except (OSError, ValueError) as e:
+            raise TrackerError(f"{init}: cannot read initial poses ({e})") from None
+    arr = np.asarray(arr, dtype=np.float64)
+    if arr.shape != want:
+        raise TrackerError(f"{init if not isinstance(init, np.ndarray) else 'init'}: initial poses must have shape {want}, got {arr.shape}")
+    return arr
+
+
+def track_sequence(
+    sequence: str | os.PathLike | Sequence,
+    tracker: str | Tracker,
+    out: str | os.PathLike,
+    *,
+    params: dict[str, Any] | None = None,
+    frames: range | None = None,
+    init: str | os.PathLike | np.ndarray | None = None,
+    overwrite: bool = False,
+    progress: bool = True,
+) -> Run:
+    """Track ``frames`` (default: all) of ``sequence`` with ``tracker`` (a registry name, with
+    ``params``, or a Tracker) and write the run to ``out``. Returns the opened run.
+
+    The first tracked frame's poses come from ``init`` (array or .npy file, (n_actors, 39))
+    or, by default, the sequence's ground truth. Refuses an ``out`` that holds a finished
+    run unless ``overwrite``.
+    """
+    seq = sequence if isinstance(sequence, Sequence) else Sequence.open(sequence)
+    trk = make_tracker(tracker, **(params or {})) if isinstance(tracker, str) else tracker
+    name = getattr(trk, "registry_name", trk.name)
+    frames = range(seq.n_frames) if frames is None else frames
+    if len(frames) == 0 or frames.step != 1 or frames.start < 0 or frames.stop > seq.n_frames:
+        raise TrackerError(f"frames {frames} must be a non-empty step-1 range inside 0..{seq.n_frames - 1}")
+    writer = RunWriter(out, tracker=name, params=trk.params, sequence=seq, frames=list(frames), overwrite=overwrite)
+    first = _first_poses(seq, frames.start, init)
+    trk.start(seq, frames.start, first)
+    T = len(frames)
+    poses = np.zeros((T, seq.n_actors, 39))
+    verts: dict[str, list] = {}
+    stage_rows: list[dict[str, float]] = []
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=T, unit="frame", desc=f"track {name} {seq.name}")
+    est = None
+    try:
+        for k, f in enumerate(frames):
+            t0 = time.perf_counter()
+            est = trk.step(f)
+            total = time.perf_counter() - t0
+            p = np.asarray(est.poses, dtype=np.float64)
+            if p.shape != (seq.n_actors, 39):
+                raise TrackerError(f"tracker {name!r} frame {f}: poses must be {(seq.n_actors, 39)}, got {p.shape}")
+            poses[k] = p
+            if est.vertices:
+                for a, v in est.vertices.items():
+                    verts.setdefault(a, []).append(np.asarray(v, dtype=np.float32))
+            if est.labels is not None:
+                missing = set(seq.camera_names) - set(est.labels)
+                if missing:
+                    raise TrackerError(f"tracker {name!r} frame {f}: labels missing for camera(s) {sorted(missing)}")
+                for c, lab in est.labels.items():
+                    writer.write_labels(c, f, lab)
+            row = {s: float(v) for s, v in (est.timings or {}).items()}
+            if row:
+                row["other"] = max(total - sum(row.values()), 0.0)
+            else:
+                row["total"] = total
+            stage_rows.append(row)
+            if bar is not None:
+                bar.update(1)
+    finally:
+        if bar is not None:
+            bar.close()
+    stages = list(dict.fromkeys(s for r in stage_rows for s in r))
+    timings = {s: np.array([r.get(s, 0.0) for r in stage_rows]) for s in stages}
+    vertices = None
+    if verts:
+        if any(len(v) != T for v in verts.values()):
+            raise TrackerError(f"tracker {name!r}: vertices must be given on every frame or on none")
+        vertices = {a: np.stack(v) for a, v in verts.items()}
+    if est is not None:
+        try:
+            writer.write_overlay("last_frame.png", _overlay(seq, frames[-1], est))
+        except Exception as e:  # an overlay is for people; never lose a run over it
+            print(f"track: overlay skipped ({e})")
+    return writer.finalize(poses, vertices=vertices, timings=timings,
+                           extra={"uses_ground_truth": bool(getattr(trk, "uses_ground_truth", False))})

@@ -1,0 +1,71 @@
+"""The tracker contract: what every tracker of the suite implements.
+
+A tracker is driven frame by frame by :func:`tracker.driver.track_sequence`:
+
+1. ``tracker.start(seq, first_frame, first_poses)`` once. ``seq`` is an open
+   :class:`mhhi.sequence.Sequence` (images, silhouettes, calibration ``seq.rig``, actor models
+   ``seq.actors``); ``first_poses (n_actors, 39)`` are the poses of the first tracked frame
+   (the paper's evaluation initialises from them; the driver takes them from the ground
+   truth or from a user's file).
+2. ``tracker.step(frame) -> FrameEstimate`` for every tracked frame in increasing order,
+   the first frame included. A tracker must only read what a real tracker could: images,
+   silhouettes, calibration and actor models of frames <= ``frame``. Ground truth (``seq.gt``)
+   is reserved for the baselines that say so (``oracle``, ``noisy-oracle``).
+
+The driver times each ``step``, writes labels as they come and the run folder at the end
+(:mod:`mhhi.run`). A tracker that reports its own stage timings returns them in
+``FrameEstimate.timings``; the driver adds the unaccounted rest as stage ``other``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
+
+import numpy as np
+
+__all__ = ["FrameEstimate", "Tracker", "TrackerError"]
+
+
+class TrackerError(ValueError):
+    """A tracker cannot run on this input (the message says why and names the parameter/file)."""
+
+
+@dataclass
+class FrameEstimate:
+    """One frame's estimate.
+
+    poses : (n_actors, 39) pose vectors in the sequence's actor order.
+    vertices : optional {actor name: (V, 3)} estimated surfaces (world metres); absent ->
+        the actor model skinned with ``poses``.
+    labels : optional {camera name: (H, W) uint8} person labels (0 background, i + 1 =
+        actors[i]) for every camera; a segmenting tracker returns them on every frame.
+    timings : optional {stage: seconds} of this frame.
+    """
+
+    poses: np.ndarray
+    vertices: dict[str, np.ndarray] | None = None
+    labels: dict[str, np.ndarray] | None = None
+    timings: dict[str, float] = field(default_factory=dict)
+
+
+class Tracker:
+    """Base class of trackers. Subclasses set ``name``, ``defaults`` (parameter -> default
+    value; the registry checks user parameters against it) and implement :meth:`start`
+    and :meth:`step`. ``segments`` says whether ``step`` returns labels."""
+
+    name: ClassVar[str] = "tracker"
+    defaults: ClassVar[dict[str, Any]] = {}
+    segments: ClassVar[bool] = False
+    uses_ground_truth: ClassVar[bool] = False
+
+    def __init__(self, **params: Any) -> None:
+        unknown = sorted(set(params) - set(self.defaults))
+        if unknown:
+            raise TrackerError(f"tracker {self.name!r}: unknown parameter(s) {unknown}; valid: {sorted(self.defaults) or 'none'}")
+        self.params = {**self.defaults, **params}
+
+    def start(self, seq, first_frame: int, first_poses: np.ndarray) -> None:  # pragma: no cover - interface
+        raise NotImplementedError
+
+    def step(self, frame: int) -> FrameEstimate:  # pragma: no cover - interface
+        raise NotImplementedError
