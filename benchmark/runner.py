@@ -16,7 +16,8 @@
    (see :class:`metrics.score.Score`), ``failures.csv`` (sequence, tracker, error) and
    ``suite.json`` (the suite as run).
 
-The ``tracker`` column holds the suite's tracker label (``TrackerSpec.name``).
+The ``sequence`` and ``tracker`` columns hold the suite's labels (``SequenceEntry.name``,
+``TrackerSpec.name``).
 """
 from __future__ import annotations
 
@@ -105,11 +106,9 @@ def run_job(job: dict) -> dict:
         run = track_sequence(seq, job["tracker"], d / "run", params=job["params"], frames=frames, overwrite=True, progress=False)
     score = score_run(seq, run)
     tables = score.to_dict()
-    for t in tables["summary"]:
-        t["tracker"] = job["label"]
-    for k in ("per_frame", "per_marker", "per_view"):
-        for t in tables[k]:
-            t["tracker"] = job["label"]
+    for k in ("summary", "per_frame", "per_marker", "per_view"):
+        for t in tables[k]:  # rows are named by the suite's labels
+            t["tracker"], t["sequence"] = job["label"], job["sequence"]
     write_json_atomic(d / "score.json", {"job": {k: v for k, v in job.items() if k != "dir"}, **tables})
     return {"score": str(d / "score.json"), "seconds": time.perf_counter() - t0}
 

@@ -49,3 +49,25 @@ def make_capsule_actor(skeleton, name="T"):
 @pytest.fixture
 def capsule_actor(skeleton):
     return make_capsule_actor(skeleton)
+
+
+#: The CI suite (benchmark/suites/ci.toml): its sequences are also the test sequences of the
+#: tracker, score, bench and leaderboard tests, so they are synthesized once per session.
+CI_SUITE = __import__("pathlib").Path(__file__).resolve().parents[1] / "benchmark" / "suites" / "ci.toml"
+
+
+@pytest.fixture(scope="session")
+def ci_bench(tmp_path_factory):
+    """The CI suite run once per session (local process pool): its results folder."""
+    from benchmark.runner import run_suite
+
+    out = tmp_path_factory.mktemp("ci_bench")
+    res = run_suite(CI_SUITE, out, progress=False)
+    assert res.ok, res.failures
+    return out
+
+
+@pytest.fixture(scope="session")
+def tiny_sequence(ci_bench):
+    """Path of the CI suite's tiny handshake sequence (ground truth, 4 cameras, 12 frames)."""
+    return ci_bench / "sequences" / "tiny-handshake"

@@ -1,0 +1,59 @@
+"""Build the leaderboard of a results folder: ``leaderboard.md``, ``leaderboard.html`` and
+``plots/*.png`` under ``out_dir``. Every file is written atomically (temporary sibling +
+``os.replace``), so a reader never sees a half-written page."""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from mhhi.atomic import atomic_write_bytes, atomic_write_text
+
+from .html import render_html
+from .markdown import render_markdown, sequence_order
+from .plots import plot_filename, sequence_plots, tracker_colors
+from .results import load_results_folder
+
+__all__ = ["build_leaderboard"]
+
+
+def build_leaderboard(results_dir: str | os.PathLike, out_dir: str | os.PathLike, title: str | None = None,
+                      primary: str = "marker_mean_mm") -> dict:
+    """Write the leaderboard of ``results_dir`` into ``out_dir``.
+
+    Returns ``{"markdown": Path, "html": Path, "plots": [Path, ...], "title": str,
+    "sequences": [...], "trackers": [...], "failures": int}``. Raises ValueError naming the
+    file when ``results.csv`` (or another table) is missing or malformed."""
+    folder = load_results_folder(results_dir)
+    title = title or folder.suite.get("name") or "Leaderboard"
+    out = Path(out_dir)
+    plot_dir = out / "plots"
+    plot_dir.mkdir(parents=True, exist_ok=True)
+    seqs = sequence_order(folder)
+    trackers = sorted(set(folder.results["tracker"]) | set(folder.failures["tracker"]))
+    colors = tracker_colors(trackers)
+    md_plots: dict[str, dict[str, str]] = {}
+    html_plots: dict[str, dict[str, bytes]] = {}
+    written = []
+    used = set()
+    for seq in seqs:
+        for kind, (caption, png) in sequence_plots(folder.per_frame, folder.per_marker, folder.per_view, seq, colors).items():
+            name = plot_filename(seq, kind)
+            i = 2
+            while name in used:  # two sequence names that sanitise alike
+                name = plot_filename(f"{seq}_{i}", kind)
+                i += 1
+            used.add(name)
+            written.append(atomic_write_bytes(plot_dir / name, png))
+            md_plots.setdefault(seq, {})[caption] = f"plots/{name}"
+            html_plots.setdefault(seq, {})[caption] = png
+    md = atomic_write_text(out / "leaderboard.md", render_markdown(folder, title=title, primary=primary, plots=md_plots))
+    html = atomic_write_text(out / "leaderboard.html", render_html(folder, title=title, primary=primary, plots=html_plots))
+    return {
+        "markdown": md,
+        "html": html,
+        "plots": written,
+        "title": title,
+        "sequences": seqs,
+        "trackers": trackers,
+        "failures": int(len(folder.failures)),
+    }

@@ -1,0 +1,111 @@
+"""The leaderboard as one self-contained static HTML page.
+
+Same tables as the Markdown (built from :mod:`leaderboards.tables`), inline CSS, plots
+embedded as ``data:image/png;base64`` URIs; no external resources and no JavaScript.
+"""
+from __future__ import annotations
+
+import base64
+from html import escape
+
+from .markdown import failures_by_sequence, sequence_order
+from .rank import rank
+from .results import ResultsFolder
+from .tables import RANKING_RULE, Table, actor_table, definitions, failures_table, overall_table, sequence_table
+
+__all__ = ["render_html", "html_table", "data_uri"]
+
+_CSS = """
+body { font-family: -apple-system, "Segoe UI", "DejaVu Sans", Helvetica, Arial, sans-serif;
+       margin: 24px auto; max-width: 1400px; padding: 0 16px; color: #1b1f23; background: #ffffff; }
+h1 { font-size: 28px; border-bottom: 2px solid #2f5d8a; padding-bottom: 6px; }
+h2 { font-size: 21px; margin-top: 32px; color: #2f5d8a; }
+p.summary { color: #444; max-width: 1000px; }
+div.scroll { overflow-x: auto; margin: 10px 0 18px; }
+table { border-collapse: collapse; font-size: 13px; }
+th, td { border: 1px solid #c8d1dc; padding: 4px 8px; }
+th { background: #2f5d8a; color: #ffffff; font-weight: 600; vertical-align: bottom; }
+tr:nth-child(even) td { background: #f1f5f9; }
+td.num { text-align: right; font-variant-numeric: tabular-nums; white-space: nowrap; }
+td.best { font-weight: 700; background: #d9f2dd !important; }
+td.rank1 { background: #ffe9a8 !important; font-weight: 700; }
+figure { margin: 8px 0 20px; }
+figure img { max-width: 100%; border: 1px solid #d0d7de; }
+figcaption { font-size: 12px; color: #555; }
+dl dt { font-weight: 600; margin-top: 6px; }
+dl dd { margin-left: 20px; color: #333; }
+code { background: #eef1f4; padding: 0 3px; border-radius: 3px; }
+.failed { color: #b42318; }
+"""
+
+
+def data_uri(png: bytes) -> str:
+    return "data:image/png;base64," + base64.b64encode(png).decode("ascii")
+
+
+def html_table(table: Table, cls: str = "") -> str:
+    out = ['<div class="scroll">', f'<table class="{escape(cls)}">' if cls else "<table>", "<thead><tr>"]
+    out += [f"<th>{escape(h)}</th>" for h in table.headers]
+    out.append("</tr></thead><tbody>")
+    for row in table.rows:
+        out.append("<tr>")
+        for i, c in enumerate(row):
+            classes = []
+            if c.numeric:
+                classes.append("num")
+            if c.best:
+                classes.append("best")
+            if i == 0 and table.headers and table.headers[0] == "Rank" and c.text == "1":
+                classes.append("rank1")
+            if c.text.endswith("(failed)"):
+                classes.append("failed")
+            attr = f' class="{" ".join(classes)}"' if classes else ""
+            out.append(f"<td{attr}>{escape(c.text)}</td>")
+        out.append("</tr>")
+    out.append("</tbody></table></div>")
+    return "".join(out)
+
+
+def render_html(
+    folder: ResultsFolder,
+    *,
+    title: str | None = None,
+    primary: str = "marker_mean_mm",
+    plots: dict[str, dict[str, bytes]] | None = None,
+) -> str:
+    """HTML text of the leaderboard. ``plots``: sequence -> {caption: PNG bytes}."""
+    title = title or folder.suite.get("name") or "Leaderboard"
+    res = folder.results
+    ranked = rank(res, primary)
+    failed = failures_by_sequence(folder.failures)
+    seqs = sequence_order(folder)
+    n_trackers = len(set(res["tracker"]) | {t for d in failed.values() for t in d})
+    n_fail = 0 if folder.failures is None else len(folder.failures)
+    b = [
+        "<!DOCTYPE html>",
+        '<html lang="en"><head><meta charset="utf-8">',
+        '<meta name="viewport" content="width=device-width, initial-scale=1">',
+        f"<title>{escape(title)}</title>",
+        f"<style>{_CSS}</style></head><body>",
+        f"<h1>{escape(title)}</h1>",
+        f'<p class="summary">{len(seqs)} sequence(s), {n_trackers} tracker(s), {n_fail} failed run(s). '
+        f"{escape(RANKING_RULE.format(primary=primary))}</p>",
+        '<h2 id="overall">Overall</h2>',
+        html_table(overall_table(res, primary), "overall") if not res.empty else "<p>No results.</p>",
+    ]
+    for k, seq in enumerate(seqs):
+        b.append(f'<h2 id="seq-{k}">Sequence: {escape(seq)}</h2>')
+        b.append(html_table(sequence_table(ranked[ranked["sequence"] == seq], failed.get(seq)), "sequence"))
+        at = actor_table(res, seq)
+        if at is not None:
+            b += ["<p>Per actor:</p>", html_table(at, "actors")]
+        for caption, png in (plots or {}).get(seq, {}).items():
+            b.append(f'<figure><img src="{data_uri(png)}" alt="{escape(caption)}"><figcaption>{escape(caption)}</figcaption></figure>')
+    b.append('<h2 id="failures">Failures</h2>')
+    ft = failures_table(folder.failures)
+    b.append(html_table(ft, "failures") if ft is not None else "<p>None.</p>")
+    b.append('<h2 id="definitions">Definitions</h2><dl>')
+    for label, name, text in definitions(primary):
+        b.append(f"<dt>{escape(label)} (<code>{escape(name)}</code>)</dt><dd>{escape(text)}</dd>")
+    b.append("</dl></body></html>")
+    return "\n".join(b) + "\n"

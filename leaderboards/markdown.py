@@ -1,0 +1,91 @@
+"""The leaderboard as GitHub-flavoured Markdown.
+
+Layout: title, overall table, one section per sequence (ranking table, per-actor table,
+plots), failures, metric definitions. Plots are referenced by relative path
+(``plots/<name>.png`` next to ``leaderboard.md``), so the page reads well on GitHub.
+"""
+from __future__ import annotations
+
+import pandas as pd
+
+from .rank import rank
+from .results import ResultsFolder
+from .tables import RANKING_RULE, Table, actor_table, definitions, failures_table, overall_table, sequence_table
+
+__all__ = ["render_markdown", "markdown_table", "escape_md"]
+
+_SPECIAL = str.maketrans({c: "\\" + c for c in "\\|*<>`[]"})
+
+
+def escape_md(text: str) -> str:
+    """Escape characters that would break a table cell or start inline markup."""
+    return " ".join(str(text).split()).translate(_SPECIAL)
+
+
+def markdown_table(table: Table) -> str:
+    right = [bool(table.rows) and all(r[i].numeric for r in table.rows) for i in range(len(table.headers))]
+    lines = [
+        "| " + " | ".join(escape_md(h) for h in table.headers) + " |",
+        "|" + "|".join("---:" if r else ":---" for r in right) + "|",
+    ]
+    for row in table.rows:
+        cells = [f"**{escape_md(c.text)}**" if c.best else escape_md(c.text) for c in row]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def failures_by_sequence(failures: pd.DataFrame) -> dict[str, dict[str, str]]:
+    out: dict[str, dict[str, str]] = {}
+    if failures is not None and not failures.empty:
+        for s, t, e in zip(failures["sequence"], failures["tracker"], failures["error"]):
+            out.setdefault(str(s), {})[str(t)] = str(e)
+    return out
+
+
+def sequence_order(folder: ResultsFolder) -> list[str]:
+    seqs = list(dict.fromkeys(folder.results["sequence"]))
+    if folder.failures is not None and not folder.failures.empty:
+        seqs += [s for s in dict.fromkeys(folder.failures["sequence"]) if s not in seqs]
+    return seqs
+
+
+def render_markdown(
+    folder: ResultsFolder,
+    *,
+    title: str | None = None,
+    primary: str = "marker_mean_mm",
+    plots: dict[str, dict[str, str]] | None = None,
+) -> str:
+    """Markdown text of the leaderboard. ``plots``: sequence -> {caption: relative path}."""
+    title = title or folder.suite.get("name") or "Leaderboard"
+    res = folder.results
+    ranked = rank(res, primary)
+    failed = failures_by_sequence(folder.failures)
+    seqs = sequence_order(folder)
+    out = [f"# {escape_md(title)}", ""]
+    n_trackers = len(set(res["tracker"]) | {t for d in failed.values() for t in d})
+    n_fail = 0 if folder.failures is None else len(folder.failures)
+    out += [f"{len(seqs)} sequence(s), {n_trackers} tracker(s), {n_fail} failed run(s). "
+            + escape_md(RANKING_RULE.format(primary=primary)), ""]
+    out += ["## Overall", ""]
+    if res.empty:
+        out += ["No results.", ""]
+    else:
+        out += [markdown_table(overall_table(res, primary)), ""]
+    for seq in seqs:
+        out += [f"## Sequence: {escape_md(seq)}", ""]
+        r = ranked[ranked["sequence"] == seq]
+        out += [markdown_table(sequence_table(r, failed.get(seq))), ""]
+        at = actor_table(res, seq)
+        if at is not None:
+            out += ["Per actor:", "", markdown_table(at), ""]
+        for caption, path in (plots or {}).get(seq, {}).items():
+            out += [f"![{escape_md(caption)}]({path})", ""]
+    ft = failures_table(folder.failures)
+    out += ["## Failures", ""]
+    out += [markdown_table(ft), ""] if ft is not None else ["None.", ""]
+    out += ["## Definitions", ""]
+    for label, name, text in definitions(primary):
+        out.append(f"- **{escape_md(label)}** (`{name}`): {escape_md(text)}")
+    out.append("")
+    return "\n".join(out)

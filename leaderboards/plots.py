@@ -1,0 +1,142 @@
+"""Leaderboard plots as PNG bytes (matplotlib Agg, no pyplot state).
+
+Deterministic: fixed figure size and dpi, fixed colours per tracker (sorted names), and no
+``Software``/date metadata in the PNG, so the same tables give byte-identical files.
+Each function returns ``None`` when there is no data for the plot.
+"""
+from __future__ import annotations
+
+import io
+import re
+
+import numpy as np
+import pandas as pd
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from metrics.registry import PAIR
+
+__all__ = ["tracker_colors", "plot_frames", "plot_markers", "plot_views", "sequence_plots", "plot_filename", "DPI"]
+
+DPI = 100
+_WIDTH = 10.0
+_PALETTE = ["#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf", "#7f7f7f", "#bcbd22"]
+_STYLES = ["-", "--", ":", "-."]
+
+
+def tracker_colors(trackers) -> dict[str, str]:
+    """A fixed colour per tracker (by sorted name), the same in every plot."""
+    return {t: _PALETTE[i % len(_PALETTE)] for i, t in enumerate(sorted(set(map(str, trackers))))}
+
+
+def _png(fig: Figure) -> bytes:
+    FigureCanvasAgg(fig)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=DPI, metadata={"Software": None})
+    return buf.getvalue()
+
+
+def _select(df: pd.DataFrame, sequence: str, metric: str) -> pd.DataFrame:
+    if df is None or df.empty:
+        return pd.DataFrame(columns=[] if df is None else df.columns)
+    d = df[(df["sequence"] == sequence) & (df["metric"] == metric)]
+    return d[np.isfinite(d["value"].to_numpy(float))]
+
+
+def _actors(d: pd.DataFrame) -> list[str]:
+    """Pooled rows when there are any, else one panel per actor."""
+    actors = sorted(set(d["actor"]))
+    return [PAIR] if PAIR in actors else actors
+
+
+def _new_figure(height: float) -> Figure:
+    fig = Figure(figsize=(_WIDTH, height), dpi=DPI, layout="constrained")
+    return fig
+
+
+def plot_frames(per_frame: pd.DataFrame, sequence: str, colors: dict[str, str] | None = None,
+                metric: str = "marker_mm", ylabel: str = "mean marker error (mm)") -> bytes | None:
+    """Per-frame error over frames, one line per tracker (per actor when not pooled)."""
+    d = _select(per_frame, sequence, metric)
+    if d.empty:
+        return None
+    colors = colors or tracker_colors(d["tracker"])
+    actors = _actors(d)
+    fig = _new_figure(4.0)
+    ax = fig.add_subplot()
+    for t in sorted(set(d["tracker"])):
+        for j, a in enumerate(actors):
+            g = d[(d["tracker"] == t) & (d["actor"] == a)].sort_values("frame")
+            if g.empty:
+                continue
+            label = t if a == PAIR else f"{t} ({a})"
+            ax.plot(g["frame"].to_numpy(float), g["value"].to_numpy(float), _STYLES[j % len(_STYLES)],
+                    color=colors.get(t, "#000000"), lw=1.4, label=label)
+    ax.set_title(f"{sequence}: {ylabel.split(' (')[0]} over frames")
+    ax.set_xlabel("frame")
+    ax.set_ylabel(ylabel)
+    ax.set_ylim(bottom=0)
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, borderaxespad=0.0)
+    return _png(fig)
+
+
+def _grouped_bars(d: pd.DataFrame, key: str, sequence: str, title: str, ylabel: str,
+                  colors: dict[str, str] | None, ylim: tuple[float, float] | None = None) -> bytes | None:
+    if d.empty:
+        return None
+    colors = colors or tracker_colors(d["tracker"])
+    actors = _actors(d)
+    trackers = sorted(set(d["tracker"]))
+    fig = _new_figure(1.0 + 3.0 * len(actors))
+    axes = fig.subplots(len(actors), 1, squeeze=False)[:, 0]
+    for ax, a in zip(axes, actors):
+        da = d[d["actor"] == a]
+        cats = list(dict.fromkeys(da[key]))  # order as in the table
+        x = np.arange(len(cats))
+        width = 0.8 / len(trackers)
+        for i, t in enumerate(trackers):
+            g = da[da["tracker"] == t].groupby(key)["value"].mean()
+            vals = np.array([g.get(c, np.nan) for c in cats], float)
+            ax.bar(x - 0.4 + width * (i + 0.5), vals, width, color=colors.get(t, "#000000"), label=t)
+        ax.set_xticks(x)
+        ax.set_xticklabels([str(c) for c in cats], rotation=90 if len(cats) > 8 else 0, fontsize=7 if len(cats) > 20 else 9)
+        ax.set_xlim(-0.6, len(cats) - 0.4)
+        ax.set_ylabel(ylabel)
+        if ylim:
+            ax.set_ylim(*ylim)
+        ax.grid(True, axis="y", alpha=0.3)
+        ax.set_title(title if a == PAIR else f"{title}, actor {a}")
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, borderaxespad=0.0)
+    return _png(fig)
+
+
+def plot_markers(per_marker: pd.DataFrame, sequence: str, colors: dict[str, str] | None = None) -> bytes | None:
+    """Mean error per marker, grouped bars per tracker (one panel per actor when not pooled)."""
+    d = _select(per_marker, sequence, "marker_mean_mm")
+    return _grouped_bars(d, "marker", sequence, f"{sequence}: mean error per marker", "error (mm)", colors)
+
+
+def plot_views(per_view: pd.DataFrame, sequence: str, colors: dict[str, str] | None = None) -> bytes | None:
+    """IoU per camera view, grouped bars per tracker."""
+    d = _select(per_view, sequence, "iou")
+    return _grouped_bars(d, "view", sequence, f"{sequence}: person IoU per view", "IoU", colors, ylim=(0.0, 1.05))
+
+
+def plot_filename(sequence: str, kind: str) -> str:
+    """File name of a plot: the sequence name made safe, then the kind."""
+    safe = re.sub(r"[^A-Za-z0-9._-]+", "_", str(sequence)).strip("._") or "sequence"
+    return f"{safe}_{kind}.png"
+
+
+def sequence_plots(per_frame, per_marker, per_view, sequence: str, colors: dict[str, str] | None = None) -> dict[str, tuple[str, bytes]]:
+    """kind -> (caption, PNG bytes) for the plots of one sequence that have data."""
+    out = {}
+    for kind, caption, png in (
+        ("frames", f"{sequence}: marker error over frames", plot_frames(per_frame, sequence, colors)),
+        ("markers", f"{sequence}: error per marker", plot_markers(per_marker, sequence, colors)),
+        ("views", f"{sequence}: IoU per view", plot_views(per_view, sequence, colors)),
+    ):
+        if png is not None:
+            out[kind] = (caption, png)
+    return out

@@ -1,0 +1,193 @@
+"""Leaderboard tables as plain data (header, cells, best-of-column flags), shared by the
+Markdown and HTML renderers so both show exactly the same numbers."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+
+from metrics.registry import METRICS, PAIR
+
+from .rank import KEY_METRICS, overall, rank
+from .results import DASH, format_value
+
+__all__ = ["Cell", "Table", "overall_table", "sequence_table", "actor_table", "failures_table", "definitions", "COLUMN_LABELS"]
+
+#: Short column labels of the metrics.
+COLUMN_LABELS = {
+    "marker_mean_mm": "Marker mean",
+    "marker_std_mm": "Marker std",
+    "marker_median_mm": "Median",
+    "marker_p90_mm": "P90",
+    "marker_max_mm": "Max",
+    "marker_frame_max_mm": "Frame max",
+    "mpjpe_mm": "MPJPE",
+    "pa_mpjpe_mm": "PA-MPJPE",
+    "pck50": "PCK@50",
+    "pck100": "PCK@100",
+    "pck150": "PCK@150",
+    "pcp": "PCP",
+    "iou": "IoU",
+    "boundary_f": "Boundary F",
+    "identity_swaps": "Swaps",
+    "penetration_mean_mm": "Penetration mean",
+    "penetration_max_mm": "Penetration max",
+    "seconds_per_frame": "s/frame",
+}
+
+#: Metric columns of a per-sequence table, after "Marker mean ± std".
+SEQUENCE_METRICS = [
+    "marker_median_mm",
+    "marker_p90_mm",
+    "marker_max_mm",
+    "mpjpe_mm",
+    "pa_mpjpe_mm",
+    "pck100",
+    "pcp",
+    "iou",
+    "boundary_f",
+    "identity_swaps",
+    "penetration_max_mm",
+    "seconds_per_frame",
+]
+ACTOR_METRICS = ["mpjpe_mm", "pa_mpjpe_mm", "pck100", "pcp", "iou", "boundary_f"]
+
+
+@dataclass
+class Cell:
+    text: str
+    best: bool = False
+    numeric: bool = True
+
+
+@dataclass
+class Table:
+    headers: list[str]
+    rows: list[list[Cell]]
+    notes: list[str] = field(default_factory=list)
+
+
+def header(metric: str, label: str | None = None) -> str:
+    """``Label (unit) ↓`` / ``Label ↑``: unit (fractions have none) and better direction."""
+    info = METRICS[metric]
+    label = label or COLUMN_LABELS.get(metric, metric)
+    unit = "" if info.unit in ("fraction", "s") else f" ({info.unit})"
+    return f"{label}{unit} {'↑' if info.higher_is_better else '↓'}"
+
+
+def _best_mask(values: list[float], metric: str) -> list[bool]:
+    v = np.array([x if x is not None else math.nan for x in values], float)
+    ok = np.isfinite(v)
+    if ok.sum() < 2:
+        return [False] * len(v)
+    if np.nanmax(v) - np.nanmin(v) <= 1e-9:  # all equal: nothing stands out
+        return [False] * len(v)
+    best = np.nanmax(v) if METRICS[metric].higher_is_better else np.nanmin(v)
+    return [bool(o and abs(x - best) <= 1e-9) for x, o in zip(v, ok)]
+
+
+def _metric_cells(df: pd.DataFrame, metric: str) -> list[Cell]:
+    vals = df[metric].tolist() if metric in df.columns else [math.nan] * len(df)
+    best = _best_mask(vals, metric)
+    return [Cell(format_value(metric, v), b) for v, b in zip(vals, best)]
+
+
+def _mean_std_cells(df: pd.DataFrame) -> list[Cell]:
+    cells = _metric_cells(df, "marker_mean_mm")
+    stds = df["marker_std_mm"].tolist() if "marker_std_mm" in df.columns else [math.nan] * len(df)
+    for c, s in zip(cells, stds):
+        if c.text != DASH and s is not None and np.isfinite(s):
+            c.text = f"{c.text} ± {format_value('marker_std_mm', s)}"
+    return cells
+
+
+def _rank_text(r) -> str:
+    return DASH if r is None or not np.isfinite(r) else str(int(r))
+
+
+def _columns(cols: list[list[Cell]]) -> list[list[Cell]]:
+    return [list(r) for r in zip(*cols)] if cols and cols[0] else []
+
+
+def overall_table(results: pd.DataFrame, primary: str = "marker_mean_mm") -> Table:
+    ov = overall(results, primary)
+    metrics = [primary] + [m for m in KEY_METRICS if m != primary]
+    headers = ["Rank", "Tracker", "Mean rank", "Sequences"] + [header(m) for m in metrics]
+    cols = [
+        [Cell(_rank_text(r)) for r in ov["rank"]],
+        [Cell(str(t), numeric=False) for t in ov["tracker"]],
+        [Cell(f"{v:.2f}") for v in ov["mean_rank"]],
+        [Cell(f"{n}/{o}") for n, o in zip(ov["sequences"], ov["of"])],
+    ] + [_metric_cells(ov, m) for m in metrics]
+    return Table(headers, _columns(cols))
+
+
+def sequence_table(ranked: pd.DataFrame, failed: dict[str, str] | None = None) -> Table:
+    """``ranked``: the rows of :func:`rank` for one sequence; ``failed``: tracker -> error
+    for trackers that failed on it without results (listed last, marked "failed")."""
+    headers = ["Rank", "Tracker", "Marker mean ± std (mm) ↓"] + [header(m) for m in SEQUENCE_METRICS]
+    cols = [
+        [Cell(_rank_text(r)) for r in ranked["rank"]],
+        [Cell(str(t), numeric=False) for t in ranked["tracker"]],
+        _mean_std_cells(ranked),
+    ] + [_metric_cells(ranked, m) for m in SEQUENCE_METRICS]
+    rows = _columns(cols)
+    for t in sorted(failed or {}):
+        if t not in set(ranked["tracker"]):
+            rows.append([Cell(DASH), Cell(f"{t} (failed)", numeric=False)] + [Cell(DASH) for _ in headers[2:]])
+    return Table(headers, rows)
+
+
+def actor_table(results: pd.DataFrame, sequence: str) -> Table | None:
+    """Per-actor numbers of one sequence (rows with an actor name), or None when none."""
+    r = results[(results["sequence"] == sequence) & (results["actor"] != PAIR)]
+    if r.empty:
+        return None
+    w = r.pivot_table(index=["tracker", "actor"], columns="metric", values="value", aggfunc="first").reset_index()
+    w.columns.name = None
+    w = w.sort_values(["tracker", "actor"], kind="mergesort").reset_index(drop=True)
+    metrics = [m for m in ACTOR_METRICS if m in w.columns and w[m].notna().any()]  # drop empty columns
+    headers = ["Tracker", "Actor", "Marker mean ± std (mm) ↓"] + [header(m) for m in metrics]
+    cols = [
+        [Cell(str(t), numeric=False) for t in w["tracker"]],
+        [Cell(str(a), numeric=False) for a in w["actor"]],
+        [Cell(c.text) for c in _mean_std_cells(w)],
+    ] + [[Cell(format_value(m, v)) for v in (w[m] if m in w.columns else [math.nan] * len(w))] for m in metrics]
+    return Table(headers, _columns(cols))
+
+
+def _one_line(text: str, limit: int = 300) -> str:
+    s = " ".join(str(text).split())
+    return s if len(s) <= limit else s[: limit - 1] + "…"
+
+
+def failures_table(failures: pd.DataFrame) -> Table | None:
+    if failures is None or failures.empty:
+        return None
+    f = failures.sort_values(["sequence", "tracker"], kind="mergesort")
+    rows = [
+        [Cell(str(s), numeric=False), Cell(str(t), numeric=False), Cell(_one_line(e), numeric=False)]
+        for s, t, e in zip(f["sequence"], f["tracker"], f["error"])
+    ]
+    return Table(["Sequence", "Tracker", "Error"], rows)
+
+
+def definitions(primary: str = "marker_mean_mm") -> list[tuple[str, str, str]]:
+    """(label, metric name, "unit, lower/higher is better: doc") for every metric."""
+    out = []
+    for m, info in METRICS.items():
+        unit = {"fraction": "fraction 0–1", "s": "seconds"}.get(info.unit, info.unit)
+        direction = "higher is better" if info.higher_is_better else "lower is better"
+        out.append((COLUMN_LABELS.get(m, m), m, f"{unit}, {direction}: {info.doc}"))
+    return out
+
+
+RANKING_RULE = (
+    "Trackers are ranked per sequence by {primary} (pooled over actors); equal values share a rank. "
+    "The overall rank is the mean rank over all sequences, a sequence without a result for the "
+    "tracker counting as one place behind the last ranked tracker; ties are broken by the mean "
+    "{primary}. Overall metric columns are means over the tracker's sequences. "
+    "Best value of each column in bold; — = not measured."
+)
