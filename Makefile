@@ -2,7 +2,7 @@
 VENV := .venv
 PY := $(VENV)/bin/python
 
-.PHONY: install demo test bench clean
+.PHONY: install demo test bench leaderboard baseline clean
 
 install:
 	@bash scripts/setup_env.sh
@@ -15,6 +15,15 @@ test: install
 
 bench: install
 	$(PY) -m pytest -q tests/benchmarks --benchmark-enable --benchmark-only --benchmark-columns=min,median,max,rounds
+
+# The CI suite's leaderboard, committed under leaderboards/ci/; `make baseline` also rewrites
+# the CI gate's baseline (leaderboards/baseline.json) from the same results.
+leaderboard: install
+	$(PY) -m mhhi bench benchmark/suites/ci.toml --out out/ci
+	$(PY) -m mhhi leaderboard build out/ci --out leaderboards/ci --title "CI suite (benchmark/suites/ci.toml)"
+
+baseline: leaderboard
+	$(PY) -m mhhi leaderboard baseline out/ci --baseline leaderboards/baseline.json
 
 clean:
 	rm -rf $(VENV) .pytest_cache .benchmarks build *.egg-info

@@ -80,8 +80,13 @@ def prepare_sequence(entry: SequenceEntry, seq_root: Path, *, workers=None, sche
 
 
 def _job_spec(seq_name: str, seq_path: str, spec: TrackerSpec) -> dict:
-    return {"sequence": seq_name, "sequence_path": str(seq_path), "label": spec.name, "tracker": spec.tracker,
-            "params": spec.params, "frames": spec.frames}
+    """What identifies a job's result: a rerun skips a job only when all of it is unchanged,
+    including the sequence's meta.json (re-synthesizing a sequence gives it a new one)."""
+    import hashlib
+
+    meta_sha = hashlib.sha256((Path(seq_path) / "meta.json").read_bytes()).hexdigest()[:16]
+    return {"sequence": seq_name, "sequence_path": str(seq_path), "sequence_meta_sha256": meta_sha, "label": spec.name,
+            "tracker": spec.tracker, "params": spec.params, "frames": spec.frames}
 
 
 def run_job(job: dict) -> dict:

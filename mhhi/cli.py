@@ -22,11 +22,12 @@ def _actor(args: argparse.Namespace) -> int:
 
 
 def _demo(args: argparse.Namespace) -> int:
+    from leaderboards.demo import score_demo
     from synth.cli_entry import demo_sequence
 
     from .demo import run_demo
 
-    return run_demo(args.out, synth_demo=demo_sequence)
+    return run_demo(args.out, synth_demo=demo_sequence, score_demo=score_demo)
 
 
 def _synth(args: argparse.Namespace) -> int:

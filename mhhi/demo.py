@@ -6,7 +6,9 @@ posed body) and the two actors together in four studio views. Then (when the ``m
 command passes the synthesizer's ``synth_demo`` hook; ``mhhi`` itself never imports
 ``synth``) a 10-frame Mitsuba-rendered ``small`` sequence (12 cameras, 324x243, 16 spp) is
 synthesized into ``<out>/sequence``, validated, and ``<out>/contact_sheet.png`` shows its 12
-views of one frame with person outlines.
+views of one frame with person outlines. Finally (``score_demo`` hook) the baseline trackers
+are run and scored on it (``<out>/bench/results.csv``) and the leaderboard page is written
+(``<out>/leaderboard/leaderboard.html``).
 """
 from __future__ import annotations
 
@@ -53,9 +55,11 @@ def studio_views(actors, poses, rig, cameras=(0, 3, 6, 9)) -> np.ndarray:
     return np.concatenate([top, bottom], 0)
 
 
-def run_demo(out: str | Path = "out/demo", synth_demo=None) -> int:
+def run_demo(out: str | Path = "out/demo", synth_demo=None, score_demo=None) -> int:
     """Run the demo into ``out``. ``synth_demo(out) -> dict`` (``synth.cli_entry.demo_sequence``)
-    adds the rendered sequence and its contact sheet; without it only the core part runs."""
+    adds the rendered sequence and its contact sheet; ``score_demo(out, sequence) -> dict``
+    (``leaderboards.demo.score_demo``) scores trackers on it and writes the leaderboard page;
+    without them only the core part runs."""
     import cv2
 
     from .actor_generator import generate_actor
@@ -90,5 +94,16 @@ def run_demo(out: str | Path = "out/demo", synth_demo=None) -> int:
         r = synth_demo(out)
         print(f"  sequence: {r['sequence']} ({r['report']}; motion: {r['motion']}; {r['seconds']:.0f} s)")
         print(f"  picture: {r['contact_sheet']} (all 12 views of frame {r['frame']}, person outlines)")
+        if score_demo is not None:
+            print("mhhi demo: tracking and scoring the baseline trackers on it ...", flush=True)
+            s = score_demo(out, r["sequence"])
+            rk = s["ranking"]
+            for row in rk.itertuples(index=False):
+                print(f"  #{row.rank} {row.tracker:<20} marker error {row.marker_mean_mm:7.1f} mm   "
+                      f"MPJPE {row.mpjpe_mm:7.1f} mm   IoU {getattr(row, 'iou', float('nan')):.3f}")
+            for seq_name, trk, err in s["failures"]:
+                print(f"  FAILED {trk} on {seq_name}: {err}")
+            print(f"  results: {s['results']}")
+            print(f"  leaderboard page: {s['html']} (Markdown: {s['markdown']})")
     print(f"mhhi demo: done in {time.perf_counter() - t0:.0f} s.")
     return 0

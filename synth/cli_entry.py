@@ -81,8 +81,7 @@ def wave_motion(actors, n_frames: int):
 
 def demo_sequence(out) -> dict:
     """The synthesizer part of ``make demo``: a 10-frame ``small`` sequence (12 cameras,
-    324x243, 16 spp) of ``handshake`` when ``synth.interactions`` works, else of
-    :func:`wave_motion`; validated; a contact sheet of all 12 views of frame 5 with person
+    324x243, 16 spp) of ``handshake``, validated; a contact sheet of all 12 views of frame 5 with person
     outlines. Returns what it did (paths, motion source, seconds)."""
     import time
     from pathlib import Path
@@ -94,7 +93,7 @@ def demo_sequence(out) -> dict:
     from mhhi.sequence import Sequence
     from mhhi.sequence_validate import validate_sequence
 
-    from .pipeline import SynthConfig, generate_actors, synthesize
+    from .pipeline import SynthConfig, synthesize
     from .render import label_outlines
 
     out = Path(out)
@@ -102,25 +101,8 @@ def demo_sequence(out) -> dict:
     shapes = ({"height": 1.80, "build": 0.55, "femininity": 0.0}, {"height": 1.66, "build": 0.40, "femininity": 1.0})
     cfg = SynthConfig(preset="small", interaction="handshake", n_frames=DEMO_FRAMES, spp=DEMO_SPP, seed=0,
                       actor_shapes=shapes, name="demo-handshake")
-    poses, source = None, "synth.interactions handshake"
-    try:
-        from . import interactions
-
-        interactions.generate_interaction  # noqa: B018 - present?
-    except (ImportError, AttributeError) as exc:
-        source = f"facing pair with a waving right arm (synth.interactions not available: {exc})"
-        cfg = SynthConfig(**{**cfg.to_dict(), "interaction": "wave", "name": "demo-wave"})
-        poses = wave_motion(generate_actors(cfg), cfg.n_frames)
     seq_dir = out / "sequence"
-    try:
-        synthesize(cfg, seq_dir, poses=poses, workers=1, overwrite=True)
-    except Exception as exc:  # a broken generator must not sink the demo: fall back to real poses
-        if poses is not None:
-            raise
-        source = f"facing pair with a waving right arm (handshake failed: {exc!r})"
-        cfg = SynthConfig(**{**cfg.to_dict(), "interaction": "wave", "name": "demo-wave"})
-        seq_dir = out / "sequence-wave"
-        synthesize(cfg, seq_dir, poses=wave_motion(generate_actors(cfg), cfg.n_frames), workers=1, overwrite=True)
+    synthesize(cfg, seq_dir, workers=1, overwrite=True)
     report = validate_sequence(seq_dir, deep=True)
     report.raise_if_invalid()
     seq = Sequence.open(seq_dir)
@@ -136,5 +118,5 @@ def demo_sequence(out) -> dict:
     sheet = np.concatenate([np.concatenate(tiles[i:i + cols], 1) for i in range(0, len(tiles), cols)], 0)
     sheet_path = out / "contact_sheet.png"
     write_image_atomic(sheet_path, cv2.cvtColor(sheet, cv2.COLOR_RGB2BGR))
-    return {"sequence": seq_dir, "contact_sheet": sheet_path, "motion": source, "frame": f,
+    return {"sequence": seq_dir, "contact_sheet": sheet_path, "motion": "synth.interactions handshake", "frame": f,
             "report": report.headline(), "seconds": time.perf_counter() - t0}
