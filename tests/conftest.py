@@ -71,3 +71,14 @@ def ci_bench(tmp_path_factory):
 def tiny_sequence(ci_bench):
     """Path of the CI suite's tiny handshake sequence (ground truth, 4 cameras, 12 frames)."""
     return ci_bench / "sequences" / "tiny-handshake"
+
+
+@pytest.fixture(scope="session")
+def small_sequence(tmp_path_factory):
+    """A `small`-preset sequence cut to 4 cameras (324x243) and 4 frames of a handshake
+    (close contact, hands overlapping in several views), for the segmentation tests."""
+    from synth.pipeline import SynthConfig, synthesize
+
+    cfg = SynthConfig(preset="small", interaction="handshake", seed=3, n_frames=4, n_cameras=4, spp=8,
+                      actor_faces=8000, texture_size=512, name="small-handshake")
+    return synthesize(cfg, tmp_path_factory.mktemp("small_seq") / "seq", workers=1, progress=False)
