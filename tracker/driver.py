@@ -91,8 +91,8 @@ def track_sequence(
     or, by default, the sequence's ground truth. Refuses an ``out`` that holds a finished
     run unless ``overwrite``.
     """
-    seq = sequence if isinstance(sequence, Sequence) else Sequence.open(sequence)
     trk = make_tracker(tracker, **(params or {})) if isinstance(tracker, str) else tracker
+    seq = sequence if isinstance(sequence, Sequence) else Sequence.open(sequence)
     name = getattr(trk, "registry_name", trk.name)
     frames = range(seq.n_frames) if frames is None else frames
     if len(frames) == 0 or frames.step != 1 or frames.start < 0 or frames.stop > seq.n_frames:
