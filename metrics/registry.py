@@ -41,6 +41,7 @@ _M = [
     MetricInfo("pck150", "fraction", True, True, "fraction of joints within 150 mm"),
     MetricInfo("pcp", "fraction", True, True, "percentage of correct parts, Shelf/Campus rule, alpha = 0.5"),
     MetricInfo("iou", "fraction", True, True, "person-label IoU, mean over views and frames"),
+    MetricInfo("iou_fg", "fraction", True, True, "person-label IoU on the pixels that are foreground in both the input silhouette and the ground truth (separation quality, free of background-subtraction errors)"),
     MetricInfo("boundary_f", "fraction", True, True, "boundary F-score of the person masks (2 px tolerance), mean over views and frames"),
     MetricInfo("identity_swaps", "frames", False, False, "frames where an estimate lies closer to the other actor's ground truth"),
     MetricInfo("penetration_mean_mm", "mm", False, False, "interpenetration depth of the two estimated meshes, mean over frames"),

@@ -11,7 +11,11 @@ For every actor ``i`` of the run (frames ``run.frames``):
 * joints (:mod:`metrics.joints`): MPJPE, PA-MPJPE, PCK@50/100/150 mm, PCP (alpha 0.5).
 * segmentation (:mod:`metrics.segmentation`, runs with labels only): per camera and frame
   the IoU and boundary F-score of the mask ``labels == i + 1`` against the ground truth;
-  views where both masks are empty are skipped in means.
+  ``iou_fg`` is the IoU on the pixels that are foreground both in the sequence's input
+  silhouette and in the ground truth (how well the two persons are separated, without the
+  background subtraction's errors); views where both masks are empty are skipped in means.
+* runs marked ``segmentation_only`` (``run.json`` extra) get the segmentation metrics and
+  the timing only: their poses are inputs, not estimates.
 * pair rows (``actor == "all"``): pooled versions of the per-actor metrics (all markers /
   joints / views of both actors), identity swaps (:mod:`metrics.identity`),
   interpenetration depth of the two estimated meshes (:mod:`metrics.contact`), and the
@@ -127,8 +131,10 @@ def score_run(sequence: str | os.PathLike | Sequence, run: str | os.PathLike | R
         verts.append(v if v is not None else a.skin(run.poses[:, i]))
 
     has_markers = seq.gt.frame(frames[0]).markers is not None
+    # a segmentation-only run carries the poses it was given, not estimates: no pose metrics
+    pose_metrics = not run.meta.extra.get("segmentation_only", False)
     all_err, all_j = [], []
-    for i, a in enumerate(seq.actors):
+    for i, a in enumerate(seq.actors if pose_metrics else []):
         if has_markers:
             mk = seq.gt.markers(frames)[:, i]
             err = marker_errors(mk, verts[i], pair_markers(mk[0], verts[i][0])) * 1000.0  # (T, M) mm
@@ -145,22 +151,26 @@ def score_run(sequence: str | os.PathLike | Sequence, run: str | os.PathLike | R
             per_frame.append((name, trk, a.name, f, "mpjpe_mm", float(mpjpe(j_pred[t:t + 1], j_gt[t:t + 1])[0] * 1000.0)))
     if all_err:
         _marker_rows(add, PAIR, np.concatenate(all_err, axis=1))
-    # pooled over actors: each actor's frames count as frames of their own
-    _joint_rows(add, PAIR, np.concatenate([p for p, _ in all_j], 0), np.concatenate([g for _, g in all_j], 0))
+    if all_j:  # pooled over actors: each actor's frames count as frames of their own
+        _joint_rows(add, PAIR, np.concatenate([p for p, _ in all_j], 0), np.concatenate([g for _, g in all_j], 0))
 
     if run.meta.has_labels:
         N = seq.n_actors
         ious = np.full((len(frames), seq.n_cameras, N), np.nan)
-        bfs = np.full_like(ious, np.nan)
+        bfs, ious_fg = np.full_like(ious, np.nan), np.full_like(ious, np.nan)
+        has_sil = seq.has_stream("silhouettes")
         for t, f in enumerate(frames):
             for c, cam in enumerate(seq.camera_names):
                 pred, gt = run.labels(cam, f), seq.gt.person_labels(cam, f)
+                both = (seq.silhouette(cam, f) & (gt > 0)) if has_sil else (gt > 0)
                 for i in range(N):
                     ious[t, c, i] = iou(pred, gt, i + 1)
+                    ious_fg[t, c, i] = iou(np.where(both, pred, 0), np.where(both, gt, 0), i + 1)
                     bfs[t, c, i] = boundary_fscore(pred == i + 1, gt == i + 1)
         with np.errstate(all="ignore"), _quiet():
             for i, a in enumerate(seq.actors):
                 add(a.name, "iou", np.nanmean(ious[..., i]))
+                add(a.name, "iou_fg", np.nanmean(ious_fg[..., i]))
                 add(a.name, "boundary_f", np.nanmean(bfs[..., i]))
                 for t, f in enumerate(frames):
                     per_frame.append((name, trk, a.name, f, "iou", float(np.nanmean(ious[t, :, i]))))
@@ -168,13 +178,14 @@ def score_run(sequence: str | os.PathLike | Sequence, run: str | os.PathLike | R
                     per_view.append((name, trk, a.name, cam, "iou", float(np.nanmean(ious[:, c, i]))))
                     per_view.append((name, trk, a.name, cam, "boundary_f", float(np.nanmean(bfs[:, c, i]))))
             add(PAIR, "iou", np.nanmean(ious))
+            add(PAIR, "iou_fg", np.nanmean(ious_fg))
             add(PAIR, "boundary_f", np.nanmean(bfs))
             for t, f in enumerate(frames):
                 per_frame.append((name, trk, PAIR, f, "iou", float(np.nanmean(ious[t]))))
             for c, cam in enumerate(seq.camera_names):
                 per_view.append((name, trk, PAIR, cam, "iou", float(np.nanmean(ious[:, c]))))
 
-    if seq.n_actors >= 2:
+    if seq.n_actors >= 2 and pose_metrics:
         add(PAIR, "identity_swaps", int(identity_swaps(est_joints, gt_joints).sum()))
         if penetration and seq.n_actors == 2:
             a, b = seq.actors

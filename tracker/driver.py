@@ -37,10 +37,10 @@ def label_tint(rgb: np.ndarray, labels: np.ndarray, alpha: float = 0.45) -> np.n
     return np.clip(np.rint(out), 0, 255).astype(np.uint8)
 
 
-def _overlay(seq, frame: int, est: FrameEstimate) -> np.ndarray:
+def _overlay(seq, frame: int, est: FrameEstimate, all_views: bool = False) -> np.ndarray:
     from .baselines import projected_labels
 
-    cams = list(seq.camera_names)[:: max(1, seq.n_cameras // 4)][:4]
+    cams = list(seq.camera_names) if all_views else list(seq.camera_names)[:: max(1, seq.n_cameras // 4)][:4]
     if est.labels is not None:
         labels = est.labels
     else:
@@ -48,9 +48,10 @@ def _overlay(seq, frame: int, est: FrameEstimate) -> np.ndarray:
                  for a, p in zip(seq.actors, est.poses)]
         labels = projected_labels(seq, frame, verts, use_silhouette=False)
     tiles = [label_tint(seq.image(c, frame), labels[c]) for c in cams]
-    while len(tiles) % 2 and len(tiles) > 1:
+    cols = 4 if len(tiles) > 4 else 2
+    while len(tiles) % cols and len(tiles) > 1:
         tiles.append(np.zeros_like(tiles[0]))
-    rows = [np.concatenate(tiles[i:i + 2], axis=1) for i in range(0, len(tiles), 2)]
+    rows = [np.concatenate(tiles[i:i + cols], axis=1) for i in range(0, len(tiles), cols)]
     return np.concatenate(rows, axis=0)
 
 
@@ -83,13 +84,15 @@ def track_sequence(
     init: str | os.PathLike | np.ndarray | None = None,
     overwrite: bool = False,
     progress: bool = True,
+    overlays: str = "last",
 ) -> Run:
     """Track ``frames`` (default: all) of ``sequence`` with ``tracker`` (a registry name, with
     ``params``, or a Tracker) and write the run to ``out``. Returns the opened run.
 
     The first tracked frame's poses come from ``init`` (array or .npy file, (n_actors, 39))
     or, by default, the sequence's ground truth. Refuses an ``out`` that holds a finished
-    run unless ``overwrite``.
+    run unless ``overwrite``. ``overlays``: ``"last"`` writes ``overlays/last_frame.png``,
+    ``"all"`` also one picture per frame (``overlays/frames/<frame>.png``), ``"none"``.
     """
     trk = make_tracker(tracker, **(params or {})) if isinstance(tracker, str) else tracker
     seq = sequence if isinstance(sequence, Sequence) else Sequence.open(sequence)
@@ -134,6 +137,8 @@ def track_sequence(
             else:
                 row["total"] = total
             stage_rows.append(row)
+            if overlays == "all":
+                writer.write_overlay(f"frames/{f:06d}.png", _overlay(seq, f, est, all_views=True))
             if bar is not None:
                 bar.update(1)
     finally:
@@ -146,10 +151,8 @@ def track_sequence(
         if any(len(v) != T for v in verts.values()):
             raise TrackerError(f"tracker {name!r}: vertices must be given on every frame or on none")
         vertices = {a: np.stack(v) for a, v in verts.items()}
-    if est is not None:
-        try:
-            writer.write_overlay("last_frame.png", _overlay(seq, frames[-1], est))
-        except Exception as e:  # an overlay is for people; never lose a run over it
-            print(f"track: overlay skipped ({e})")
+    if est is not None and overlays != "none":
+        writer.write_overlay("last_frame.png", _overlay(seq, frames[-1], est))
     return writer.finalize(poses, vertices=vertices, timings=timings,
-                           extra={"uses_ground_truth": bool(getattr(trk, "uses_ground_truth", False))})
+                           extra={"uses_ground_truth": bool(getattr(trk, "uses_ground_truth", False)),
+                                  "segmentation_only": bool(getattr(trk, "segmentation_only", False))})

@@ -1,0 +1,215 @@
+"""Multi-view segmentation of two interacting people, Liu et al. 2011 section 4 plus the contour
+labelling that opens section 5: :class:`Segmenter`.
+
+Per frame, given the previous frame's poses and this frame's images and foreground
+silhouettes (background subtraction):
+
+1. shape prior ``P(i in B_k^j)`` per view (:mod:`tracker.shape_prior`): the 3D shape posterior
+   of Eqs. (6)-(10) with intersection handling (section 4.2.2), or for the paper's comparison
+   the 2D diffusion of the previous part maps with or without occlusion removal (Fig. 4b, c);
+2. colour likelihood ``P(I_i | H_k^j)`` per foreground pixel from the per-part appearance
+   models learned on the first frame (:mod:`tracker.appearance`, Eq. 5), or whole-body models
+   (Fig. 3c);
+3. the MRF of Eq. (1) with the data term of Eq. (5), the contrast term of Eq. (2) and a Potts
+   term on the 8-neighbourhood, minimised exactly by an s-t min cut over the foreground
+   pixels of each view (:mod:`tracker.mrf`, :mod:`tracker.graphcut`);
+4. contour labelling (section 5): boundary pixels between the two persons get the label of
+   the person whose projected previous model is nearest to the camera around them
+   (:mod:`tracker.contour`).
+
+:class:`SegmentationConfig` holds every switch of the paper's comparisons. The prior is
+computed at about ``prior_width`` pixels wide and sampled bilinearly at the foreground
+pixels only (never upsampled as a whole), the colour likelihood is looked up only at the
+foreground pixels.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from mhhi.raster import rasterize
+
+from .appearance import AppearanceModel, model_part_codes
+from .contour import label_contours
+from .label_raster import scaled_cameras
+from .mrf import SegmentParams, segment_view
+from .shape_prior import ShapePriorConfig, diffused_prior, shape_prior
+
+__all__ = ["SegmentationConfig", "Segmenter", "FrameSegmentation", "PRIORS", "APPEARANCES"]
+
+PRIORS = ("posterior", "diffusion", "diffusion-occlusion")
+APPEARANCES = ("parts", "whole-body")
+
+
+@dataclass
+class SegmentationConfig:
+    """Switches and parameters of the segmentation step.
+
+    prior : ``posterior`` (Eqs. 6-10), ``diffusion`` (2D diffusion of the previous part maps
+        of each person rendered alone, Fig. 4b) or ``diffusion-occlusion`` (z-buffered together,
+        so occluded parts are removed before diffusion, Fig. 4c)
+    appearance : ``parts`` (H_k^j per body part, Fig. 3d) or ``whole-body`` (Fig. 3c)
+    mode : data term: ``full`` (Eq. 5), ``colour_only`` or ``prior_only`` (section 6)
+    part_weighting : lambda_j inversely proportional to part size in Eq. 7 (Fig. 5)
+    intersection_handling : the culled second projection of section 4.2.2 (Fig. 6)
+    n_samples, sigma_deg, sigma_mm, seed : the posterior's importance sampling
+    prior_width : width in pixels at which the prior is computed (about; see
+        :func:`prior_scale_for`; 324 = a quarter of the paper's 1296, full resolution of ``small``)
+    diffusion_sigma_px : blur of the 2D-diffusion priors, pixels at the prior resolution
+    mu, gamma : weights of the contrast (Eq. 2) and Potts terms
+    contour_radius : half-size of the depth window of contour labelling
+    """
+
+    prior: str = "posterior"
+    appearance: str = "parts"
+    mode: str = "full"
+    part_weighting: bool = True
+    intersection_handling: bool = True
+    n_samples: int = 300
+    sigma_deg: float = 3.0
+    sigma_mm: float = 15.0
+    prior_width: int = 324
+    diffusion_sigma_px: float = 2.0
+    mu: float = 2.0
+    gamma: float = 0.5
+    contour_radius: int = 2
+    seed: int = 0
+
+    def __post_init__(self):
+        if self.prior not in PRIORS:
+            raise ValueError(f"prior must be one of {PRIORS}, got {self.prior!r}")
+        if self.appearance not in APPEARANCES:
+            raise ValueError(f"appearance must be one of {APPEARANCES}, got {self.appearance!r}")
+        if self.mode not in ("full", "colour_only", "prior_only"):
+            raise ValueError(f"mode must be full, colour_only or prior_only, got {self.mode!r}")
+        if int(self.n_samples) < 1:
+            raise ValueError(f"n_samples must be >= 1, got {self.n_samples}")
+        if int(self.prior_width) < 8:
+            raise ValueError(f"prior_width must be >= 8 pixels, got {self.prior_width}")
+
+    def prior_config(self, width: int, height: int) -> ShapePriorConfig:
+        return ShapePriorConfig(n_samples=int(self.n_samples), sigma_deg=self.sigma_deg, sigma_mm=self.sigma_mm,
+                                scale=prior_scale_for(width, height, self.prior_width), part_weighting=self.part_weighting,
+                                intersection_handling=self.intersection_handling, seed=int(self.seed))
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass
+class FrameSegmentation:
+    """labels : per view (H, W) uint8, 0 background, 1 = A, 2 = B (after contour labelling).
+    contours : per view (H, W) uint8, 0 = not a contour pixel, else the owning person.
+    prior : the :class:`tracker.shape_prior.ShapePrior` used. timings : seconds per stage."""
+
+    labels: list[np.ndarray]
+    contours: list[np.ndarray]
+    prior: object
+    timings: dict = field(default_factory=dict)
+
+
+def prior_scale_for(width: int, height: int, target_width: int) -> float:
+    """The scale ``m / g`` (``g = gcd(width, height)``, so both scaled sizes are integers)
+    whose scaled width is nearest ``target_width``, at most 1: 1296x972 -> 0.25 (324x243),
+    324x243 and smaller -> 1, 1920x1080 -> 1/6 (320x180)."""
+    from math import gcd
+
+    g = gcd(int(width), int(height))
+    m = max(1, round(target_width * g / width))
+    return min(1.0, m / g)
+
+
+def _bilinear_at(grid: np.ndarray, ys: np.ndarray, xs: np.ndarray, scale: float) -> np.ndarray:
+    """``grid (h, w, ...)`` sampled bilinearly at full-resolution pixel centres (ys, xs): a
+    pixel centre ``x`` maps to ``(x + 0.5) * scale - 0.5`` (as ``Camera.scaled``)."""
+    h, w = grid.shape[:2]
+    fy = np.clip((ys + 0.5) * scale - 0.5, 0, h - 1)
+    fx = np.clip((xs + 0.5) * scale - 0.5, 0, w - 1)
+    y0, x0 = np.floor(fy).astype(np.int64), np.floor(fx).astype(np.int64)
+    y1, x1 = np.minimum(y0 + 1, h - 1), np.minimum(x0 + 1, w - 1)
+    wy, wx = (fy - y0).astype(np.float32), (fx - x0).astype(np.float32)
+    extra = (slice(None),) + (None,) * (grid.ndim - 2)
+    wy, wx = wy[extra], wx[extra]
+    return ((1 - wy) * ((1 - wx) * grid[y0, x0] + wx * grid[y0, x1])
+            + wy * ((1 - wx) * grid[y1, x0] + wx * grid[y1, x1])).astype(np.float32)
+
+
+class Segmenter:
+    """The segmentation step for one sequence's cameras and actors.
+
+    ``learn(images, silhouettes, poses)`` builds the appearance models from the first frame
+    (images and foreground masks per camera, the frame's poses (2, 39)); then
+    ``segment(images, silhouettes, prev_poses, frame)`` per frame.
+    """
+
+    def __init__(self, cameras, actors, config: SegmentationConfig | None = None):
+        if len(actors) != 2:
+            raise ValueError(f"the segmentation separates exactly two persons, got {len(actors)} actors")
+        self.cameras, self.actors = list(cameras), list(actors)
+        self.config = config or SegmentationConfig()
+        self.appearance: AppearanceModel | None = None
+        self.params = SegmentParams(mode=self.config.mode, mu=self.config.mu, gamma=self.config.gamma)
+        sizes = {(c.width, c.height) for c in self.cameras}
+        if len(sizes) != 1:
+            raise ValueError(f"all cameras must have the same image size for the shape prior, got {sorted(sizes)}")
+        self.prior_config = self.config.prior_config(*sizes.pop())
+
+    def learn(self, images, silhouettes, poses) -> AppearanceModel:
+        """Appearance models H_k^j from the first frame: each part learns from the pixels where
+        its projection is visible (z-buffer over both persons) inside the foreground."""
+        codes = [model_part_codes(cam, self.actors, poses)[0] for cam in self.cameras]
+        self.appearance = AppearanceModel.learn(list(images), codes, list(silhouettes),
+                                                whole_body=self.config.appearance == "whole-body")
+        return self.appearance
+
+    def prior(self, silhouettes, prev_poses, frame: int):
+        cfg = self.config
+        if cfg.prior == "posterior":
+            return shape_prior(self.cameras, self.actors, prev_poses, list(silhouettes), self.prior_config, frame=frame)
+        return diffused_prior(self.cameras, self.actors, prev_poses, self.prior_config,
+                              occlusion_removal=cfg.prior == "diffusion-occlusion", sigma_px=cfg.diffusion_sigma_px)
+
+    def model_depths(self, prev_poses) -> list[np.ndarray]:
+        """Per view (2, H, W) camera depth of each person's previous model (inf = absent),
+        rasterised at the prior resolution and repeated to full size (nearest)."""
+        scale = self.prior_config.scale
+        small = scaled_cameras(self.cameras, scale)
+        verts = [a.skin(p) for a, p in zip(self.actors, prev_poses)]
+        out = []
+        for cam, sc in zip(self.cameras, small):
+            d = np.stack([rasterize(sc, v, a.faces).depth for a, v in zip(self.actors, verts)])
+            yy = np.clip(((np.arange(cam.height) + 0.5) * scale).astype(int), 0, sc.height - 1)
+            xx = np.clip(((np.arange(cam.width) + 0.5) * scale).astype(int), 0, sc.width - 1)
+            out.append(d[:, yy][:, :, xx])
+        return out
+
+    def segment(self, images, silhouettes, prev_poses, frame: int) -> FrameSegmentation:
+        """Segment every view of one frame (see the module docstring)."""
+        if self.appearance is None and self.config.mode != "prior_only":
+            raise RuntimeError("Segmenter.learn(first frame) must run before segment()")
+        t = {}
+        t0 = time.perf_counter()
+        sils = [np.asarray(s, bool) for s in silhouettes]
+        pr = self.prior(sils, prev_poses, frame) if self.config.mode != "colour_only" else None
+        t["prior"] = time.perf_counter() - t0
+        t["appearance"] = t["graphcut"] = 0.0
+        labels = []
+        for c, (img, fg) in enumerate(zip(images, sils)):
+            ta = time.perf_counter()
+            ys, xs = np.nonzero(fg)
+            lik = self.appearance.likelihood_at(img, fg) if self.config.mode != "prior_only" else None
+            prior_fg = None
+            if pr is not None:
+                prior_fg = _bilinear_at(pr.prob[c], ys, xs, pr.scale)
+            tb = time.perf_counter()
+            labels.append(segment_view(img, fg, prior_fg, lik, self.params))
+            t["appearance"] += tb - ta
+            t["graphcut"] += time.perf_counter() - tb
+        tc = time.perf_counter()
+        depths = self.model_depths(prev_poses)
+        contours = [label_contours(lab, d, radius=self.config.contour_radius) for lab, d in zip(labels, depths)]
+        final = [np.where(cn > 0, cn, lab).astype(np.uint8) for lab, cn in zip(labels, contours)]
+        t["contours"] = time.perf_counter() - tc
+        return FrameSegmentation(final, contours, pr, t)
