@@ -12,7 +12,7 @@
    (out of every view and below the floor, so they cast no shadow) and the studio is rendered
    at ``plate_spp`` (default 4 x spp);
 5. renders every missing frame (frames are independent jobs on :func:`mhhi.executor.make_executor`):
-   skin both actors, per camera render colour (``spp``), labels and depth, derive the
+   skin both actors, render colour (``spp``), labels and depth of all cameras (batched), derive the
    foreground silhouette by background subtraction, and write images, silhouettes, gt labels,
    depth, gt silhouettes (person > 0) and the gt frame (poses, joints, markers, marker
    visibility, ``penetration_mm``);
@@ -35,8 +35,9 @@ rendered depth (``gt/depth`` before millimetre rounding) at the nearest pixel ce
 Determinism and resuming
 ------------------------
 Every random number comes from ``config.seed``: actor seeds are explicit, and the colour render
-of (frame ``f``, camera ``c``) uses the Mitsuba seed ``SeedSequence([seed, f, c])``, the plate of
-camera ``c`` ``SeedSequence([seed, PLATE, c])``; sensor and marker noise use their own streams.
+of frame ``f`` (all cameras in one batched Mitsuba call, so a camera's noise also depends on the
+rig it is rendered with) uses the Mitsuba seed ``SeedSequence([seed, f])``, the plates
+``SeedSequence([seed, PLATE])``; sensor and marker noise use their own streams.
 So the same config gives identical labels and ground truth and bit-identical images, whichever
 worker renders a frame. Rerunning on an existing output with the same config resumes:
 only :meth:`SequenceWriter.missing_frames` are rendered.
@@ -59,7 +60,8 @@ from typing import Any
 import numpy as np
 
 GENERATOR_NAME = "mhhi.synth"
-GENERATOR_VERSION = "1"
+#: "2": colour batched per frame (seed SeedSequence([seed, frame])), path max_depth 3, lens warp
+GENERATOR_VERSION = "2"
 #: preset -> (rig preset of :func:`mhhi.camera.rig_preset`, frames per second)
 PRESETS: dict[str, tuple[str, float]] = {"paper": ("studio", 44.0), "small": ("small", 44.0), "tiny": ("tiny", 44.0)}
 MARKER_DEPTH_TOL_M = 0.02
@@ -97,6 +99,9 @@ class SynthConfig:
     bg_threshold : background subtraction threshold, 8-bit levels (max over channels)
     bg_morph_px : side of the square of the morphological open/close (0 or 1 = none)
     image_ext : ``png`` or ``jpg``
+    distortion : OpenCV lens distortion ``(k1, k2, p1, p2, k3)`` given to every camera of the
+        preset (None = ideal pinhole cameras). Rendered undistorted and warped
+        (:mod:`synth.lens`); saved with the config and in the calibration.
     """
 
     preset: str = "small"
@@ -118,6 +123,7 @@ class SynthConfig:
     bg_threshold: float = 30.0
     bg_morph_px: int = 3
     image_ext: str = "png"
+    distortion: list[float] | None = None
 
     def __post_init__(self) -> None:
         if self.preset not in PRESETS:
@@ -151,6 +157,14 @@ class SynthConfig:
             setattr(self, key, v)
         if self.image_ext not in ("png", "jpg"):
             raise ConfigError(f"image_ext must be 'png' or 'jpg', got {self.image_ext!r}")
+        if self.distortion is not None:
+            try:
+                d = [float(x) for x in self.distortion]
+            except (TypeError, ValueError):
+                d = []
+            if len(d) != 5 or not all(np.isfinite(d)) or any(isinstance(x, bool) for x in self.distortion):
+                raise ConfigError(f"distortion must be null or 5 numbers (k1, k2, p1, p2, k3), got {self.distortion!r}")
+            self.distortion = d
 
     # ------------------------------------------------------------------ derived
 
@@ -165,7 +179,7 @@ class SynthConfig:
     def rig(self):
         from mhhi.camera import rig_preset
 
-        rig = rig_preset(PRESETS[self.preset][0])
+        rig = rig_preset(PRESETS[self.preset][0], distortion=self.distortion)
         if self.n_cameras is not None:
             if self.n_cameras > len(rig):
                 raise ConfigError(f"n_cameras={self.n_cameras} but preset {self.preset!r} has {len(rig)} cameras")
@@ -176,6 +190,8 @@ class SynthConfig:
 
     def to_dict(self) -> dict:
         d = dataclasses.asdict(self)
+        if d["distortion"] is None:  # absent = pinhole, as in configs saved before the key existed
+            del d["distortion"]
         return json.loads(json.dumps(d, allow_nan=False))  # tuples -> lists, JSON-able
 
     @classmethod
@@ -213,9 +229,11 @@ class SynthConfig:
 # --------------------------------------------------------------------------- seeds and helpers
 
 
-def frame_seed(seed: int, frame: int, cam: int) -> int:
-    """Mitsuba seed (uint32) of the colour render of (frame, camera)."""
-    return int(np.random.SeedSequence([int(seed), int(frame), int(cam)]).generate_state(1)[0])
+def frame_seed(seed: int, frame: int, cam: int | None = None) -> int:
+    """Mitsuba seed (uint32) of the colour render of ``frame`` (all cameras are rendered in one
+    batched call, :meth:`synth.render.Renderer.render_colors`); with ``cam``, of one camera."""
+    words = [int(seed), int(frame)] + ([] if cam is None else [int(cam)])
+    return int(np.random.SeedSequence(words).generate_state(1)[0])
 
 
 def _noise_rng(seed: int, tag: int, frame: int, cam: int = 0) -> np.random.Generator:
@@ -292,7 +310,7 @@ def _worker_state(path: str) -> dict:
 
 
 def _plate(st: dict, cam: int) -> np.ndarray:
-    if cam not in st["plates"]:
+    if cam not in st["plates"]:  # (a caller of render_frame_with may put plates in here)
         st["plates"][cam] = st["seq"].background(cam)
     return st["plates"][cam]
 
@@ -303,8 +321,10 @@ def render_plates(path: str, cams: list[int]) -> None:
     cfg, r, w = st["config"], st["renderer"], st["writer"]
     drop = np.array([0.0, 0.0, -PLATE_DROP_M])
     r.set_poses([a.vertices + drop for a in st["actors"]])
+    # always all cameras in one batch (a camera's noise depends on its batch), write the missing
+    imgs = r.render_colors(spp=cfg.plate_spp or 4 * cfg.spp, seed=frame_seed(cfg.seed, _PLATE))
     for c in cams:
-        w.write_background(c, r.render_color(c, spp=cfg.plate_spp or 4 * cfg.spp, seed=frame_seed(cfg.seed, _PLATE, c)))
+        w.write_background(c, imgs[c])
     st["plates"].clear()
 
 
@@ -312,40 +332,54 @@ def render_frame(job: tuple) -> dict:
     """One frame, every camera: render, derive, write. ``job = (path, frame, poses (2, 39),
     penetration_mm or None)``. Returns seconds per stage and the number of colour renders."""
     path, f, poses, penetration = job
-    t = {"skin": 0.0, "color": 0.0, "labels": 0.0, "derive": 0.0, "io": 0.0}
     t0 = time.perf_counter()
     st = _worker_state(path)
-    cfg, r, w, actors, rig = st["config"], st["renderer"], st["writer"], st["actors"], st["seq"].rig
-    t["setup"] = time.perf_counter() - t0
+    setup = time.perf_counter() - t0
+    res = render_frame_with(st, f, poses, penetration)
+    res["seconds"]["setup"] = setup
+    return res
+
+
+def render_frame_with(st: dict, f: int, poses: np.ndarray, penetration: float | None = None) -> dict:
+    """:func:`render_frame` with the worker state ``st`` given (``config``, ``renderer``,
+    ``writer``, ``actors``, ``seq`` or ``rig``, ``plates``: see :func:`_worker_state`).
+
+    Stages (seconds in the result): ``skin`` (skinning, joints, markers and the vertex update),
+    ``color`` (all cameras in one batched render, :meth:`synth.render.Renderer.render_colors`),
+    ``labels`` (labels and depth of all cameras, batched), ``derive`` (sensor noise, background
+    subtraction, marker visibility) and ``io`` (writing the files)."""
+    t = {"skin": 0.0, "color": 0.0, "labels": 0.0, "derive": 0.0, "io": 0.0}
+    cfg, r, w, actors = st["config"], st["renderer"], st["writer"], st["actors"]
+    rig = st["seq"].rig if "seq" in st else st["rig"]
     t0 = time.perf_counter()
     poses = np.asarray(poses, dtype=np.float64)
     verts = [a.skin(p) for a, p in zip(actors, poses)]
     joints = np.stack([a.joints(p) for a, p in zip(actors, poses)])
     markers = np.stack([a.marker_positions(p, v) for a, p, v in zip(actors, poses, verts)])
     r.set_poses(verts)
-    t["skin"] += time.perf_counter() - t0
+    t1 = time.perf_counter()
+    rgbs = r.render_colors(spp=cfg.spp, seed=frame_seed(cfg.seed, f))
+    t2 = time.perf_counter()
+    labels = r.render_all_labels()
+    t3 = time.perf_counter()
+    t["skin"], t["color"], t["labels"] = t1 - t0, t2 - t1, t3 - t2
     visible = np.zeros((len(rig), len(actors), markers.shape[1]), bool)
     for c, cam in enumerate(rig):
         t0 = time.perf_counter()
-        rgb = r.render_color(c, spp=cfg.spp, seed=frame_seed(cfg.seed, f, c))
-        t1 = time.perf_counter()
-        lab = r.render_labels(c)
-        t2 = time.perf_counter()
+        rgb, lab = rgbs[c], labels[c]
         if cfg.sensor_noise_sigma > 0:
             noise = _noise_rng(cfg.seed, _SENSOR, f, c).normal(0.0, cfg.sensor_noise_sigma, rgb.shape)
             rgb = np.clip(np.rint(rgb + noise), 0, 255).astype(np.uint8)
         sil = background_subtraction(rgb, _plate(st, c), cfg.bg_threshold, cfg.bg_morph_px)
         for k in range(len(actors)):
             visible[c, k] = marker_visibility(cam, markers[k], lab["depth"])
-        t3 = time.perf_counter()
+        t1 = time.perf_counter()
         w.write_image(c, f, rgb)
         w.write_silhouette(c, f, sil)
         w.write_gt_labels(c, f, person=lab["person"], part=lab["part"], depth=lab["depth"], silhouette=lab["person"] > 0)
-        t4 = time.perf_counter()
-        t["color"] += t1 - t0
-        t["labels"] += t2 - t1
-        t["derive"] += t3 - t2
-        t["io"] += t4 - t3
+        t2 = time.perf_counter()
+        t["derive"] += t1 - t0
+        t["io"] += t2 - t1
     t0 = time.perf_counter()
     out_markers = markers
     if cfg.marker_noise_mm > 0:

@@ -17,6 +17,11 @@ Conventions
 * Labels are rendered at 1 sample per pixel exactly at the pixel centre (a ``stratified`` sampler
   without jitter) with a box filter, so they are exact integers and agree with a z-buffer that
   samples pixel centres (:func:`mhhi.raster.rasterize`).
+* Lens distortion (and fx != fy): the camera is rendered as an undistorted pinhole camera
+  covering its whole image and resampled with :mod:`synth.lens` (colour bilinear, labels and
+  depth nearest pixel, so labels stay exact integers).
+* All cameras of one image size are rendered together with a ``batch`` sensor
+  (:meth:`Renderer.render_colors`, :meth:`Renderer.render_all_labels`).
 * Texture coordinates: ``actor.uv`` has (0, 0) at the top-left of ``actor.texture``; Mitsuba's
   ``bitmap`` texture also looks up row 0 at v = 0, so UVs are passed through unchanged
   (checked by rendering a quad with a marked texture corner).
@@ -31,6 +36,7 @@ import numpy as np
 
 from mhhi.camera import Camera, Rig
 
+from .lens import LensWarp, lens_warp, needs_warp
 from .mitsuba_variant import choose_variant
 
 _mi = None
@@ -58,7 +64,7 @@ def _check_representable(camera: Camera) -> None:
     if np.any(camera.dist):
         raise NotImplementedError(
             f"camera {camera.name!r}: lens distortion {camera.dist.tolist()} cannot be represented by "
-            "Mitsuba's perspective sensor (render undistorted and warp with cv2.remap)"
+            "Mitsuba's perspective sensor (Renderer renders such a camera undistorted and warps it: synth.lens)"
         )
     K = camera.K
     if K[0, 1] != 0:
@@ -91,7 +97,8 @@ def camera_to_sensor_dict(camera: Camera, *, labels: bool = False) -> dict:
     filter also keeps colour renders bit-identical for the same seed: a Gaussian filter's
     splatting into neighbouring pixels is not (atomic float adds in varying order).
 
-    Raises NotImplementedError (naming the camera) for lens distortion, skew or fx != fy.
+    Raises NotImplementedError (naming the camera) for lens distortion, skew or fx != fy
+    (:class:`Renderer` handles distortion and fx != fy through :func:`synth.lens.lens_warp`).
     """
     mi, _ = _mitsuba()
     _check_representable(camera)
@@ -148,13 +155,14 @@ def studio_scene_dict(
     light_size: float = 3.0,
     light_radiance: float = 4.4,
     ambient: float = 0.1,
-    max_depth: int = 6,
+    max_depth: int = 3,
 ) -> dict:
     """A plain-dict studio scene (without actors): a light-grey floor (square of side
     ``floor_size`` at z = 0), a grey cylindrical backdrop (open, radius ``backdrop_radius``,
     well outside the 4.5 m camera ring), one square area light of side ``light_size`` facing
     down at ``light_height`` above the centre (soft shadows), a dim constant environment
-    ``ambient`` and a ``path`` integrator. All lengths in metres. At the default height of 4 m
+    ``ambient`` and a ``path`` integrator (``max_depth`` 3: direct light and one diffuse
+    bounce; 6 took 1.5x as long for a barely different image). All lengths in metres. At the default height of 4 m
     the light stays out of the studio cameras' views (the 1.2 m cameras see up to about 3.3 m
     at the far side of the capture area).
 
@@ -208,11 +216,19 @@ class Renderer:
 
     Parameters
     ----------
-    rig : the cameras (undistorted, square pixels).
+    rig : the cameras. Cameras with lens distortion or ``fx != fy`` are rendered as a
+        slightly larger undistorted pinhole camera and warped (:mod:`synth.lens`); skew is
+        not supported.
     actors : the :class:`mhhi.actor.Actor` s; actor ``k`` gets person label ``k + 1``.
     studio : keyword overrides for :func:`studio_scene_dict`.
 
     The actors start in their rest poses; :meth:`set_poses` moves them.
+
+    Many cameras at once: :meth:`render_colors` and :meth:`render_all_labels` render all
+    cameras of the same (virtual) image size with one ``batch`` sensor (film width
+    ``N * W``, tile ``k`` is camera ``k``) in one ``mi.render`` call: one kernel for the whole
+    rig instead of one per camera. The kernels do not depend on the vertex positions, so
+    Dr.Jit's kernel cache serves every frame after the first (no recompilation).
     """
 
     def __init__(self, rig: Rig, actors: Sequence[Any], studio: dict | None = None):
@@ -222,11 +238,16 @@ class Renderer:
         if not self.actors:
             raise ValueError("Renderer needs at least one actor")
         for cam in self.rig:
-            _check_representable(cam)
-        self._label_sensors = [mi.load_dict(camera_to_sensor_dict(c, labels=True)) for c in self.rig]
-        self._color_sensors = [mi.load_dict(camera_to_sensor_dict(c, labels=False)) for c in self.rig]
-        self._z_factor = [_ray_z_factor(c) for c in self.rig]
+            if cam.K[0, 1] != 0:
+                raise NotImplementedError(f"camera {cam.name!r}: skew K[0, 1] = {cam.K[0, 1]} is not supported")
+        #: per camera the lens warp (None for an ideal pinhole camera) and the camera rendered
+        self.warps: list[LensWarp | None] = [lens_warp(c) if needs_warp(c) else None for c in self.rig]
+        self._virtual = [c if w is None else w.virtual for c, w in zip(self.rig, self.warps)]
+        self._label_sensors = [mi.load_dict(camera_to_sensor_dict(c, labels=True)) for c in self._virtual]
+        self._color_sensors = [mi.load_dict(camera_to_sensor_dict(c, labels=False)) for c in self._virtual]
+        self._z_factor = [_ray_z_factor(c) for c in self._virtual]
         self._aov = mi.load_dict({"type": "aov", "aovs": "dd:depth,pi:prim_index,si:shape_index"})
+        self._batches: dict[tuple, Any] = {}
 
         scene = studio_scene_dict(**(studio or {}))
         self._vertex_index, self._part_lut, self._keys = [], [], []
@@ -278,14 +299,40 @@ class Renderer:
             )
         self._params.update()
 
+    # ------------------------------------------------------------------ batching
+
+    def _groups(self, cams: Sequence[int] | None) -> list[list[int]]:
+        """Camera indices grouped by rendered (virtual) image size, in first-seen order."""
+        cams = list(range(len(self.rig))) if cams is None else [int(c) for c in cams]
+        groups: dict[tuple[int, int], list[int]] = {}
+        for c in cams:
+            v = self._virtual[c]
+            groups.setdefault((v.width, v.height), []).append(c)
+        return list(groups.values())
+
+    def _batch_sensor(self, cams: list[int], labels: bool):
+        """A ``batch`` sensor over ``cams`` (all of one size), built once and cached."""
+        key = (tuple(cams), labels)
+        if key not in self._batches:
+            mi, _ = _mitsuba()
+            d: dict[str, Any] = {"type": "batch"}
+            for i, c in enumerate(cams):
+                sd = camera_to_sensor_dict(self._virtual[c], labels=labels)
+                film, sampler = sd.pop("film"), sd.pop("sampler")
+                d[f"s{i:03d}"] = sd
+            film["width"] = film["width"] * len(cams)
+            d["film"], d["sampler"] = film, sampler
+            self._batches[key] = mi.load_dict(d)
+        return self._batches[key]
+
+    @staticmethod
+    def _tiles(img: np.ndarray, n: int) -> list[np.ndarray]:
+        w = img.shape[1] // n
+        return [img[:, k * w:(k + 1) * w] for k in range(n)]
+
     # ------------------------------------------------------------------ rendering
 
-    def render_labels(self, cam_index: int) -> dict[str, np.ndarray]:
-        """Label images of camera ``cam_index``: ``person (H, W) uint8``, ``part (H, W) uint8``,
-        ``depth (H, W) float32`` camera z in metres (NaN where no actor)."""
-        mi, _ = _mitsuba()
-        img = mi.render(self.scene, sensor=self._label_sensors[cam_index], integrator=self._aov, spp=1, seed=0)
-        a = np.array(img)  # one evaluation of the whole render
+    def _labels_from_aov(self, c: int, a: np.ndarray) -> dict[str, np.ndarray]:
         dist, prim = a[..., 0], np.rint(a[..., 1]).astype(np.int64)
         sid = np.rint(a[..., 2]).astype(np.int64)
         person = np.zeros(sid.shape, np.uint8)
@@ -296,16 +343,67 @@ class Renderer:
             lut = self._part_lut[k]
             part[m] = lut[np.clip(prim[m], 0, len(lut) - 1)]
         # the ray starts on the near plane (z = NEAR_CLIP): camera z = t * (z / distance) + NEAR_CLIP
-        z = dist.astype(np.float64) * self._z_factor[cam_index] + NEAR_CLIP
+        z = dist.astype(np.float64) * self._z_factor[c] + NEAR_CLIP
         depth = np.where(person > 0, z, np.nan).astype(np.float32)
+        w = self.warps[c]
+        if w is not None:
+            person, part, depth = w.nearest(person), w.nearest(part), w.nearest(depth)
         return {"person": person, "part": part, "depth": depth}
+
+    def render_labels(self, cam_index: int) -> dict[str, np.ndarray]:
+        """Label images of camera ``cam_index``: ``person (H, W) uint8``, ``part (H, W) uint8``,
+        ``depth (H, W) float32`` camera z in metres (NaN where no actor). For a distorted
+        camera the labels are rendered undistorted and resampled (nearest pixel)."""
+        mi, _ = _mitsuba()
+        img = mi.render(self.scene, sensor=self._label_sensors[cam_index], integrator=self._aov, spp=1, seed=0)
+        return self._labels_from_aov(cam_index, np.array(img))  # one evaluation of the whole render
+
+    def render_all_labels(self, cams: Sequence[int] | None = None) -> list[dict[str, np.ndarray]]:
+        """:meth:`render_labels` of ``cams`` (default all), one batched render per image size;
+        the same labels as camera-by-camera rendering."""
+        mi, _ = _mitsuba()
+        out: dict[int, dict] = {}
+        for group in self._groups(cams):
+            if len(group) == 1:
+                out[group[0]] = self.render_labels(group[0])
+                continue
+            img = np.array(mi.render(self.scene, sensor=self._batch_sensor(group, True), integrator=self._aov,
+                                     spp=1, seed=0))
+            for c, tile in zip(group, self._tiles(img, len(group))):
+                out[c] = self._labels_from_aov(c, tile)
+        return [out[c] for c in (range(len(self.rig)) if cams is None else cams)]
+
+    def _finish_color(self, c: int, linear: np.ndarray) -> np.ndarray:
+        rgb = np.ascontiguousarray(linear[..., :3], dtype=np.float32)
+        w = self.warps[c]
+        if w is not None:
+            rgb = w.color(rgb)  # bilinear, in linear light
+        return _linear_to_srgb8(rgb)
 
     def render_color(self, cam_index: int, spp: int = 16, seed: int = 0) -> np.ndarray:
         """Path-traced colour image ``(H, W, 3) uint8`` sRGB of camera ``cam_index``; the same
         ``seed`` gives a bit-identical image."""
         mi, _ = _mitsuba()
-        img = mi.render(self.scene, sensor=self._color_sensors[cam_index], spp=int(spp), seed=int(seed))
-        return _linear_to_srgb8(np.array(img)[..., :3])
+        img = mi.render(self.scene, sensor=self._color_sensors[cam_index], spp=int(spp), seed=int(seed) & 0xFFFFFFFF)
+        return self._finish_color(cam_index, np.array(img))
+
+    def render_colors(self, spp: int = 16, seed: int = 0, cams: Sequence[int] | None = None) -> list[np.ndarray]:
+        """Colour images of ``cams`` (default all), rendered together: one batched
+        ``mi.render`` per image size (group ``g`` of the sizes, in camera order, uses seed
+        ``seed + g * 0x9E3779B9`` mod 2^32). The same ``seed`` and ``cams`` give bit-identical
+        images; the noise of a camera depends on which cameras are rendered with it (its
+        tile's place in the batch), so these are not the images of :meth:`render_color`."""
+        mi, _ = _mitsuba()
+        out: dict[int, np.ndarray] = {}
+        for g, group in enumerate(self._groups(cams)):
+            s = (int(seed) + g * 0x9E3779B9) & 0xFFFFFFFF
+            if len(group) == 1:
+                out[group[0]] = self.render_color(group[0], spp=spp, seed=s)
+                continue
+            img = np.array(mi.render(self.scene, sensor=self._batch_sensor(group, False), spp=int(spp), seed=s))
+            for c, tile in zip(group, self._tiles(img, len(group))):
+                out[c] = self._finish_color(c, tile)
+        return [out[c] for c in (range(len(self.rig)) if cams is None else cams)]
 
 
 # --------------------------------------------------------------------------- pictures

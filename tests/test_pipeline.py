@@ -105,13 +105,14 @@ def _count_color_renders(monkeypatch):
     from synth import render
 
     calls = []
-    orig = render.Renderer.render_color
+    orig = render.Renderer.render_colors
 
-    def counting(self, cam, spp=16, seed=0):
-        calls.append((cam, seed))
-        return orig(self, cam, spp=spp, seed=seed)
+    def counting(self, spp=16, seed=0, cams=None):
+        out = orig(self, spp=spp, seed=seed, cams=cams)
+        calls.extend((c, seed) for c in (range(len(out)) if cams is None else cams))
+        return out
 
-    monkeypatch.setattr(render.Renderer, "render_color", counting)
+    monkeypatch.setattr(render.Renderer, "render_colors", counting)
     return calls
 
 
@@ -126,7 +127,7 @@ def test_resume_after_deleting_a_frame_renders_only_that_frame(clean, tmp_path, 
     timings = {}
     synthesize(SynthConfig(**CFG), out, poses=poses, penetration_mm=np.zeros(3), workers=1, progress=False, timings=timings)
     assert timings["frames_rendered"] == 1 and len(calls) == 4  # one frame, four cameras, no plates
-    assert sorted(seed for _, seed in calls) == sorted(pipeline.frame_seed(7, 1, c) for c in range(4))
+    assert sorted(calls) == [(c, pipeline.frame_seed(7, 1)) for c in range(4)]  # one batched render of frame 1
     _assert_same(clean, out)
 
 
@@ -234,3 +235,80 @@ def test_cli_arguments_become_a_config(tmp_path):
     cfg = config_from_args(args)
     assert (cfg.preset, cfg.spp, cfg.seed, cfg.n_frames, cfg.interaction) == ("tiny", 2, 5, 4, "bvh")
     assert cfg.interaction_params["files"] == ["a.bvh", "b.bvh"]
+
+
+# --------------------------------------------------------------------------- sensor and marker noise
+
+
+@pytest.fixture(scope="module")
+def noisy(tmp_path_factory, poses, actors):
+    out = tmp_path_factory.mktemp("noisy") / "seq"
+    mp = pytest.MonkeyPatch()
+    mp.setattr(pipeline, "generate_actors", lambda cfg: actors)
+    try:
+        synthesize(SynthConfig(**CFG, sensor_noise_sigma=3.0, marker_noise_mm=2.0), out, poses=poses,
+                   penetration_mm=np.zeros(3), workers=1, progress=False)
+    finally:
+        mp.undo()
+    return out
+
+
+def test_noise_is_off_by_default_images_and_markers_exact(clean, actors, poses):
+    from synth.render import Renderer
+
+    assert SynthConfig().sensor_noise_sigma == 0 and SynthConfig().marker_noise_mm == 0
+    seq = Sequence.open(clean)
+    for f in range(seq.n_frames):
+        exact = np.stack([a.marker_positions(p, a.skin(p)) for a, p in zip(actors, poses[f])])
+        assert np.array_equal(seq.gt.frame(f).markers, exact)
+    # the written image is the render itself (no noise): re-render frame 1 with its seed
+    r = Renderer(seq.rig, actors)
+    r.set_poses([a.skin(p) for a, p in zip(actors, poses[1])])
+    imgs = r.render_colors(spp=CFG["spp"], seed=pipeline.frame_seed(CFG["seed"], 1))
+    for c in range(seq.n_cameras):
+        assert np.array_equal(seq.image(c, 1), imgs[c]), c
+
+
+def test_sensor_noise_statistics_match_sigma(clean, noisy):
+    a, b = Sequence.open(clean), Sequence.open(noisy)
+    diffs = []
+    for f in range(a.n_frames):
+        for c in range(a.n_cameras):
+            x, y = a.image(c, f).astype(np.int64), b.image(c, f).astype(np.int64)
+            keep = (x >= 15) & (x <= 240)  # away from clipping at 0 and 255
+            diffs.append((y - x)[keep])
+            # labels and depth do not see the noise
+            assert np.array_equal(a.gt.person_labels(c, f), b.gt.person_labels(c, f))
+            assert np.array_equal(a.gt.depth_mm(c, f), b.gt.depth_mm(c, f))
+    d = np.concatenate(diffs).astype(np.float64)
+    assert len(d) > 50_000
+    # rounding to integer levels adds 1/12 to the variance
+    assert abs(d.mean()) < 0.05 and abs(d.std() - np.sqrt(3.0**2 + 1 / 12)) < 0.1, (d.mean(), d.std())
+    for c in range(a.n_cameras):  # the plates are clean
+        assert np.array_equal(a.background(c), b.background(c))
+    # independent per camera: the noise of two cameras is uncorrelated
+    n0 = b.image(0, 0).astype(np.float64) - a.image(0, 0)
+    n1 = b.image(1, 0).astype(np.float64) - a.image(1, 0)
+    assert abs(np.corrcoef(n0.ravel(), n1.ravel())[0, 1]) < 0.05
+
+
+def test_marker_noise_statistics_match_sigma(clean, noisy):
+    a, b = Sequence.open(clean), Sequence.open(noisy)
+    d = np.concatenate([(b.gt.frame(f).markers - a.gt.frame(f).markers).ravel() for f in range(a.n_frames)])
+    assert len(d) == 3 * 2 * 38 * 3
+    assert abs(d.mean()) < 0.0004 and 0.0018 < d.std() < 0.0022, (d.mean(), d.std())  # 2 mm
+    for f in range(a.n_frames):  # visibility from the exact positions; poses and joints exact
+        fa, fb = a.gt.frame(f), b.gt.frame(f)
+        assert np.array_equal(fa.marker_visible, fb.marker_visible)
+        assert np.array_equal(fa.joints, fb.joints) and np.array_equal(fa.poses, fb.poses)
+
+
+def test_noise_is_deterministic_per_seed(noisy, tmp_path, poses, cached_actors):
+    cfg = dict(CFG, sensor_noise_sigma=3.0, marker_noise_mm=2.0)
+    synthesize(SynthConfig(**cfg), tmp_path / "again", poses=poses, penetration_mm=np.zeros(3), workers=1, progress=False)
+    _assert_same(noisy, tmp_path / "again")
+    # another seed: other noise (and other path-tracing noise)
+    synthesize(SynthConfig(**{**cfg, "seed": 8}), tmp_path / "s8", poses=poses, penetration_mm=np.zeros(3),
+               workers=1, progress=False)
+    m7, m8 = Sequence.open(noisy).gt.frame(0).markers, Sequence.open(tmp_path / "s8").gt.frame(0).markers
+    assert not np.array_equal(m7, m8)

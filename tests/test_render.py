@@ -30,7 +30,7 @@ def scene():
     rig = rig_preset("small").subset(CAMS)
     r = render.Renderer(rig, actors)
     r.set_poses(verts)
-    labels = [r.render_labels(i) for i in range(len(rig))]
+    labels = r.render_all_labels()  # batched (one batch sensor); checked against per-camera below
     return {"actors": actors, "verts": verts, "rig": rig, "renderer": r, "labels": labels}
 
 
@@ -189,6 +189,14 @@ def test_depth_is_camera_z(scene):
         assert np.nanmin(lab["depth"]) > 3.0 and np.nanmax(lab["depth"]) < 6.5
 
 
+def test_batched_labels_equal_per_camera_labels(scene):
+    for i, lab in enumerate(scene["labels"]):
+        one = scene["renderer"].render_labels(i)
+        assert np.array_equal(one["person"], lab["person"]) and np.array_equal(one["part"], lab["part"])
+        # the batch sensor's pixel positions differ from a single sensor's by float rounding
+        assert np.nanmax(np.abs(one["depth"] - lab["depth"])) < 2e-3
+
+
 # --------------------------------------------------------------------------- colour
 
 
@@ -211,6 +219,19 @@ def test_colour_is_identical_across_renderer_instances(scene, colour):
     fresh = render.Renderer(scene["rig"], scene["actors"])
     fresh.set_poses(scene["verts"])
     assert np.array_equal(fresh.render_color(1, spp=16, seed=3), colour)
+
+
+def test_batched_colour_is_deterministic_and_matches_single_renders(scene, colour):
+    r = scene["renderer"]
+    a = r.render_colors(spp=16, seed=3)
+    assert len(a) == len(scene["rig"]) and all(x.shape == (243, 324, 3) and x.dtype == np.uint8 for x in a)
+    assert all(np.array_equal(x, y) for x, y in zip(a, r.render_colors(spp=16, seed=3)))
+    assert not np.array_equal(a[1], r.render_colors(spp=16, seed=4)[1])
+    # the same image up to sampling noise: camera 1's tile differs from its single render no
+    # more than two single renders with different seeds differ
+    diff = a[1].astype(np.float64) - colour
+    noise = np.abs(r.render_color(1, spp=16, seed=4).astype(np.float64) - colour).mean()
+    assert abs(diff.mean()) < 1.0 and np.abs(diff).mean() < 1.15 * noise, (diff.mean(), np.abs(diff).mean(), noise)
 
 
 def test_colour_shows_textured_actors(scene, colour):
