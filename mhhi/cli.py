@@ -42,6 +42,12 @@ def _track(args: argparse.Namespace) -> int:
     return run_track(args)
 
 
+def _segment(args: argparse.Namespace) -> int:
+    from tracker.cli_entry import run_segment
+
+    return run_segment(args)
+
+
 def _score(args: argparse.Namespace) -> int:
     from metrics.cli_entry import run_score
 
@@ -111,6 +117,17 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--overwrite", action="store_true", help="replace a finished run in --out")
     s.add_argument("--list", action="store_true", help="list the registered trackers and exit")
     s.set_defaults(func=_track)
+
+    s = sub.add_parser("segment", help="segment a sequence into the two persons (paper section 4), given ground-truth previous poses")
+    s.add_argument("sequence", help="sequence folder (with ground truth and silhouettes)")
+    s.add_argument("--out", required=True, help="run folder to write (labels/, overlays/frames/)")
+    s.add_argument("--variant", default="liu2011-seg", help="liu2011-seg (default) or an ablation: -whole-body, -diffusion, "
+                   "-diffusion-occl, -no-part-weight, -no-intersection, -colour-only, -prior-only")
+    s.add_argument("--param", action="append", metavar="KEY=VALUE", help="segmentation parameter, e.g. n_samples=300 (repeatable)")
+    s.add_argument("--first", type=int, default=0, help="first frame (default 0)")
+    s.add_argument("--frames", type=int, default=None, help="number of frames (default: to the end)")
+    s.add_argument("--overwrite", action="store_true", help="replace a finished run in --out")
+    s.set_defaults(func=_segment)
 
     s = sub.add_parser("score", help="score a tracker run against the sequence's ground truth")
     s.add_argument("sequence", help="sequence folder")

@@ -9,7 +9,7 @@ from mhhi.camera import rig_preset
 from mhhi.sequence import SequenceMeta
 from mhhi.sequence_writer import SequenceWriter
 
-SUBCOMMANDS = ["inspect", "actor", "demo", "synth", "track", "score", "bench", "leaderboard"]
+SUBCOMMANDS = ["inspect", "actor", "demo", "synth", "track", "segment", "score", "bench", "leaderboard"]
 
 
 def mhhi(*args):

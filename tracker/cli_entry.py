@@ -53,3 +53,31 @@ def run_track(args: argparse.Namespace) -> int:
     print(f"mhhi track: {run.path}: {args.tracker} on {run.meta.sequence_name}, {run.n_frames} frames, "
           f"median {float(sorted(spf)[len(spf) // 2]):.3f} s/frame; score it with: mhhi score {args.sequence} {run.path}")
     return 0
+
+
+def run_segment(args: argparse.Namespace) -> int:
+    """``mhhi segment SEQ --out RUN [--variant NAME]``: segmentation alone (ground-truth previous
+    poses), per-view labels and an overlay picture per frame."""
+    from mhhi.run import RunError
+    from mhhi.sequence import SequenceError
+
+    from .driver import track_sequence
+    from .interface import TrackerError
+    from .segment_tracker import VARIANTS
+
+    if args.variant not in VARIANTS:
+        print(f"mhhi segment: unknown variant {args.variant!r}; valid: {', '.join(VARIANTS)}", file=sys.stderr)
+        return 2
+    try:
+        frames = range(args.first, args.first + args.frames) if args.frames is not None else None
+        run = track_sequence(args.sequence, args.variant, args.out, params=parse_params(args.param), frames=frames,
+                             overwrite=args.overwrite, overlays="all")
+    except (TrackerError, RunError, SequenceError, ValueError) as exc:
+        print(f"mhhi segment: {exc}", file=sys.stderr)
+        return 2
+    t = run.timings().groupby("stage")["seconds"].median()
+    print(f"mhhi segment: {run.path}: {args.variant} on {run.meta.sequence_name}, {run.n_frames} frames; median s/frame by stage: "
+          + ", ".join(f"{k} {v:.3f}" for k, v in t.items()))
+    print(f"  labels: {run.path / 'labels'}   overlays: {run.path / 'overlays' / 'frames'}")
+    print(f"  score it with: mhhi score {args.sequence} {run.path}")
+    return 0
