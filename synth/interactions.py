@@ -18,10 +18,20 @@ on the final poses (``MotionClip.penetration_mm``, ``MotionClip.contact_mm``).
 Implemented so far: ``handshake`` (right hands clasped and shaken, A pats B's right shoulder with
 the left hand), ``dance`` (two-hand hold with a side-to-side sway; B turns a full circle
 under the raised joined hands while the other hands let go and rejoin), ``walk-around``
-(both walk a circle around their common centre, facing along the walk). Not yet:
-``hug``, ``martial-arts``, ``leapfrog``, ``bvh`` (not in :data:`INTERACTIONS`). Hands cannot
-pronate in this skeleton, so "holding hands" stacks the two palm-down hands, palms
-overlapping, A's on top.
+(both walk a circle around their common centre, facing along the walk), ``hug`` (walk in,
+lean in from the ankles until the chests touch, the gap found from the two bodies' front
+profiles; A's arms round B over the shoulders, B's under A's arms round the torso, hands by
+IK on the partner's back, hand targets pushed out where the bodies interpenetrate; a slow
+sway of the pair; release at the end of clips of >= 2.4 s), ``martial-arts`` (seeded
+exchanges, the attacker alternating: a straight punch by IK at the partner's face, blocked
+by the partner's forearm raised across the punch line, or a front kick, hip flexion with
+a knee chamber and extension towards the midsection, while the partner steps back; the
+supporting foot grounded), ``leapfrog`` (B crouches, hands on the knees; A runs up,
+puts both hands on B's back, vaults with the legs astride and lands in front of B: A is
+grounded only before take-off and after landing, the pelvis follows a parabola in between
+whose apex is raised until A's body, arms aside, passes above B's with ``clearance``).
+Recorded motion: ``bvh`` (not in :data:`INTERACTIONS`). Hands cannot pronate in this
+skeleton, so "holding hands" stacks the two palm-down hands, palms overlapping, A's on top.
 """
 from __future__ import annotations
 
@@ -30,7 +40,7 @@ from typing import Callable
 
 import numpy as np
 
-from mhhi.skeleton import JOINTS, LOWER, UPPER, clamp_to_limits, dof_index
+from mhhi.skeleton import JOINTS, LOWER, PARTS, UPPER, clamp_to_limits, dof_index
 
 from .contact import PENETRATION_TOLERANCE, measure, resolve_by_separation
 
@@ -359,6 +369,339 @@ def _walk_around(actors, t, rng, params):
     return np.stack(out, 1)
 
 
+def _heading(poses):
+    """Facing (forward) and right unit vectors (T, 3) of poses (T, 39) (rest faces +Y, right +X)."""
+    yaw = poses[:, D("pelvis_yaw")]
+    z = np.zeros(len(poses))
+    return np.stack([-np.sin(yaw), np.cos(yaw), z], 1), np.stack([np.cos(yaw), np.sin(yaw), z], 1)
+
+
+def _part_vertices(actor, pose, parts):
+    """Vertices of body ``parts`` of ``actor`` at ``pose`` (39,) with the pelvis moved to x = y = 0."""
+    p = np.array(pose, dtype=np.float64)
+    p[:2] = 0.0
+    v = actor.skin(p[None])[0]
+    return v[np.isin(actor.vertex_parts, [PARTS.index(n) for n in parts])]
+
+
+def _touch_gap(actors, pa, pb, parts=("pelvis", "torso", "head", "thigh_l", "thigh_r")):
+    """Pelvis distance along X at which A (facing +X, pose ``pa`` (39,)) and B (facing -X,
+    ``pb``) first touch with ``parts``: the largest sum of their front extents over 2 cm (y, z)
+    cells that both occupy."""
+    ext = []
+    for actor, pose, sgn in ((actors[0], pa, 1.0), (actors[1], pb, -1.0)):
+        v = _part_vertices(actor, pose, parts)
+        key = np.round(v[:, 1] / 0.02).astype(np.int64) * 100000 + np.round(v[:, 2] / 0.02).astype(np.int64)
+        order = np.argsort(key)
+        k, x = key[order], sgn * v[order, 0]
+        starts = np.flatnonzero(np.r_[True, k[1:] != k[:-1]])
+        ext.append(dict(zip(k[starts], np.maximum.reduceat(x, starts))))
+    common = ext[0].keys() & ext[1].keys()
+    return max(ext[0][c] + ext[1][c] for c in common)
+
+
+def _back_depth(actor, lo="spine", hi="neck"):
+    """Distance (m) from the spine-neck line back to the skin of the back, at rest."""
+    j = actor.skeleton.rest_joints
+    z0, z1 = j[JOINTS.index(lo), 2], j[JOINTS.index(hi), 2]
+    v = actor.vertices[actor.vertex_parts == PARTS.index("torso")]
+    v = v[(v[:, 2] > z0) & (v[:, 2] < z1) & (np.abs(v[:, 0]) < 0.06)]
+    return float(j[JOINTS.index(lo), 1] - v[:, 1].min())
+
+
+def _clear_pair(actors, solve, rounds=3):
+    """:func:`_lift_until_clear` for both people: ``solve(push)`` -> (pa, pb), ``push`` (T,)
+    metres moving the hand targets away from the partner's body, grown (smoothed in time)
+    where the bodies interpenetrate by more than 60% of the tolerance."""
+    from scipy.ndimage import maximum_filter1d, uniform_filter1d
+
+    push = None
+    for _ in range(rounds):
+        pa, pb = solve(push)
+        push = np.zeros(len(pa)) if push is None else push
+        depth, _ = measure(actors, np.stack([pa, pb], 1))
+        excess = np.maximum(depth - 0.6 * PENETRATION_TOLERANCE, 0.0)
+        if not excess.any():
+            break
+        push = push + uniform_filter1d(maximum_filter1d(1.5 * excess + 0.003 * (excess > 0), 9, mode="nearest"), 9, mode="nearest")
+    return pa, pb
+
+
+def _hug(actors, t, rng, params):
+    a, b = actors
+    T = len(t)
+    dur = t[-1] + (t[1] - t[0])
+    tempo = rng.uniform(0.85, 1.15)
+    deg = np.deg2rad
+    pa, pb = _facing(actors, T, 1.0)
+    pa, pb = _breathe(pa, t, rng, 1.0), _breathe(pb, t, rng, 1.0)
+    # approach -> hold with a sway -> release (clips of >= 2.4 s; shorter ones end in the hold)
+    t_in, ramp = 0.05, 0.6 / tempo
+    t_out = dur - 0.05 if dur >= 2.4 else dur + 10.0
+    w = _window(t, t_in, t_out, ramp)
+    for p in (pa, pb):
+        p[:, D("pelvis_pitch")] += deg(rng.uniform(6, 9)) * w  # lean in from the ankles: the feet stay apart
+        p[:, D("clavicle_l_protract")] += deg(20) * w  # shoulders forward, round the partner
+        p[:, D("clavicle_r_protract")] += deg(20) * w
+        p[:, D("neck_twist")] += deg(40) * w  # each head turned to its left, beside the partner's
+        p[:, D("spine_lateral")] -= deg(3) * w
+    # gap: chests touching in the hold (from the hold poses' front profiles), apart before
+    pa, pb = _ground(a, pa), _ground(b, pb)  # (the height does not depend on x)
+    k_hold = int(np.argmax(w))
+    g_touch = _touch_gap(actors, pa[k_hold], pb[k_hold])
+    gap = (g_touch + params["approach"]) * (1 - w) + (g_touch + rng.uniform(0.0, 0.005)) * w
+    pa[:, 0], pb[:, 0] = -gap / 2, gap / 2
+    # sway: the pair rocks about the vertical axis through its centre, weight shifting
+    sway = w * deg(params["sway_deg"]) * rng.uniform(0.8, 1.2) * np.sin(2 * np.pi * params["sway_hz"] * tempo * (t - t_in) + rng.uniform(-0.5, 0.5))
+    c, s = np.cos(sway), np.sin(sway)
+    for p in (pa, pb):
+        x, y = p[:, 0].copy(), p[:, 1].copy()
+        p[:, 0], p[:, 1] = c * x - s * y, s * x + c * y
+        p[:, D("pelvis_yaw")] += sway
+    # arms: hanging -> open -> wrapped round the partner's back (IK) -> open -> hanging;
+    # A (the first actor) over B's shoulders, B under A's armpits round the torso
+    w_open = _window(t, t_in, t_out, 0.5 * ramp)
+    w_close = _window(t, t_in + 0.5 * ramp, t_out - 0.5 * ramp, 0.5 * ramp)
+    roles = ((a, b, 0.8, params["spread"], np.array([-25.0, 55.0, 95.0, -35.0])),   # over the shoulders
+             (b, a, 0.1, 2 * params["spread"], np.array([-40.0, 25.0, 100.0, -10.0])))  # under the armpits
+    open_ = np.array([-25.0, 30.0, 30.0, 0.0])
+    base = (pa.copy(), pb.copy())
+
+    def solve(push):
+        out = [base[0].copy(), base[1].copy()]
+        push = np.zeros(T) if push is None else push
+        for k, (me, other, height, spread, wrap) in enumerate(roles):
+            po = out[1 - k] if k == 1 else base[1]
+            J = other.joints(po)
+            sp, nk = J[:, JOINTS.index("spine")], J[:, JOINTS.index("neck")]
+            fwd_o, _ = _heading(po)
+            _, right_me = _heading(out[k])
+            back = sp + height * (nk - sp) - (_back_depth(other) + 0.05 + push[:, None]) * fwd_o
+            p = out[k]
+            for side, sgn in (("r", 1.0), ("l", -1.0)):
+                dofs = _ARM[side]
+                hang = base[k][:, dofs]
+                ref = deg(wrap * [1, 1, 1, sgn])[None] + np.zeros((T, 1))  # the twist turns the forearm down: mirrored sign
+                q = _ik(me, p, side, back + sgn * spread * right_me, ref=ref)[:, dofs]
+                arm = hang + w_open[:, None] * (deg(open_)[None] - hang) + w_close[:, None] * (q - deg(open_)[None])
+                p[:, dofs] = arm
+                p[:, D(f"wrist_{side}_deviate")] = deg(-30.0) * w_close  # the hand follows the curve of the back
+            out[k] = clamp_to_limits(p)
+        return out[0], out[1]
+
+    pa, pb = _clear_pair(actors, solve)
+    return np.stack([pa, pb], 1)
+
+
+def _martial_arts(actors, t, rng, params):
+    T = len(t)
+    deg = np.deg2rad
+    tempo = rng.uniform(0.9, 1.1)
+    reach = 0.5 * (_arm_length(actors[0], "r") + _arm_length(actors[1], "r"))
+    gap = params["gap"] if params["gap"] is not None else reach + rng.uniform(0.33, 0.38)
+    P = list(_facing(actors, T, gap))
+    guard = np.array([-45.0, 65.0, 115.0, 0.0])
+    for k, p in enumerate(P):
+        _breathe(p, t, rng, 1.5)
+        for side, sgn in (("r", 1.0), ("l", -1.0)):
+            p[:, _ARM[side]] = deg(guard + rng.uniform(-4, 4, 4) * [1, 1, 1, 0])
+        # fighting stance: left foot forward, knees bent
+        p[:, D("hip_l_flex")] += deg(14)
+        p[:, D("hip_r_flex")] -= deg(8)
+        for s_ in "lr":
+            p[:, D(f"knee_{s_}_flex")] += deg(16)
+            p[:, D(f"hip_{s_}_flex")] += deg(6)
+        p[:, D("spine_twist")] += deg(-10)
+    # exchanges: the attacker alternates, the first strike is a punch, then seeded
+    period = params["period"] / tempo
+    n = max(1, int(np.ceil((t[-1] - 0.1) / period)) + 1)
+    first = int(rng.integers(2))
+    ex = []
+    for k in range(n):
+        kind = "punch" if k == 0 else ("punch" if rng.uniform() < 0.5 else "kick")
+        ex.append((0.1 + k * period, (first + k) % 2, kind, "r" if rng.uniform() < 0.5 else "l"))
+    sgn_dir = (1.0, -1.0)  # attacker k -> defender along +X (A) or -X (B)
+    # legs and body: kicks (rear leg: hip flexion, knee chamber then extension), the
+    # defender stepping back and leaning away
+    w_ref = {(k, s_): np.zeros(T) for k in range(2) for s_ in "lr"}
+    strikes = []
+    for t0, att, kind, side in ex:
+        dfd = 1 - att
+        if kind == "kick":
+            dk = 0.95 * period
+            w = _window(t, t0, t0 + dk, 0.45 * dk)
+            w_ext = _window(t, t0 + 0.2 * dk, t0 + 0.8 * dk, 0.25 * dk)
+            pa = P[att]
+            pa[:, D("hip_r_flex")] += deg(params["kick_deg"]) * w
+            pa[:, D("knee_r_flex")] += deg(60) * w - deg(50) * w_ext
+            pa[:, D("ankle_r_flex")] -= deg(30) * w
+            pa[:, D("spine_flex")] -= deg(10) * w  # counter-lean
+            pd = P[dfd]
+            w_d = _window(t, t0 - 0.05, t0 + dk + 0.15, 0.35 * dk)
+            pd[:, 0] += sgn_dir[att] * params["step_back"] * w_d
+            pd[:, D("spine_flex")] += deg(12) * w_d  # folds the midsection away
+            pd[:, D("pelvis_pitch")] -= deg(4) * w_d
+        else:
+            dp = 0.55 / tempo
+            w = _window(t, t0, t0 + dp, 0.4 * dp)
+            pa = P[att]
+            pa[:, 0] += sgn_dir[att] * 0.06 * w  # lunge
+            pa[:, D("spine_twist")] += (1 if side == "r" else -1) * deg(18) * w  # punching shoulder forward
+            strikes.append((att, side, w, t0, dp))
+    P = [_ground(actors[k], P[k]) for k in range(2)]
+    # arms: punches by IK straight at the partner's face, blocks with the forearm raised
+    # across the punch line in front of the face
+    J = [actors[k].joints(P[k]) for k in range(2)]
+    tgt = {(k, s_): _wrist(actors[k], P[k], s_) for k in range(2) for s_ in "lr"}
+    ref = {(k, s_): np.repeat(P[k][:1, _ARM[s_]], T, 0) * 0 + P[k][:, _ARM[s_]] for k in range(2) for s_ in "lr"}
+    used = set()
+    for att, side, w, t0, dp in strikes:
+        dfd = 1 - att
+        dvec = np.array([sgn_dir[att], 0.0, 0.0])
+        neck, top = J[dfd][:, JOINTS.index("neck")], actors[dfd].end_sites(P[dfd])["head_top"]
+        face = neck + 0.45 * (top - neck) - 0.10 * dvec  # front of the face
+        hand = float(np.linalg.norm(actors[att].skeleton.end_sites[f"fingertip_{side}"] - actors[att].skeleton.rest_joints[JOINTS.index(f"wrist_{side}")]))
+        fist = face - (params["standoff"] + 0.09 + hand) * dvec
+        key = (att, side)
+        tgt[key] = tgt[key] + w[:, None] * (fist - tgt[key])
+        punch = deg(np.array([-8.0, 88.0, 10.0, 0.0]))
+        ref[key] = ref[key] + w[:, None] * (punch - ref[key])
+        used.add(key)
+        # the defender's lead (left) forearm across the punch line, 12 cm before the face
+        wb = _window(t, t0 - 0.08, t0 + dp + 0.1, 0.4 * dp)
+        _, right_d = _heading(P[dfd])
+        block = face - 0.12 * dvec + right_d * 0.10 + np.array([0.0, 0.0, 0.02])
+        keyb = (dfd, "l")
+        tgt[keyb] = tgt[keyb] + wb[:, None] * (block - tgt[keyb])
+        ref[keyb] = ref[keyb] + wb[:, None] * (deg(np.array([0.0, 75.0, 105.0, 20.0])) - ref[keyb])
+        used.add(keyb)
+    for (k, s_) in sorted(used):
+        P[k] = _ik(actors[k], P[k], s_, tgt[(k, s_)], ref=ref[(k, s_)])
+    return np.stack([clamp_to_limits(P[0]), clamp_to_limits(P[1])], 1)
+
+
+def _crouch(p, deg):
+    """Leapfrog "back": bent forward at the hips (back near horizontal), knees bent, head tucked."""
+    p[:, D("pelvis_pitch")] += deg(42)
+    p[:, D("spine_flex")] += deg(38)
+    p[:, D("neck_flex")] += deg(15)
+    for s_ in "lr":
+        p[:, D(f"hip_{s_}_flex")] += deg(12)
+        p[:, D(f"knee_{s_}_flex")] += deg(55)
+        p[:, D(f"ankle_{s_}_flex")] += deg(18)
+        p[:, D(f"hip_{s_}_abduct")] += deg(6)
+    return p
+
+
+def _over_clearance(a, va, b, vb, radius=0.04):
+    """Per frame, how far (m) A's vertices ``va`` (T, V, 3) would have to rise to lie above B's
+    vertices ``vb`` (T, W, 3) that are within ``radius`` horizontally (0 where none overlap;
+    negative: the smallest vertical clearance)."""
+    from scipy.spatial import cKDTree
+
+    out = np.full(len(va), -np.inf)
+    for f in range(len(va)):
+        tree = cKDTree(vb[f, :, :2])
+        near = tree.query_ball_point(va[f, :, :2], radius)
+        top = np.array([vb[f, n, 2].max() if n else -np.inf for n in near])
+        ok = np.isfinite(top)
+        if ok.any():
+            out[f] = np.max(top[ok] - va[f, ok, 2])
+    return out
+
+
+def _leapfrog(actors, t, rng, params):
+    a, b = actors
+    T = len(t)
+    deg = np.deg2rad
+    dur = t[-1] + (t[1] - t[0])
+    face_x = -np.pi / 2  # both face +X: B crouched at the origin, A runs up from behind (-X)
+    pb = _base_pose(b, T)
+    pb[:, 0], pb[:, 1], pb[:, D("pelvis_yaw")] = 0.0, 0.0, face_x
+    pb = _crouch(_breathe(pb, t, rng, 1.0), deg)
+    pb = _ground(b, pb)
+    kn = {s_: b.joints(pb)[:, JOINTS.index(f"knee_{s_}")] for s_ in "lr"}
+    for s_ in "lr":  # hands on the knees
+        pb = _ik(b, pb, s_, kn[s_] + np.array([0.06, 0.0, 0.07]), ref=np.repeat(deg([[-70.0, 40.0, 20.0, 0.0]]), T, 0))
+    vb = b.skin(pb)
+    # timeline: run-up, hands planted, flight (parabolic pelvis), landing in front of B
+    Tf = params["flight"] * rng.uniform(0.95, 1.05)
+    t_to = float(np.clip(0.3 * dur, 0.45, 0.9))
+    t_land = t_to + Tf
+    torso = np.isin(b.vertex_parts, [PARTS.index(n) for n in ("torso", "pelvis", "head")])
+    back_x = vb[:, torso, 0]
+    x_to = float(back_x.min()) - params["takeoff"]  # behind B's buttocks
+    x_land = float(back_x.max()) + params["landing"] * rng.uniform(0.9, 1.1)  # in front of B's head
+    vx = (x_land - x_to) / Tf
+    u = np.clip((t - t_to) / Tf, 0.0, 1.0)
+    tau = 0.35
+    x = np.where(t < t_to, x_to + vx * (t - t_to), x_to + vx * (t - t_to))
+    x = np.where(t > t_land, x_land + vx * tau * (1 - np.exp(-(t - t_land) / tau)), x)  # slows down after landing
+    pa = _base_pose(a, T)
+    pa[:, 0], pa[:, 1], pa[:, D("pelvis_yaw")] = x, rng.uniform(-0.02, 0.02), face_x
+    _breathe(pa, t, rng, 1.0)
+    # legs: running gait fading out before take-off -> straddle (hip abduction, thighs
+    # forward, knees bent) in flight -> landing on bent knees -> standing
+    cad = params["cadence"] * rng.uniform(0.9, 1.1)
+    g = 2 * np.pi * cad * (t - t_to) + np.pi / 2
+    w_run = 1 - _smoothstep((t - (t_to - 0.3)) / 0.25)
+    w_air = _window(t, t_to - 0.05, t_land + 0.05, 0.4)
+    w_land = _window(t, t_land - 0.15, t_land + 0.6, 0.25)
+    for s_, sh in (("l", 0.0), ("r", np.pi)):
+        ph = g + sh
+        pa[:, D(f"hip_{s_}_flex")] += w_run * (deg(6) + deg(16) * np.sin(ph)) + w_air * deg(params["straddle_flex"])
+        pa[:, D(f"knee_{s_}_flex")] += w_run * deg(10 + 35 * (0.5 + 0.5 * np.sin(ph + 0.45 * np.pi)) ** 2) + w_air * deg(70) + w_land * deg(35)
+        pa[:, D(f"hip_{s_}_abduct")] += w_air * deg(params["straddle_deg"])
+        pa[:, D(f"hip_{s_}_flex")] += w_land * deg(20)
+        pa[:, D(f"shoulder_{s_}_swing")] += w_run * -deg(10) * np.sin(ph)
+    pa[:, D("pelvis_pitch")] += deg(10) * w_run + deg(params["lean_deg"]) * w_air + deg(8) * w_land
+    pa[:, D("spine_flex")] += deg(20) * w_air
+    pa = clamp_to_limits(pa)
+    z_ground = _ground(a, pa)[:, D("pelvis_tz")]
+    k_to, k_land = np.searchsorted(t, t_to), np.searchsorted(t, t_land)
+
+    def with_flight(H):
+        p = pa.copy()
+        z0 = np.interp(t_to, t, z_ground)
+        z1 = np.interp(t_land, t, z_ground)
+        fly = (t > t_to) & (t < t_land)
+        p[:, D("pelvis_tz")] = np.where(fly, z0 + (z1 - z0) * u + 4 * H * u * (1 - u), z_ground)
+        return p
+
+    # apex height: enough for A's body (arms aside) to pass above B's with ``clearance``
+    body = ~np.isin(a.vertex_parts, [PARTS.index(n) for n in ("upper_arm_l", "forearm_l", "hand_l", "upper_arm_r", "forearm_r", "hand_r")])
+    fly = np.flatnonzero((t > t_to) & (t < t_land))
+    H = params["height"]
+    if fly.size:
+        for _ in range(3):
+            need = _over_clearance(a, a.skin(with_flight(H)[fly])[:, body], b, vb[fly]) + params["clearance"]
+            arc = 4 * u[fly] * (1 - u[fly])
+            # only over B (mid-flight); at take-off and landing A is behind / in front of B
+            extra = np.max(np.where((need > 0) & (arc > 0.5), need / arc, 0.0))
+            if extra <= 1e-3:
+                break
+            H += extra
+    pa = with_flight(H)
+    # hands planted on B's upper back from just before take-off to mid-flight
+    w_hand = _window(t, t_to - 0.65, t_to + params["release"] * Tf, 0.6)
+    on_back = vb[:, np.isin(b.vertex_parts, [PARTS.index("torso")])]
+    for s_, sgn in (("r", -1.0), ("l", 1.0)):
+        xy = np.array([np.quantile(on_back[0, :, 0], params["hands_at"]), sgn * params["hands_apart"] / 2])
+        d = np.linalg.norm(on_back[..., :2] - xy, axis=-1)
+        near = np.argpartition(d, 20, axis=1)[:, :20]  # the back's surface under the hand
+        top = np.take_along_axis(on_back[..., 2], near, 1).max(axis=1)
+        target = np.stack([np.full(T, xy[0]), np.full(T, xy[1]), top + 0.035], 1)
+        rest = _wrist(a, pa, s_)
+        tgt = rest + w_hand[:, None] * (target - rest)
+        # within reach (stretching for an out-of-reach target flips the arm's IK branch)
+        sh = a.joints(pa)[:, JOINTS.index(f"shoulder_{s_}")]
+        r = np.linalg.norm(tgt - sh, axis=1, keepdims=True)
+        tgt = sh + (tgt - sh) * np.minimum(1.0, 0.93 * _arm_length(a, s_) / r)
+        ref = pa[:, _ARM[s_]] + w_hand[:, None] * (deg(np.array([-93.0, 50.0, 10.0, 0.0])) - pa[:, _ARM[s_]])
+        pa = _ik(a, pa, s_, tgt, ref=ref)
+    return np.stack([clamp_to_limits(pa), pb], 1)
+
+
 INTERACTIONS: dict[str, Interaction] = {
     "handshake": Interaction("handshake", _handshake, {"gap": None, "shake_hz": 2.2, "pat": True}, True,
                              "right hands clasped and shaken; A pats B's right shoulder"),
@@ -366,6 +709,16 @@ INTERACTIONS: dict[str, Interaction] = {
                          "two-hand hold with sway; B turns under the raised joined hands"),
     "walk-around": Interaction("walk-around", _walk_around, {"radius": 0.7, "speed": 0.8}, False,
                                "both walk a circle around their common centre"),
+    "hug": Interaction("hug", _hug, {"approach": 0.35, "sway_hz": 0.5, "sway_deg": 6.0, "spread": 0.06}, True,
+                       "walk in, arms round the partner's back (A over the shoulders, B under the arms), sway, release"),
+    "martial-arts": Interaction("martial-arts", _martial_arts,
+                                {"gap": None, "period": 1.1, "kick_deg": 75.0, "step_back": 0.22, "standoff": 0.03}, True,
+                                "alternating punches (blocked with a raised forearm) and front kicks (partner steps back)"),
+    "leapfrog": Interaction("leapfrog", _leapfrog,
+                            {"flight": 1.1, "height": 0.25, "clearance": 0.05, "takeoff": 0.5, "landing": 0.35,
+                             "cadence": 1.6, "straddle_deg": 55.0, "straddle_flex": 25.0, "lean_deg": 30.0,
+                             "release": 0.5, "hands_apart": 0.40, "hands_at": 0.3}, True,
+                            "B crouches; A runs up, hands on B's back, vaults over legs astride, lands in front"),
 }
 
 
