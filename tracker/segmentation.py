@@ -55,8 +55,9 @@ class SegmentationConfig:
     part_weighting : lambda_j inversely proportional to part size in Eq. 7 (Fig. 5)
     intersection_handling : the culled second projection of section 4.2.2 (Fig. 6)
     n_samples, sigma_deg, sigma_mm, seed : the posterior's importance sampling
-    prior_width : width in pixels at which the prior is computed (about; see
-        :func:`prior_scale_for`; 324 = a quarter of the paper's 1296, full resolution of ``small``)
+    prior_width : width in pixels at which the prior is computed (about, and at most half the
+        image width; see :func:`prior_scale_for`): 324 = a quarter of the paper's 1296; ``small``
+        (324x243) gets 160x120
     diffusion_sigma_px : blur of the 2D-diffusion priors, pixels at the prior resolution
     mu, gamma : weights of the contrast (Eq. 2) and Potts terms
     contour_radius : half-size of the depth window of contour labelling
@@ -90,8 +91,10 @@ class SegmentationConfig:
             raise ValueError(f"prior_width must be >= 8 pixels, got {self.prior_width}")
 
     def prior_config(self, width: int, height: int) -> ShapePriorConfig:
+        """The prior at about ``prior_width`` pixels wide, at most half the image resolution."""
+        target = min(int(self.prior_width), width // 2)
         return ShapePriorConfig(n_samples=int(self.n_samples), sigma_deg=self.sigma_deg, sigma_mm=self.sigma_mm,
-                                scale=prior_scale_for(width, height, self.prior_width), part_weighting=self.part_weighting,
+                                scale=prior_scale_for(width, height, target), part_weighting=self.part_weighting,
                                 intersection_handling=self.intersection_handling, seed=int(self.seed))
 
     def to_dict(self) -> dict:
@@ -154,7 +157,8 @@ class Segmenter:
         sizes = {(c.width, c.height) for c in self.cameras}
         if len(sizes) != 1:
             raise ValueError(f"all cameras must have the same image size for the shape prior, got {sorted(sizes)}")
-        self.prior_config = self.config.prior_config(*sizes.pop())
+        w, h = sizes.pop()
+        self.prior_config = self.config.prior_config(w, h)
 
     def learn(self, images, silhouettes, poses) -> AppearanceModel:
         """Appearance models H_k^j from the first frame: each part learns from the pixels where
@@ -172,17 +176,29 @@ class Segmenter:
                               occlusion_removal=cfg.prior == "diffusion-occlusion", sigma_px=cfg.diffusion_sigma_px)
 
     def model_depths(self, prev_poses) -> list[np.ndarray]:
-        """Per view (2, H, W) camera depth of each person's previous model (inf = absent),
-        rasterised at the prior resolution and repeated to full size (nearest)."""
-        scale = self.prior_config.scale
-        small = scaled_cameras(self.cameras, scale)
+        """Per view (2, h, w) camera depth of each person's previous model (inf = absent),
+        rasterised at the prior resolution."""
+        small = scaled_cameras(self.cameras, self.prior_config.scale)
         verts = [a.skin(p) for a, p in zip(self.actors, prev_poses)]
-        out = []
-        for cam, sc in zip(self.cameras, small):
-            d = np.stack([rasterize(sc, v, a.faces).depth for a, v in zip(self.actors, verts)])
-            yy = np.clip(((np.arange(cam.height) + 0.5) * scale).astype(int), 0, sc.height - 1)
-            xx = np.clip(((np.arange(cam.width) + 0.5) * scale).astype(int), 0, sc.width - 1)
-            out.append(d[:, yy][:, :, xx])
+        return [np.stack([rasterize(sc, v, a.faces).depth for a, v in zip(self.actors, verts)]) for sc in small]
+
+    def _contours(self, labels: np.ndarray, depth_small: np.ndarray) -> np.ndarray:
+        """Contour labels of one view, computed on the bounding box of the foreground only,
+        with the low-resolution model depth repeated to full resolution there (nearest)."""
+        out = np.zeros_like(labels)
+        ys, xs = np.nonzero(labels)
+        if ys.size == 0:
+            return out
+        m = self.config.contour_radius + 2
+        H, W = labels.shape
+        y0, y1 = max(ys.min() - m, 0), min(ys.max() + m + 1, H)
+        x0, x1 = max(xs.min() - m, 0), min(xs.max() + m + 1, W)
+        scale = self.prior_config.scale
+        h, w = depth_small.shape[1:]
+        yy = np.clip(((np.arange(y0, y1) + 0.5) * scale).astype(int), 0, h - 1)
+        xx = np.clip(((np.arange(x0, x1) + 0.5) * scale).astype(int), 0, w - 1)
+        depth = depth_small[:, yy][:, :, xx]
+        out[y0:y1, x0:x1] = label_contours(labels[y0:y1, x0:x1], depth, radius=self.config.contour_radius)
         return out
 
     def segment(self, images, silhouettes, prev_poses, frame: int) -> FrameSegmentation:
@@ -209,7 +225,7 @@ class Segmenter:
             t["graphcut"] += time.perf_counter() - tb
         tc = time.perf_counter()
         depths = self.model_depths(prev_poses)
-        contours = [label_contours(lab, d, radius=self.config.contour_radius) for lab, d in zip(labels, depths)]
+        contours = [self._contours(lab, d) for lab, d in zip(labels, depths)]
         final = [np.where(cn > 0, cn, lab).astype(np.uint8) for lab, cn in zip(labels, contours)]
         t["contours"] = time.perf_counter() - tc
         return FrameSegmentation(final, contours, pr, t)

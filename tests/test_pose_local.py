@@ -1,0 +1,188 @@
+"""Local pose fit of one person (tracker.pose_local, tracker.correspondences): rim vertices,
+contour and SIFT correspondences, pose recovery from a perturbed start on `small_sequence`."""
+import numpy as np
+import pytest
+from scipy.spatial import cKDTree
+
+from mhhi.raster import rasterize
+from mhhi.sequence import Sequence
+from mhhi.skeleton import DOFS, clamp_to_limits, within_limits
+from tracker.contour import contour_pixels, label_contours
+from tracker.correspondences import (
+    contour_normals_from_mask,
+    lift_to_mesh,
+    mask_boundary,
+    match_features,
+    projection_jacobian,
+    rim_vertices,
+    sift_correspondences,
+    sift_features,
+)
+from tracker.pose_local import LocalFitConfig, fit_pose
+
+FRAME = 1
+IS_ROT = np.array([d.kind == "r" for d in DOFS])
+
+
+@pytest.fixture(scope="module")
+def scene(small_sequence):
+    seq = Sequence.open(small_sequence)
+    cams, actors = seq.cameras, seq.actors
+    P = seq.gt.frame(FRAME).poses
+    Vgt = [a.skin(P[k]) for k, a in enumerate(actors)]
+    ras = [[rasterize(c, Vgt[k], actors[k].faces) for k in range(2)] for c in cams]
+    contours = [[], []]
+    for ci in range(len(cams)):
+        lab = seq.gt.person_labels(ci, FRAME)
+        cmap = label_contours(lab, np.stack([ras[ci][0].depth, ras[ci][1].depth]))
+        for k in range(2):
+            px = contour_pixels(cmap, k + 1)
+            contours[k].append((px, contour_normals_from_mask(lab == k + 1, px)))
+    occ = [[ras[ci][1 - k].depth for ci in range(len(cams))] for k in range(2)]
+    return dict(seq=seq, cams=cams, actors=actors, P=P, Vgt=Vgt, ras=ras, contours=contours, occ=occ)
+
+
+def perturbed(pose, seed):
+    rng = np.random.default_rng(seed)
+    p = pose.copy()
+    p[IS_ROT] += np.deg2rad(4.0) * rng.choice([-1.0, 1.0], IS_ROT.sum())
+    d = rng.normal(size=3)
+    p[:3] += 0.030 * d / np.linalg.norm(d)
+    return clamp_to_limits(p)
+
+
+def errors_mm(actor, pose, pose_gt, v_gt):
+    ve = np.linalg.norm(actor.skin(pose) - v_gt, axis=1).mean() * 1000
+    je = np.linalg.norm(actor.joints(pose) - actor.joints(pose_gt), axis=1).mean() * 1000
+    return ve, je
+
+
+def test_projection_jacobian_matches_finite_differences(scene):
+    cam = scene["cams"][0]
+    X = scene["Vgt"][0][::500]
+    J = projection_jacobian(cam, X)
+    h = 1e-6
+    for i in range(3):
+        e = np.zeros(3)
+        e[i] = h
+        fd = (cam.project(X + e) - cam.project(X - e)) / (2 * h)
+        np.testing.assert_allclose(J[:, :, i], fd, rtol=1e-5, atol=1e-4)
+
+
+def test_rim_vertices_lie_on_mask_boundary(scene):
+    for k, actor in enumerate(scene["actors"]):
+        for ci, cam in enumerate(scene["cams"]):
+            r = scene["ras"][ci][k]
+            rim = rim_vertices(cam, scene["Vgt"][k], actor.faces, depth=r.depth)
+            assert len(rim) > 50
+            by, bx = np.nonzero(mask_boundary(r.mask))
+            bpx = np.stack([bx, by], 1).astype(float)
+            uv = cam.project(scene["Vgt"][k][rim])
+            d, _ = cKDTree(bpx).query(uv)
+            assert (d <= 1.5).mean() >= 0.9
+            # and they cover the outline: most boundary pixels have a rim vertex within 4 px
+            dc, _ = cKDTree(uv).query(bpx)
+            assert (dc <= 4.0).mean() >= 0.8
+
+
+def test_rim_vertices_drop_vertices_behind_the_other_person(scene):
+    # camera with the largest overlap: some rim vertices of the back person get dropped
+    dropped = 0
+    for ci, cam in enumerate(scene["cams"]):
+        for k, actor in enumerate(scene["actors"]):
+            r = scene["ras"][ci][k]
+            a = rim_vertices(cam, scene["Vgt"][k], actor.faces, depth=r.depth)
+            b = rim_vertices(cam, scene["Vgt"][k], actor.faces, depth=r.depth, occluder_depth=scene["occ"][k][ci])
+            assert set(b) <= set(a)
+            dropped += len(a) - len(b)
+    assert dropped > 0
+
+
+@pytest.mark.parametrize("k", [0, 1])
+def test_fit_recovers_perturbed_pose(scene, k):
+    actor, P, Vgt = scene["actors"][k], scene["P"], scene["Vgt"][k]
+    p0 = perturbed(P[k], seed=10 + k)
+    v0, j0 = errors_mm(actor, p0, P[k], Vgt)
+    p, info = fit_pose(actor, p0, scene["cams"], scene["contours"][k], None, LocalFitConfig(), scene["occ"][k])
+    v1, j1 = errors_mm(actor, p, P[k], Vgt)
+    print(f"person {k}: vertex {v0:.1f} -> {v1:.1f} mm, MPJPE {j0:.1f} -> {j1:.1f} mm, rms {info['rms_px']}")
+    assert v1 <= 0.5 * v0 and j1 <= 0.5 * j0
+    assert v1 < 25.0 and j1 < 20.0
+    assert within_limits(p)  # (d)
+    assert info["rms_px"][-1] < info["rms_px"][0]
+
+
+def test_fit_respects_joint_limits_when_start_is_at_the_limit(scene):
+    actor, P = scene["actors"][0], scene["P"]
+    p0 = P[0].copy()
+    knee = [i for i, d in enumerate(DOFS) if d.name in ("knee_l_flex", "knee_r_flex", "elbow_l_flex")]
+    p0[knee] = 0.0  # at the lower limit
+    p, _ = fit_pose(actor, p0, scene["cams"], scene["contours"][0], None,
+                    LocalFitConfig(outer_iterations=2, lm_iterations=5), scene["occ"][0])
+    assert within_limits(p, tol=0.0)
+
+
+@pytest.mark.parametrize("k", [0, 1])
+def test_perfect_start_stays_put(scene, k):
+    actor, P, Vgt = scene["actors"][k], scene["P"], scene["Vgt"][k]
+    p, info = fit_pose(actor, P[k], scene["cams"], scene["contours"][k], None, LocalFitConfig(), scene["occ"][k])
+    v1, j1 = errors_mm(actor, p, P[k], Vgt)
+    print(f"person {k}: perfect start -> vertex {v1:.1f} mm, MPJPE {j1:.1f} mm")
+    # the energy minimum is not exactly the truth (pixel discretisation): a few mm at most
+    assert v1 < 10.0 and j1 < 10.0
+
+
+def _sift_terms(scene, k):
+    seq, cams, actor = scene["seq"], scene["cams"], scene["actors"][k]
+    P0 = seq.gt.frame(FRAME - 1).poses
+    Vprev = actor.skin(P0[k])
+    Vprev_other = scene["actors"][1 - k].skin(P0[1 - k])
+    out = []
+    for ci, cam in enumerate(cams):
+        lab0, lab1 = seq.gt.person_labels(ci, FRAME - 1), seq.gt.person_labels(ci, FRAME)
+        occ0 = rasterize(cam, Vprev_other, scene["actors"][1 - k].faces).depth
+        out.append(sift_correspondences(cam, Vprev, actor.faces, seq.image(ci, FRAME - 1), lab0 == k + 1,
+                                        seq.image(ci, FRAME), lab1 == k + 1, occluder_depth_prev=occ0, max_px=30.0))
+    return out
+
+
+@pytest.mark.parametrize("k", [0, 1])
+def test_sift_correspondences_are_accurate(scene, k):
+    actor, Vgt = scene["actors"][k], scene["Vgt"][k]
+    errs = []
+    for ci, (fid, bary, tg) in enumerate(_sift_terms(scene, k)):
+        X = np.einsum("mk,mki->mi", bary, Vgt[actor.faces[fid]])
+        errs.append(np.linalg.norm(scene["cams"][ci].project(X) - tg, axis=1))
+    e = np.concatenate(errs)
+    print(f"person {k}: {len(e)} SIFT matches, {np.mean(e <= 3.0):.0%} within 3 px, median {np.median(e):.2f} px")
+    assert len(e) >= 20
+    assert np.mean(e <= 3.0) >= 0.7
+
+
+def test_sift_helpers_basic(scene):
+    seq = scene["seq"]
+    lab = seq.gt.person_labels(0, FRAME)
+    kp, desc = sift_features(seq.image(0, FRAME), lab == 1)
+    assert len(kp) == len(desc) and desc.shape[1] == 128
+    assert np.all(lab[np.rint(kp[:, 1]).astype(int).clip(0, lab.shape[0] - 1),
+                      np.rint(kp[:, 0]).astype(int).clip(0, lab.shape[1] - 1)] == 1)
+    pairs = match_features(desc, desc)
+    assert len(pairs) == len(desc) and np.all(pairs[:, 0] == pairs[:, 1])
+    fid, bary = lift_to_mesh(scene["cams"][0], scene["Vgt"][0], scene["actors"][0].faces, kp, scene["ras"][0][0])
+    ok = fid >= 0
+    assert ok.any() and np.allclose(bary[ok].sum(1), 1.0) and np.all(bary[ok] >= 0)
+
+
+@pytest.mark.parametrize("k", [0, 1])
+def test_sift_does_not_hurt_the_fit(scene, k):
+    actor, P, Vgt = scene["actors"][k], scene["P"], scene["Vgt"][k]
+    p0 = perturbed(P[k], seed=10 + k)
+    sift = _sift_terms(scene, k)
+    pc, _ = fit_pose(actor, p0, scene["cams"], scene["contours"][k], None, LocalFitConfig(), scene["occ"][k])
+    ps, info = fit_pose(actor, p0, scene["cams"], scene["contours"][k], sift, LocalFitConfig(), scene["occ"][k])
+    vc, jc = errors_mm(actor, pc, P[k], Vgt)
+    vs, js = errors_mm(actor, ps, P[k], Vgt)
+    print(f"person {k}: contour only {vc:.1f} mm / {jc:.1f} mm, with SIFT ({info['n_sift'][0]}) {vs:.1f} mm / {js:.1f} mm")
+    assert info["n_sift"][0] > 0
+    assert vs <= vc + 2.0 and js <= jc + 2.0
+    assert within_limits(ps)
