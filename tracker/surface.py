@@ -1,0 +1,231 @@
+"""Surface estimation after the pose (Liu et al. 2011, end of section 5, following Gall et al. [16]):
+the skinned mesh is deformed towards the person's labelled silhouette contours by a Laplacian
+(detail-preserving) deformation, which captures non-articulated deformations (clothing, wrong
+body shape) while keeping the mesh's details.
+
+Per frame and person (:func:`refine_surface`):
+
+1. skin the mesh with the pose (``V``, world metres) and compute area-weighted vertex normals;
+2. per view, rasterise the person's mesh alone (:func:`mhhi.raster.rasterize`, the cameras'
+   resolution) and take its silhouette *boundary pixels* (foreground pixels with a background
+   8-neighbour, the same discretisation as :func:`tracker.contour.boundary_masks`);
+3. rim vertices of a view: in the image, visible (camera depth within ``visible_tol_m`` of the
+   z-buffer minimum in a 3x3 window), the normal nearly perpendicular to the viewing ray
+   (``|n . d| < rim_cos``) and projecting within ``rim_px`` pixels of a model boundary pixel;
+4. match: ``c_m`` = the model boundary pixel nearest to the vertex's projection ``p``, ``c_t`` =
+   the contour pixel (the input ``contours[v]``) nearest to ``c_m``; pairs farther apart than
+   ``max_match_px`` are dropped (e.g. where the person is occluded and has no contour). The 2D
+   offset ``o = c_t - c_m`` compares pixels of the same discretisation (a contour of the exact
+   mesh gives ``o = 0``); with ``normal_only`` it is projected on the vertex's projected normal
+   (tangential offsets along a contour carry no information), then shrunk by ``deadzone_px``
+   (soft threshold against pixel noise);
+5. 3D target: the pixel ``p + o`` back-projected at the vertex's camera depth, i.e. the vertex
+   moves within the plane perpendicular to the optical axis through it (close to the plane
+   perpendicular to its viewing ray); displacements are clipped to ``max_offset_mm``. A vertex
+   that is a rim vertex in several views gets one constraint per view (least squares);
+6. solve for the displacement ``D = V' - V``::
+
+       min ||L D||^2 + w_contour sum_{rim} ||D_i - (t_i - V_i)||^2 + w_anchor sum_all ||D_i||^2
+
+   i.e. ``||L V' - L V||^2`` (the Laplacian coordinates of the skinned mesh are preserved) with
+   soft positional constraints and a weak anchor of every vertex at its skinned position.
+   ``L`` is the row-normalised Laplacian (``L_ii = 1``, ``L_ij = -w_ij / sum_j w_ij``) of the
+   *skinned* mesh with cotangent weights (clamped at 0; ``laplacian="uniform"``: w_ij = 1),
+   dimensionless, so the weights do not depend on the mesh's scale. The normal equations
+   ``(L^T L + W) D = W (T - V)`` (W diagonal) are sparse symmetric positive definite and their
+   diagonal changes with the rim set, so they are factorised per solve with
+   ``scipy.sparse.linalg.splu`` (one factorisation, three right-hand sides; ~0.1 s for 4.4k
+   vertices). ``n_iterations > 1`` re-detects rims on the deformed mesh and solves again
+   (constraints accumulate against the same skinned ``V``).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.linalg import splu
+from scipy.spatial import cKDTree
+
+from mhhi.raster import rasterize
+
+
+@dataclass
+class SurfaceConfig:
+    w_contour: float = 1.0
+    w_anchor: float = 1e-3
+    laplacian: str = "cotangent"
+    max_offset_mm: float = 40.0
+    max_match_px: float = 10.0
+    deadzone_px: float = 0.5
+    normal_only: bool = True
+    rim_cos: float = 0.35
+    rim_px: float = 1.5
+    visible_tol_m: float = 0.02
+    n_iterations: int = 2
+
+
+# ----------------------------------------------------------------------------- geometry
+
+def vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """(V, 3) unit area-weighted vertex normals (faces counter-clockwise seen from outside)."""
+    v = np.asarray(vertices, np.float64)
+    f = np.asarray(faces, np.int64)
+    fn = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
+    n = np.zeros_like(v)
+    for k in range(3):
+        np.add.at(n, f[:, k], fn)
+    return n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
+
+
+def laplacian(vertices: np.ndarray, faces: np.ndarray, kind: str = "cotangent") -> sp.csr_matrix:
+    """Row-normalised mesh Laplacian ``(V, V)``: ``L_ii = 1``, ``L_ij = -w_ij / sum_k w_ik`` with
+    cotangent weights ``(cot a + cot b) / 2`` clamped at a small positive value, or ``w_ij = 1``
+    (``kind="uniform"``)."""
+    v = np.asarray(vertices, np.float64)
+    f = np.asarray(faces, np.int64)
+    n = len(v)
+    I, J, W = [], [], []
+    for k in range(3):
+        a, b, c = f[:, k], f[:, (k + 1) % 3], f[:, (k + 2) % 3]
+        if kind == "cotangent":
+            u, w = v[b] - v[a], v[c] - v[a]  # angle at a, opposite edge (b, c)
+            cot = np.einsum("ij,ij->i", u, w) / np.maximum(np.linalg.norm(np.cross(u, w), axis=1), 1e-12)
+            wt = 0.5 * cot
+        elif kind == "uniform":
+            wt = np.ones(len(f))
+        else:
+            raise ValueError("kind must be 'cotangent' or 'uniform'")
+        I += [b, c]
+        J += [c, b]
+        W += [wt, wt]
+    A = sp.coo_matrix((np.concatenate(W), (np.concatenate(I), np.concatenate(J))), shape=(n, n)).tocsr()
+    if kind == "uniform":
+        A.data[:] = 1.0  # duplicates summed: an edge shared by two faces counts once
+    else:
+        A.data = np.maximum(A.data, 1e-3 * max(np.median(np.abs(A.data)), 1e-12))
+    deg = np.asarray(A.sum(1)).ravel()
+    Dinv = sp.diags(1.0 / np.maximum(deg, 1e-12))
+    return (sp.eye(n) - Dinv @ A).tocsr()
+
+
+def boundary_pixels(mask: np.ndarray) -> np.ndarray:
+    """(N, 2) pixel coordinates (u, v) of foreground pixels with a background 8-neighbour (pixels
+    outside the image count as background)."""
+    m = np.asarray(mask, bool)
+    pad = np.pad(m, 1, constant_values=False).astype(np.uint8)
+    er = cv2.erode(pad, np.ones((3, 3), np.uint8), borderType=cv2.BORDER_CONSTANT, borderValue=0)[1:-1, 1:-1]
+    ys, xs = np.nonzero(m & ~er.astype(bool))
+    return np.stack([xs, ys], 1).astype(np.float64)
+
+
+def _window_min(depth: np.ndarray) -> np.ndarray:
+    d = np.where(np.isfinite(depth), depth, 1e9).astype(np.float32)
+    return cv2.erode(d, np.ones((3, 3), np.uint8), borderType=cv2.BORDER_REPLICATE)
+
+
+def rim_targets(camera, vertices: np.ndarray, faces: np.ndarray, normals: np.ndarray, contour: np.ndarray,
+                config: SurfaceConfig) -> tuple[np.ndarray, np.ndarray]:
+    """Rim vertices of one view and their 3D targets: ``ids (M,)``, ``targets (M, 3)``
+    (module docstring, steps 2-5)."""
+    cfg = config
+    empty = (np.zeros(0, np.int64), np.zeros((0, 3)))
+    contour = np.asarray(contour, np.float64).reshape(-1, 2)
+    if len(contour) == 0:
+        return empty
+    r = rasterize(camera, vertices, faces)
+    bnd = boundary_pixels(r.mask)
+    if len(bnd) == 0:
+        return empty
+    uv = camera.project(vertices)
+    z = camera.depth(vertices)
+    H, W = camera.height, camera.width
+    ui, vi = np.rint(uv[:, 0]).astype(np.int64), np.rint(uv[:, 1]).astype(np.int64)
+    inside = (z > 0) & (ui >= 0) & (ui < W) & (vi >= 0) & (vi < H)
+    zmin = _window_min(r.depth)
+    vis = np.zeros(len(vertices), bool)
+    vis[inside] = z[inside] <= zmin[vi[inside], ui[inside]] + cfg.visible_tol_m
+    ray = vertices - camera.center
+    ray /= np.linalg.norm(ray, axis=1, keepdims=True)
+    grazing = np.abs(np.einsum("ij,ij->i", ray, normals)) < cfg.rim_cos
+    cand = np.nonzero(vis & grazing)[0]
+    if len(cand) == 0:
+        return empty
+    dm, im = cKDTree(bnd).query(uv[cand])
+    ok = dm <= cfg.rim_px
+    cand, cm = cand[ok], bnd[im[ok]]
+    dt, it = cKDTree(contour).query(cm)
+    ok = dt <= cfg.max_match_px
+    cand, cm, ct = cand[ok], cm[ok], contour[it[ok]]
+    if len(cand) == 0:
+        return empty
+    off = ct - cm
+    if cfg.normal_only:
+        # projected normal: image motion of the vertex moved along its normal
+        eps = 1e-3
+        n2 = camera.project(vertices[cand] + eps * normals[cand]) - uv[cand]
+        n2 /= np.maximum(np.linalg.norm(n2, axis=1, keepdims=True), 1e-12)
+        s = np.einsum("ij,ij->i", off, n2)
+        s = np.sign(s) * np.maximum(np.abs(s) - cfg.deadzone_px, 0.0)
+        off = s[:, None] * n2
+    else:
+        L = np.linalg.norm(off, axis=1, keepdims=True)
+        off = off * (np.maximum(L - cfg.deadzone_px, 0.0) / np.maximum(L, 1e-12))
+    tgt = camera.unproject(uv[cand] + off, z[cand])
+    d = tgt - vertices[cand]
+    dn = np.linalg.norm(d, axis=1, keepdims=True)
+    lim = cfg.max_offset_mm * 1e-3
+    d = d * np.minimum(1.0, lim / np.maximum(dn, 1e-12))
+    return cand, vertices[cand] + d
+
+
+def laplacian_solve(L: sp.csr_matrix, V: np.ndarray, ids: np.ndarray, targets: np.ndarray, w_contour: float,
+                    w_anchor: float) -> np.ndarray:
+    """``V'`` minimising ``||L (V' - V)||^2 + w_contour sum ||V'_i - t_i||^2 + w_anchor ||V' - V||^2``
+    (one constraint per row of ``ids``/``targets``; repeated ids add up)."""
+    n = len(V)
+    w = np.full(n, float(w_anchor))
+    rhs = np.zeros((n, 3))
+    if len(ids):
+        np.add.at(w, ids, w_contour)
+        np.add.at(rhs, ids, w_contour * (targets - V[ids]))
+    A = (L.T @ L + sp.diags(w)).tocsc()
+    D = splu(A).solve(rhs)
+    return V + D
+
+
+def refine_surface(actor, pose: np.ndarray, cameras, contours, config: SurfaceConfig | None = None,
+                   *, vertices: np.ndarray | None = None, info: dict | None = None) -> np.ndarray:
+    """Refined vertices ``(V, 3)`` of ``actor`` in ``pose`` (or of given skinned ``vertices``).
+
+    contours: per view ``(N, 2)`` pixel coordinates (u, v) of this person's contour at the
+    cameras' resolution (:func:`tracker.contour.contour_pixels`, ``order="xy"``); an empty array
+    for a view without contour. ``info`` (a dict) receives ``n_rim`` per iteration."""
+    cfg = config or SurfaceConfig()
+    V = np.asarray(actor.skin(np.asarray(pose, np.float64)) if vertices is None else vertices, np.float64)
+    faces = actor.faces
+    L = laplacian(V, faces, cfg.laplacian)
+    cur = V
+    ids_all, tg_all = [], []
+    n_rim = []
+    for _ in range(max(1, cfg.n_iterations)):
+        normals = vertex_normals(cur, faces)
+        ids_it, tg_it = [], []
+        for cam, cont in zip(cameras, contours):
+            ids, tg = rim_targets(cam, cur, faces, normals, cont, cfg)
+            ids_it.append(ids)
+            tg_it.append(tg)
+        ids = np.concatenate(ids_it) if ids_it else np.zeros(0, np.int64)
+        tg = np.concatenate(tg_it) if tg_it else np.zeros((0, 3))
+        n_rim.append(len(ids))
+        # a vertex re-detected in a later pass replaces its earlier constraints
+        if ids_all:
+            keep = ~np.isin(ids_all[-1], ids)
+            ids_all, tg_all = [np.concatenate([ids_all[-1][keep], ids])], [np.concatenate([tg_all[-1][keep], tg])]
+        else:
+            ids_all, tg_all = [ids], [tg]
+        cur = laplacian_solve(L, V, ids_all[0], tg_all[0], cfg.w_contour, cfg.w_anchor)
+    if info is not None:
+        info["n_rim"] = n_rim
+    return cur
