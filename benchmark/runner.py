@@ -151,10 +151,12 @@ def run_suite(suite: Suite | str | os.PathLike, out: str | os.PathLike, *, worke
         try:
             path = prepare_sequence(entry, seq_root, workers=workers, scheduler=scheduler, progress=progress)
         except Exception as e:  # a broken sequence fails its jobs, not the suite
-            for spec in suite.trackers:
+            for spec in [t for t in suite.trackers if t.runs_on(entry.name)]:
                 failures.append((entry.name, spec.name, f"sequence: {type(e).__name__}: {e}"))
             continue
         for spec in suite.trackers:
+            if not spec.runs_on(entry.name):
+                continue
             job = _job_spec(entry.name, str(path), spec)
             job["dir"] = str(out / "jobs" / entry.name / spec.name)
             jobs.append(job)

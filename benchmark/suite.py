@@ -21,6 +21,7 @@ A suite is a small TOML (or JSON) file::
     tracker = "noisy-oracle"                # registry name (tracker.registry)
     params = { sigma_deg = 5.0 }
     frames = 20                             # optional: track only the first N frames
+    sequences = ["my-capture"]              # optional: run only on these sequences (default: all)
 
 A ``synth`` entry is any :class:`synth.pipeline.SynthConfig` field set (``name`` defaults to
 the entry's name); the runner synthesizes it once into its sequences folder (resumable) and
@@ -58,6 +59,10 @@ class TrackerSpec:
     tracker: str
     params: dict = field(default_factory=dict)
     frames: int | None = None
+    sequences: tuple[str, ...] | None = None
+
+    def runs_on(self, sequence: str) -> bool:
+        return self.sequences is None or sequence in self.sequences
 
 
 @dataclass(frozen=True)
@@ -72,7 +77,8 @@ class Suite:
         return {
             "name": self.name, "description": self.description, "source": self.source,
             "sequences": [{k: v for k, v in vars(s).items() if v is not None} for s in self.sequences],
-            "trackers": [{k: v for k, v in vars(t).items() if v is not None} for t in self.trackers],
+            "trackers": [{k: (list(v) if isinstance(v, tuple) else v) for k, v in vars(t).items() if v is not None}
+                         for t in self.trackers],
         }
 
 
@@ -116,10 +122,16 @@ def parse_suite(d: Any, source: str = "<suite>") -> Suite:
             seqs.append(SequenceEntry(s["name"], path=str(p if p.is_absolute() else (base / p))))
     for k, t in enumerate(d["trackers"] or []):
         where = f"{source}: trackers[{k}]"
-        _check_keys(t, {"name", "tracker", "params", "frames"}, {"name"}, where)
+        _check_keys(t, {"name", "tracker", "params", "frames", "sequences"}, {"name"}, where)
         if not isinstance(t["name"], str) or not _NAME.match(t["name"]):
             raise SuiteError(f"{where}: name must be letters, digits, _ . + - (got {t['name']!r})")
-        spec = TrackerSpec(t["name"], t.get("tracker", t["name"]), dict(t.get("params", {})), t.get("frames"))
+        only = t.get("sequences")
+        if only is not None:
+            unknown = sorted(set(only) - {q.name for q in seqs})
+            if isinstance(only, str) or unknown:
+                raise SuiteError(f"{where} ({t['name']}): 'sequences' must list names of this suite's sequences; unknown: {unknown or only}")
+            only = tuple(only)
+        spec = TrackerSpec(t["name"], t.get("tracker", t["name"]), dict(t.get("params", {})), t.get("frames"), only)
         if spec.frames is not None and (not isinstance(spec.frames, int) or spec.frames < 1):
             raise SuiteError(f"{where} ({spec.name}): frames must be a positive integer")
         from tracker.registry import make_tracker

@@ -4,12 +4,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
-#: The trackers the demo scores (suite labels -> registry entries).
+#: The trackers the demo scores (suite labels -> registry entries): the baselines and the
+#: reference tracker.
 DEMO_TRACKERS = [
     {"name": "oracle"},
     {"name": "frozen"},
     {"name": "noisy-oracle-2deg", "tracker": "noisy-oracle", "params": {"sigma_deg": 2.0, "sigma_mm": 10.0, "seed": 1}},
     {"name": "noisy-oracle-5deg", "tracker": "noisy-oracle", "params": {"sigma_deg": 5.0, "sigma_mm": 20.0, "seed": 1}},
+    {"name": "liu2011"},
 ]
 
 

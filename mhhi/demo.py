@@ -95,7 +95,7 @@ def run_demo(out: str | Path = "out/demo", synth_demo=None, score_demo=None) -> 
         print(f"  sequence: {r['sequence']} ({r['report']}; motion: {r['motion']}; {r['seconds']:.0f} s)")
         print(f"  picture: {r['contact_sheet']} (all 12 views of frame {r['frame']}, person outlines)")
         if score_demo is not None:
-            print("mhhi demo: tracking and scoring the baseline trackers on it ...", flush=True)
+            print("mhhi demo: tracking and scoring the baseline trackers and the reference tracker liu2011 on it ...", flush=True)
             s = score_demo(out, r["sequence"])
             rk = s["ranking"]
             for row in rk.itertuples(index=False):

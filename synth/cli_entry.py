@@ -37,7 +37,7 @@ def run_synth(args: argparse.Namespace) -> int:
         cfg = config_from_args(args)
         timings: dict = {}
         out = synthesize(cfg, args.out, workers=args.workers, scheduler=args.scheduler, timings=timings)
-    except (ConfigError, SequenceError, ImportError, ValueError) as exc:
+    except (ConfigError, SequenceError, ImportError, ValueError, RuntimeError) as exc:
         print(f"mhhi synth: {exc}", file=sys.stderr)
         return 2
     n = timings.get("frames_rendered", 0)

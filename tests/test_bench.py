@@ -12,8 +12,9 @@ def test_ci_suite_results_are_tidy(ci_bench):
     assert list(df.columns) == ["sequence", "tracker", "actor", "metric", "value", "unit"]
     assert not df.duplicated(["sequence", "tracker", "actor", "metric"]).any()
     assert set(df.metric) <= set(METRICS)
-    assert set(df.sequence) == {"tiny-handshake", "tiny-dance"}
-    assert set(df.tracker) == {"oracle", "frozen", "noisy-oracle-2deg", "noisy-oracle-5deg"}
+    assert set(df.sequence) == {"tiny-handshake", "tiny-dance", "small4-dance"}
+    assert set(df.tracker) == {"oracle", "frozen", "noisy-oracle-2deg", "noisy-oracle-5deg", "liu2011", "liu2011-no-segmentation"}
+    assert set(df[df.tracker == "liu2011"].sequence) == {"small4-dance"}
     v = df[df.actor == "all"].pivot_table(index=["sequence", "tracker"], columns="metric", values="value")
     for s in ("tiny-handshake", "tiny-dance"):
         assert v.loc[(s, "oracle"), "marker_mean_mm"] == pytest.approx(0.0, abs=1e-3)

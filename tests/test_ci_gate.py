@@ -58,6 +58,6 @@ def test_gate_reports_an_improvement_and_passes(ci_bench, tmp_path):
 
 def test_committed_leaderboard_exists_and_names_every_tracker():
     md = (ROOT / "leaderboards" / "ci" / "leaderboard.md").read_text()
-    for t in ("oracle", "frozen", "noisy-oracle-2deg", "noisy-oracle-5deg"):
+    for t in ("oracle", "frozen", "noisy-oracle-2deg", "noisy-oracle-5deg", "liu2011", "liu2011-no-segmentation"):
         assert t in md
     assert (ROOT / "leaderboards" / "ci" / "leaderboard.html").is_file()

@@ -52,6 +52,7 @@ def register(name: str, cls: type, doc: str = "", **fixed: Any) -> TrackerEntry:
 def _load_builtin() -> None:
     from . import baselines  # noqa: F401  (registers oracle, frozen, noisy-oracle)
     from . import segment_tracker  # noqa: F401  (registers liu2011-seg and its variants)
+    from . import liu2011  # noqa: F401  (registers liu2011 and its variants)
 
 
 def tracker_names() -> list[str]:

@@ -1,0 +1,232 @@
+"""The reference tracker ``liu2011``: Liu, Stoll, Gall, Seidel, Theobalt, CVPR 2011, sections 4-5.
+
+Initialised with the first frame's poses (as the paper's evaluation), it learns the per-part
+appearance models on that frame; then for every frame ``t``:
+
+1. **segmentation** (section 4, :class:`tracker.segmentation.Segmenter`): the foreground of
+   every view is split into the two persons with the MAP-MRF of Eq. (1), its data term from
+   the 3D shape posterior of the previous frame's poses (Eqs. 6-10, intersection handling of
+   4.2.2) and the per-part colour models (Eq. 5);
+2. **contour labelling** (start of section 5): boundary pixels between the persons go to the
+   person in front (depth of the projected previous models);
+3. **local pose optimisation per person** (section 5, after Gall et al. 2009 [16],
+   :func:`tracker.pose_local.fit_pose`): rim vertices of the projected model are matched to the
+   contour pixels labelled for *that* person only, SIFT features of the previous frame lifted
+   onto the previous mesh are matched to the current frame's features with the same person
+   label (:mod:`tracker.correspondences`), and a robust Levenberg-Marquardt fit over the 39
+   pose parameters (skinning Jacobian, joint limits) is iterated with re-established
+   correspondences;
+4. **global optimisation** where the local one got stuck: the occlusion-aware consistency
+   error of Eq. (11) (:mod:`tracker.consistency`) above its threshold triggers an
+   interacting-simulated-annealing search over that person's pose
+   (:func:`tracker.pose_global.global_search`), followed by local refinement;
+5. **surface estimation** (:func:`tracker.surface.refine_surface`): the skinned mesh is refined
+   towards that person's labelled contours with a Laplacian (detail-preserving) deformation.
+
+Variants (the paper's comparisons): ``liu2011-no-segmentation`` (both persons fitted to the
+unlabelled silhouette contours and SIFT features of the whole foreground, Fig. 7b),
+``liu2011-no-sift``, ``liu2011-no-global``, ``liu2011-no-surface``, and the segmentation
+switches of section 4 (``liu2011-whole-body``, ``-diffusion``, ``-diffusion-occl``,
+``-no-part-weight``, ``-no-intersection``, ``-colour-only``, ``-prior-only``).
+
+Pixel-valued parameters of the pose fit are given for 324-pixel-wide images and scaled with
+the image width. The two persons are optimised one after the other (independently: each sees
+only its own correspondences and the other's previous surface as occluder).
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import fields, replace
+
+import numpy as np
+
+from mhhi.raster import rasterize
+
+from .consistency import DEFAULT_THRESHOLD, ConsistencyEnergy, visible_parts
+from .contour import contour_pixels
+from .correspondences import contour_normals_from_mask, sift_correspondences, sift_features
+from .interface import FrameEstimate, Tracker, TrackerError
+from .pose_global import GlobalSearchConfig, global_search, initial_sigma
+from .pose_local import LocalFitConfig, fit_pose
+from .registry import register
+from .segmentation import SegmentationConfig, Segmenter
+from .surface import refine_surface
+
+__all__ = ["Liu2011Tracker", "VARIANTS"]
+
+_SEG_KEYS = [f.name for f in fields(SegmentationConfig)]
+#: Tracker-level parameters (besides the segmentation's).
+TRACK_DEFAULTS = {
+    "segmentation": True,
+    "use_sift": True,
+    "use_global": True,
+    "use_surface": True,
+    "global_threshold": 2 * DEFAULT_THRESHOLD,
+    "global_particles": 100,
+    "global_iterations": 10,
+    "outer_iterations": 4,
+    "lm_iterations": 8,
+}
+
+
+class Liu2011Tracker(Tracker):
+    """Liu et al. 2011: multi-view segmentation, then per-person pose and surface tracking."""
+
+    name = "liu2011"
+    defaults = {**SegmentationConfig().to_dict(), **TRACK_DEFAULTS}
+    segments = True
+
+    def __init__(self, **params):
+        super().__init__(**params)
+        try:
+            self.seg_config = SegmentationConfig(**{k: self.params[k] for k in _SEG_KEYS})
+        except (TypeError, ValueError) as e:
+            raise TrackerError(f"tracker {self.name!r}: {e}") from None
+
+    # ------------------------------------------------------------------ setup
+    def start(self, seq, first_frame, first_poses):
+        if seq.n_actors != 2:
+            raise TrackerError(f"{self.name}: tracks exactly two persons, {seq.path} has {seq.n_actors}")
+        if not seq.has_stream("silhouettes"):
+            raise TrackerError(f"{seq.path}: the tracker needs the 'silhouettes' stream (foreground masks)")
+        self.seq, self.first = seq, first_frame
+        self.cams, self.actors, self.names = seq.cameras, seq.actors, list(seq.camera_names)
+        self.poses = np.asarray(first_poses, dtype=np.float64).copy()
+        self.verts = [a.skin(p) for a, p in zip(self.actors, self.poses)]
+        px = self.cams[0].width / 324.0
+        p = self.params
+        self.fit_config = replace(LocalFitConfig(), outer_iterations=int(p["outer_iterations"]),
+                                  lm_iterations=int(p["lm_iterations"]), use_sift=bool(p["use_sift"]),
+                                  huber_px=2.0 * px, max_dist_px=15.0 * px, max_dist_final_px=8.0 * px,
+                                  prior_weight=100.0 * px * px)
+        self.segmenter = Segmenter(self.cams, self.actors, self.seg_config)
+        self.images_prev = [seq.image(c, first_frame) for c in self.names]
+        sils = [seq.silhouette(c, first_frame) for c in self.names]
+        self.segmenter.learn(self.images_prev, sils, self.poses)
+        self.labels_prev = None
+        self.n_global = 0
+
+    # ------------------------------------------------------------------ helpers
+    def _depths(self, verts) -> list[np.ndarray]:
+        """Per view (2, H, W) depth of each person's mesh (inf = absent)."""
+        return [np.stack([rasterize(cam, v, a.faces).depth for a, v in zip(self.actors, verts)]) for cam in self.cams]
+
+    def _person_inputs(self, k: int, labels, contours_map, depths_prev, images, sils):
+        """Contours (with outward normals) and SIFT correspondences of person k in every view."""
+        contours, sift = [], []
+        for c in range(len(self.cams)):
+            if self.params["segmentation"]:
+                mask = labels[c] == k + 1
+                px = contour_pixels(contours_map[c], k + 1)
+            else:  # Fig. 7b: the unlabelled silhouette for both persons
+                mask = sils[c]
+                px = contour_pixels(np.where(_outline(sils[c]), 1, 0).astype(np.uint8), 1)
+            if len(px) == 0:
+                contours.append(np.zeros((0, 2)))
+            else:
+                contours.append((px.astype(np.float64), contour_normals_from_mask(mask, px)))
+            if self.params["use_sift"] and self.labels_prev is not None:
+                prev_mask = (self.labels_prev[c] == k + 1) if self.params["segmentation"] else self.sils_prev[c]
+                occ = depths_prev[c][1 - k]
+                sift.append(sift_correspondences(self.cams[c], self.verts[k], self.actors[k].faces,
+                                                 self.images_prev[c], prev_mask, images[c], mask,
+                                                 occluder_depth_prev=occ, max_px=40.0 * self.cams[c].width / 324.0))
+            else:
+                sift.append(None)
+        return contours, sift
+
+    # ------------------------------------------------------------------ one frame
+    def step(self, frame):
+        seq = self.seq
+        t = {}
+        images = [seq.image(c, frame) for c in self.names]
+        sils = [seq.silhouette(c, frame) for c in self.names]
+        t0 = time.perf_counter()
+        seg = self.segmenter.segment(images, sils, self.poses, frame)
+        for k2, v in seg.timings.items():
+            t[f"seg_{k2}"] = v
+        labels = seg.labels
+        if frame == self.first:
+            self.labels_prev, self.sils_prev = labels, sils
+            return FrameEstimate(self.poses.copy(), {a.name: v for a, v in zip(self.actors, self.verts)},
+                                 dict(zip(self.names, labels)), t)
+        t1 = time.perf_counter()
+        depths_prev = self._depths(self.verts)
+        t["depth"] = time.perf_counter() - t1
+        new_poses = self.poses.copy()
+        t["sift"] = t["pose_local"] = t["pose_global"] = 0.0
+        inputs = []
+        for k, actor in enumerate(self.actors):
+            ts = time.perf_counter()
+            contours, sift = self._person_inputs(k, labels, seg.contours, depths_prev, images, sils)
+            t["sift"] += time.perf_counter() - ts
+            inputs.append(contours)
+            occ = [d[1 - k] for d in depths_prev]
+            tl = time.perf_counter()
+            pose, _ = fit_pose(actor, self.poses[k], self.cams, contours, sift, self.fit_config, occluder_depths=occ)
+            t["pose_local"] += time.perf_counter() - tl
+            if self.params["use_global"]:
+                tg = time.perf_counter()
+                seg_labels = labels if self.params["segmentation"] else [np.where(s, k + 1, 0) for s in sils]
+                vis = visible_parts(self.actors, self.poses, self.cams)[k]
+                energy = ConsistencyEnergy(actor, k, self.cams, seg_labels, vis)
+                err = float(energy(pose[None])[0])
+                if err > self.params["global_threshold"]:
+                    self.n_global += 1
+                    cfg = GlobalSearchConfig(n_particles=int(self.params["global_particles"]),
+                                             n_iterations=int(self.params["global_iterations"]),
+                                             initial_sigma=initial_sigma(stuck_parts=range(15), stuck_rot_deg=15.0,
+                                                                         stuck_global=True, stuck_trans_m=0.05),
+                                             seed=int(self.params["seed"]) * 100003 + frame * 2 + k)
+                    cand, info = global_search(actor, pose, energy, cfg)
+                    if info["energy"] < err:
+                        pose, _ = fit_pose(actor, cand, self.cams, contours, sift, self.fit_config, occluder_depths=occ)
+                        if float(energy(pose[None])[0]) > info["energy"]:
+                            pose = cand  # the refinement must not undo the global search
+                t["pose_global"] += time.perf_counter() - tg
+            new_poses[k] = pose
+        t2 = time.perf_counter()
+        verts = []
+        for k, actor in enumerate(self.actors):
+            if self.params["use_surface"]:
+                verts.append(refine_surface(actor, new_poses[k], self.cams, [c[0] if isinstance(c, tuple) else c
+                                                                            for c in inputs[k]]))
+            else:
+                verts.append(actor.skin(new_poses[k]))
+        t["surface"] = time.perf_counter() - t2
+        self.poses, self.verts = new_poses, verts
+        self.images_prev, self.labels_prev, self.sils_prev = images, labels, sils
+        if self.params["segmentation"]:
+            out_labels = labels
+        else:  # report the projection of the estimates, as the baselines do
+            from .baselines import projected_labels
+
+            out_labels = [v for v in projected_labels(seq, frame, verts, use_silhouette=True).values()]
+        return FrameEstimate(new_poses.copy(), {a.name: v for a, v in zip(self.actors, verts)},
+                             dict(zip(self.names, out_labels)), t)
+
+
+def _outline(mask: np.ndarray) -> np.ndarray:
+    """Boundary pixels of a mask (foreground pixels with a background 8-neighbour)."""
+    import cv2
+
+    m = mask.astype(np.uint8)
+    return (m > 0) & (cv2.erode(m, np.ones((3, 3), np.uint8), borderType=cv2.BORDER_CONSTANT, borderValue=0) == 0)
+
+
+VARIANTS = {
+    "liu2011": {},
+    "liu2011-no-segmentation": {"segmentation": False},
+    "liu2011-no-sift": {"use_sift": False},
+    "liu2011-no-global": {"use_global": False},
+    "liu2011-no-surface": {"use_surface": False},
+    "liu2011-whole-body": {"appearance": "whole-body"},
+    "liu2011-diffusion": {"prior": "diffusion"},
+    "liu2011-diffusion-occl": {"prior": "diffusion-occlusion"},
+    "liu2011-no-part-weight": {"part_weighting": False},
+    "liu2011-no-intersection": {"intersection_handling": False},
+    "liu2011-colour-only": {"mode": "colour_only"},
+    "liu2011-prior-only": {"mode": "prior_only"},
+}
+for _name, _fixed in VARIANTS.items():
+    register(_name, Liu2011Tracker, **_fixed)
