@@ -82,3 +82,18 @@ def small_sequence(tmp_path_factory):
     cfg = SynthConfig(preset="small", interaction="handshake", seed=3, n_frames=4, n_cameras=4, spp=8,
                       actor_faces=8000, texture_size=512, name="small-handshake")
     return synthesize(cfg, tmp_path_factory.mktemp("small_seq") / "seq", workers=1, progress=False)
+
+
+def shared_fixture(relpath: str):
+    """A file of the project's shared fixtures (``../shared/fixtures`` beside the repository,
+    or ``$MHHI_SHARED/fixtures``); the test is skipped with the searched paths if it is absent."""
+    import os
+    from pathlib import Path
+
+    roots = [Path(os.environ["MHHI_SHARED"])] if os.environ.get("MHHI_SHARED") else []
+    roots.append(Path(__file__).resolve().parents[2] / "shared")
+    for r in roots:
+        p = r / "fixtures" / relpath
+        if p.is_file():
+            return p
+    pytest.skip(f"shared fixture {relpath} not found under {', '.join(str(r / 'fixtures') for r in roots)} (set MHHI_SHARED)")

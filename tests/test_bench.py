@@ -95,3 +95,9 @@ def test_suite_runs_on_a_dask_local_cluster(ci_bench, tmp_path):
     local = pd.read_csv(tmp_path / "local" / "results.csv")
     keep = df.metric != "seconds_per_frame"
     pd.testing.assert_frame_equal(local[keep], df[keep])
+
+
+@pytest.mark.parametrize("path", sorted((__import__("pathlib").Path(__file__).resolve().parents[1] / "benchmark" / "suites").glob("*.toml")))
+def test_committed_suites_parse(path):
+    suite = load_suite(path)
+    assert suite.sequences and suite.trackers

@@ -23,7 +23,7 @@ from synth.bvh import (
     write_bvh,
 )
 
-CMU_FILE = Path("/work/shared/fixtures/mocap/cmu_19_01.bvh")
+CMU_FIXTURE = "mocap/cmu_19_01.bvh"
 
 
 # ----------------------------------------------------------------------------- hand-made BVH
@@ -308,9 +308,9 @@ def test_retarget_rejects_bad_maps(skeleton):
 
 @pytest.fixture(scope="module")
 def cmu():
-    if not CMU_FILE.exists():
-        pytest.skip(f"fixture {CMU_FILE} not present")
-    return read_bvh(CMU_FILE)
+    from conftest import shared_fixture
+
+    return read_bvh(shared_fixture(CMU_FIXTURE))
 
 
 @pytest.fixture(scope="module")

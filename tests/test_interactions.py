@@ -195,10 +195,9 @@ def test_bvh_interaction_keeps_the_recorded_relation(tmp_path):
     from synth.bvh import read_bvh, write_bvh
     from synth.interactions import generate_interaction
 
-    src = Path(__file__).resolve().parents[2] / "shared" / "fixtures" / "mocap" / "cmu_19_01.bvh"
-    if not src.exists():
-        pytest.skip(f"fixture {src} not present")
-    m = read_bvh(src)
+    from conftest import shared_fixture
+
+    m = read_bvh(shared_fixture("mocap/cmu_19_01.bvh"))
     root_x = m.channels[0].index("Xposition")  # the root's channels come first in a motion line
     m.motion[:, root_x] += 1.0 / 0.056444  # one metre in CMU units
     shifted = tmp_path / "shifted.bvh"
