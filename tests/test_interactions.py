@@ -197,7 +197,8 @@ def test_bvh_interaction_keeps_the_recorded_relation(tmp_path):
 
     from conftest import shared_fixture
 
-    m = read_bvh(shared_fixture("mocap/cmu_19_01.bvh"))
+    src = shared_fixture("mocap/cmu_19_01.bvh")
+    m = read_bvh(src)
     root_x = m.channels[0].index("Xposition")  # the root's channels come first in a motion line
     m.motion[:, root_x] += 1.0 / 0.056444  # one metre in CMU units
     shifted = tmp_path / "shifted.bvh"
