@@ -51,3 +51,47 @@ def test_full_tracker_follows_both_persons(small_sequence, liu_run, tmp_path):
     # at least stay within a few centimetres of the frozen baseline
     frozen = score_run(seq, track_sequence(seq, "frozen", tmp_path / "frozen", progress=False), penetration=False)
     assert s.value("mpjpe_mm") < frozen.value("mpjpe_mm") + 40.0
+
+
+@pytest.fixture(scope="module")
+def two_frame_runs(small_sequence, tmp_path_factory):
+    out = tmp_path_factory.mktemp("liu_switches")
+    runs = {}
+    for name, extra in [("liu2011", {"global_threshold": 0.0}), ("liu2011-no-global", {}),
+                        ("liu2011-no-sift", {}), ("liu2011-no-surface", {})]:
+        runs[name] = track_sequence(small_sequence, name, out / name, params={**FAST, **extra}, frames=range(0, 2),
+                                    progress=False, overlays="none")
+    return runs
+
+
+def test_each_switch_changes_what_it_says(small_sequence, two_frame_runs):
+    seq = Sequence.open(small_sequence)
+    t = {k: r.timings().pivot(index="frame", columns="stage", values="seconds") for k, r in two_frame_runs.items()}
+    # global search: forced on every frame by a zero threshold, never run with the switch off
+    assert t["liu2011"].loc[1, "pose_global"] > 0 and (t["liu2011-no-global"].loc[1, "pose_global"] == 0)
+    # SIFT: matched on frame 1 normally, never without it
+    assert t["liu2011"].loc[1, "sift"] > 0 and t["liu2011-no-sift"].loc[1, "sift"] == 0
+    # surface: the refined vertices differ from the skinned pose; without it they are the skinned pose
+    for name, refined in (("liu2011", True), ("liu2011-no-surface", False)):
+        r = two_frame_runs[name]
+        skinned = seq.actors[0].skin(r.poses[1, 0])
+        dev = np.abs(r.vertices("A")[1] - skinned).max()
+        assert (dev > 1e-4) if refined else (dev < 1e-5), (name, dev)
+
+
+def test_no_segmentation_fits_both_persons_to_the_same_silhouette(small_sequence):
+    seq = Sequence.open(small_sequence)
+    out = {}
+    for name in ("liu2011", "liu2011-no-segmentation"):
+        trk = make_tracker(name, **FAST)
+        trk.start(seq, 0, seq.gt.frame(0).poses)
+        images = [seq.image(c, 1) for c in seq.camera_names]
+        sils = [seq.silhouette(c, 1) for c in seq.camera_names]
+        seg = trk.segmenter.segment(images, sils, trk.poses, 1)
+        depths = trk._depths(trk.verts)
+        out[name] = [trk._person_inputs(k, seg.labels, seg.contours, depths, images, sils)[0] for k in range(2)]
+    for c in range(seq.n_cameras):
+        a, b = (set(map(tuple, out["liu2011-no-segmentation"][k][c][0].astype(int))) for k in range(2))
+        assert a == b and len(a) > 50  # one unlabelled silhouette contour for both
+        sa, sb = (set(map(tuple, out["liu2011"][k][c][0].astype(int))) for k in range(2))
+        assert len(sa & sb) < 0.1 * min(len(sa), len(sb))  # labelled contours: each person its own

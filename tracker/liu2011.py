@@ -112,8 +112,10 @@ class Liu2011Tracker(Tracker):
         return [np.stack([rasterize(cam, v, a.faces).depth for a, v in zip(self.actors, verts)]) for cam in self.cams]
 
     def _person_inputs(self, k: int, labels, contours_map, depths_prev, images, sils):
-        """Contours (with outward normals) and SIFT correspondences of person k in every view."""
+        """Contours (with outward normals) and SIFT correspondences of person k in every view, and
+        the seconds spent on SIFT."""
         contours, sift = [], []
+        t_sift = 0.0
         for c in range(len(self.cams)):
             if self.params["segmentation"]:
                 mask = labels[c] == k + 1
@@ -126,14 +128,16 @@ class Liu2011Tracker(Tracker):
             else:
                 contours.append((px.astype(np.float64), contour_normals_from_mask(mask, px)))
             if self.params["use_sift"] and self.labels_prev is not None:
+                ts = time.perf_counter()
                 prev_mask = (self.labels_prev[c] == k + 1) if self.params["segmentation"] else self.sils_prev[c]
                 occ = depths_prev[c][1 - k]
                 sift.append(sift_correspondences(self.cams[c], self.verts[k], self.actors[k].faces,
                                                  self.images_prev[c], prev_mask, images[c], mask,
                                                  occluder_depth_prev=occ, max_px=40.0 * self.cams[c].width / 324.0))
+                t_sift += time.perf_counter() - ts
             else:
                 sift.append(None)
-        return contours, sift
+        return contours, sift, t_sift
 
     # ------------------------------------------------------------------ one frame
     def step(self, frame):
@@ -154,12 +158,13 @@ class Liu2011Tracker(Tracker):
         depths_prev = self._depths(self.verts)
         t["depth"] = time.perf_counter() - t1
         new_poses = self.poses.copy()
-        t["sift"] = t["pose_local"] = t["pose_global"] = 0.0
+        t["contours"] = t["sift"] = t["pose_local"] = t["pose_global"] = 0.0
         inputs = []
         for k, actor in enumerate(self.actors):
             ts = time.perf_counter()
-            contours, sift = self._person_inputs(k, labels, seg.contours, depths_prev, images, sils)
-            t["sift"] += time.perf_counter() - ts
+            contours, sift, t_sift = self._person_inputs(k, labels, seg.contours, depths_prev, images, sils)
+            t["sift"] += t_sift
+            t["contours"] += time.perf_counter() - ts - t_sift
             inputs.append(contours)
             occ = [d[1 - k] for d in depths_prev]
             tl = time.perf_counter()
