@@ -30,6 +30,6 @@ def score_demo(out: str | Path, sequence: str | Path, extra_trackers: list[dict]
                                         "path": str(Path(sequence).resolve())}],
                          "trackers": DEMO_TRACKERS + list(extra_trackers or [])})
     res = run_suite(suite, out / "bench", workers=1)
-    info = build_leaderboard(out / "bench", out / "leaderboard", title="mhhi demo: baseline trackers on the demo sequence")
+    info = build_leaderboard(out / "bench", out / "leaderboard", title="mhhi demo: the baselines and liu2011 on the demo sequence")
     return {"results": out / "bench" / "results.csv", "html": info["html"], "markdown": info["markdown"],
             "ranking": overall(res.results), "failures": res.failures}
