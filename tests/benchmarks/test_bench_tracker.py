@@ -1,0 +1,55 @@
+"""Benchmark (``make bench``): one frame of the full reference tracker ``liu2011`` (paper
+sections 4-5) on the ``paper`` preset (12 cameras at 1296x972) and on ``small`` (12 x
+324x243), split by stage (the tracker's own timings: ``seg_*`` segmentation stages,
+``contours``, ``sift``, ``pose_local``, ``pose_global``, ``surface``).
+
+Input: a synthesized 2-frame handshake (4 spp; the timing does not depend on image noise).
+Each round starts the tracker on frame 0 (learning the appearance) and times ``step(1)``.
+"""
+import time
+
+import numpy as np
+import pytest
+
+PRESETS = ("paper", "small")
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _only_timed(request):
+    opt = request.config.getoption
+    if opt("benchmark_disable", False) and not opt("benchmark_enable", False):
+        pytest.skip("tracker benchmarks only run timed (make bench)")
+
+
+@pytest.fixture(scope="module", params=PRESETS)
+def sequence(request, tmp_path_factory):
+    from mhhi.sequence import Sequence
+    from synth.pipeline import SynthConfig, synthesize
+
+    cfg = SynthConfig(preset=request.param, interaction="handshake", seed=4, n_frames=2, spp=4, plate_spp=4,
+                      name=f"bench-track-{request.param}")
+    return request.param, Sequence.open(synthesize(cfg, tmp_path_factory.mktemp("trk") / "seq", progress=False))
+
+
+def test_liu2011_frame(benchmark, sequence):
+    from tracker.registry import make_tracker
+
+    preset, seq = sequence
+    stages = []
+
+    def setup():
+        trk = make_tracker("liu2011")
+        trk.start(seq, 0, seq.gt.frame(0).poses)
+        trk.step(0)
+        return (trk,), {}
+
+    def step(trk):
+        t0 = time.perf_counter()
+        est = trk.step(1)
+        stages.append({**est.timings, "total": time.perf_counter() - t0})
+
+    benchmark.pedantic(step, setup=setup, rounds=2 if preset == "paper" else 3, iterations=1)
+    med = {k: float(np.median([s.get(k, 0.0) for s in stages])) for k in stages[0]}
+    benchmark.extra_info.update({f"median_{k}_s": v for k, v in med.items()})
+    print(f"\nliu2011 {preset} ({seq.n_cameras} x {seq.cameras[0].width}x{seq.cameras[0].height}): "
+          + ", ".join(f"{k} {v:.2f} s" for k, v in med.items()))
