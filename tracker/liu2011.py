@@ -44,7 +44,7 @@ from mhhi.raster import rasterize
 
 from .consistency import DEFAULT_THRESHOLD, ConsistencyEnergy, visible_parts
 from .contour import contour_pixels
-from .correspondences import contour_normals_from_mask, sift_correspondences, sift_features
+from .correspondences import contour_normals_from_mask, mask_boundary, sift_correspondences
 from .interface import FrameEstimate, Tracker, TrackerError
 from .pose_global import GlobalSearchConfig, global_search, initial_sigma
 from .pose_local import LocalFitConfig, fit_pose
@@ -122,7 +122,7 @@ class Liu2011Tracker(Tracker):
                 px = contour_pixels(contours_map[c], k + 1)
             else:  # Fig. 7b: the unlabelled silhouette for both persons
                 mask = sils[c]
-                px = contour_pixels(np.where(_outline(sils[c]), 1, 0).astype(np.uint8), 1)
+                px = contour_pixels(mask_boundary(sils[c]).astype(np.uint8), 1)
             if len(px) == 0:
                 contours.append(np.zeros((0, 2)))
             else:
@@ -160,6 +160,8 @@ class Liu2011Tracker(Tracker):
         new_poses = self.poses.copy()
         t["contours"] = t["sift"] = t["pose_local"] = t["pose_global"] = 0.0
         inputs = []
+        # the sets J_v^k of Eq. 11: visible parts of both persons in the previous estimate
+        vis_all = visible_parts(self.actors, self.poses, self.cams) if self.params["use_global"] else None
         for k, actor in enumerate(self.actors):
             ts = time.perf_counter()
             contours, sift, t_sift = self._person_inputs(k, labels, seg.contours, depths_prev, images, sils)
@@ -173,8 +175,7 @@ class Liu2011Tracker(Tracker):
             if self.params["use_global"]:
                 tg = time.perf_counter()
                 seg_labels = labels if self.params["segmentation"] else [np.where(s, k + 1, 0) for s in sils]
-                vis = visible_parts(self.actors, self.poses, self.cams)[k]
-                energy = ConsistencyEnergy(actor, k, self.cams, seg_labels, vis)
+                energy = ConsistencyEnergy(actor, k, self.cams, seg_labels, vis_all[k])
                 err = float(energy(pose[None])[0])
                 if err > self.params["global_threshold"]:
                     self.n_global += 1
@@ -209,14 +210,6 @@ class Liu2011Tracker(Tracker):
             out_labels = [v for v in projected_labels(seq, frame, verts, use_silhouette=True).values()]
         return FrameEstimate(new_poses.copy(), {a.name: v for a, v in zip(self.actors, verts)},
                              dict(zip(self.names, out_labels)), t)
-
-
-def _outline(mask: np.ndarray) -> np.ndarray:
-    """Boundary pixels of a mask (foreground pixels with a background 8-neighbour)."""
-    import cv2
-
-    m = mask.astype(np.uint8)
-    return (m > 0) & (cv2.erode(m, np.ones((3, 3), np.uint8), borderType=cv2.BORDER_CONSTANT, borderValue=0) == 0)
 
 
 VARIANTS = {
