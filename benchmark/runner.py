@@ -190,12 +190,9 @@ def run_suite(suite: Suite | str | os.PathLike, out: str | os.PathLike, *, worke
         tables["results"] += d["summary"]
         for k in TABLES[1:]:
             tables[k] += d[k]
-    from metrics.score import SUMMARY_COLUMNS
+    from metrics.score import TABLE_COLUMNS
 
-    cols = {"results": SUMMARY_COLUMNS,
-            "per_frame": ["sequence", "tracker", "actor", "frame", "metric", "value"],
-            "per_marker": ["sequence", "tracker", "actor", "marker", "metric", "value"],
-            "per_view": ["sequence", "tracker", "actor", "view", "metric", "value"]}
+    cols = {k: TABLE_COLUMNS["summary" if k == "results" else k] for k in TABLES}
     frames = {k: pd.DataFrame(tables[k], columns=cols[k]) for k in TABLES}
     for k, df in frames.items():
         _write_csv(out / f"{k}.csv", df)

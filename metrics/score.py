@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import json
 import os
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -42,9 +43,16 @@ from .markers import error_summary, marker_errors, pair_markers
 from .registry import METRICS, PAIR
 from .segmentation import boundary_fscore, iou
 
-__all__ = ["Score", "score_run", "SUMMARY_COLUMNS"]
+__all__ = ["Score", "score_run", "SUMMARY_COLUMNS", "TABLE_COLUMNS"]
 
 SUMMARY_COLUMNS = ["sequence", "tracker", "actor", "metric", "value", "unit"]
+#: Columns of each :class:`Score` table (the benchmark's results files use the same).
+TABLE_COLUMNS = {
+    "summary": SUMMARY_COLUMNS,
+    "per_frame": ["sequence", "tracker", "actor", "frame", "metric", "value"],
+    "per_marker": ["sequence", "tracker", "actor", "marker", "metric", "value"],
+    "per_view": ["sequence", "tracker", "actor", "view", "metric", "value"],
+}
 
 
 @dataclass
@@ -123,20 +131,21 @@ def score_run(sequence: str | os.PathLike | Sequence, run: str | os.PathLike | R
     def add(actor, metric, value):
         summary.append((name, trk, actor, metric, float(value), METRICS[metric].unit))
 
-    gt_joints = seq.gt.joints(frames)  # (T, N, 17, 3)
-    est_joints = np.stack([a.joints(run.poses[:, i]) for i, a in enumerate(seq.actors)], 1)
-    verts = []
-    for i, a in enumerate(seq.actors):
-        v = run.vertices(a.name)
-        verts.append(v if v is not None else a.skin(run.poses[:, i]))
-
-    has_markers = seq.gt.frame(frames[0]).markers is not None
     # a segmentation-only run carries the poses it was given, not estimates: no pose metrics
     pose_metrics = not run.meta.extra.get("segmentation_only", False)
+    if pose_metrics:
+        gt_joints = seq.gt.joints(frames)  # (T, N, 17, 3)
+        est_joints = np.stack([a.joints(run.poses[:, i]) for i, a in enumerate(seq.actors)], 1)
+        verts = []
+        for i, a in enumerate(seq.actors):
+            v = run.vertices(a.name)
+            verts.append(v if v is not None else a.skin(run.poses[:, i]))
+    has_markers = pose_metrics and seq.gt.frame(frames[0]).markers is not None
+    markers = seq.gt.markers(frames) if has_markers else None  # (T, N, M, 3), read once
     all_err, all_j = [], []
     for i, a in enumerate(seq.actors if pose_metrics else []):
-        if has_markers:
-            mk = seq.gt.markers(frames)[:, i]
+        if markers is not None:
+            mk = markers[:, i]
             err = marker_errors(mk, verts[i], pair_markers(mk[0], verts[i][0])) * 1000.0  # (T, M) mm
             all_err.append(err)
             _marker_rows(add, a.name, err)
@@ -167,7 +176,7 @@ def score_run(sequence: str | os.PathLike | Sequence, run: str | os.PathLike | R
                     ious[t, c, i] = iou(pred, gt, i + 1)
                     ious_fg[t, c, i] = iou(np.where(both, pred, 0), np.where(both, gt, 0), i + 1)
                     bfs[t, c, i] = boundary_fscore(pred == i + 1, gt == i + 1)
-        with np.errstate(all="ignore"), _quiet():
+        with np.errstate(all="ignore"), _quiet_nan_means():
             for i, a in enumerate(seq.actors):
                 add(a.name, "iou", np.nanmean(ious[..., i]))
                 add(a.name, "iou_fg", np.nanmean(ious_fg[..., i]))
@@ -198,10 +207,10 @@ def score_run(sequence: str | os.PathLike | Sequence, run: str | os.PathLike | R
 
     return Score(
         name, trk,
-        pd.DataFrame(summary, columns=SUMMARY_COLUMNS),
-        pd.DataFrame(per_frame, columns=["sequence", "tracker", "actor", "frame", "metric", "value"]),
-        pd.DataFrame(per_marker, columns=["sequence", "tracker", "actor", "marker", "metric", "value"]),
-        pd.DataFrame(per_view, columns=["sequence", "tracker", "actor", "view", "metric", "value"]),
+        pd.DataFrame(summary, columns=TABLE_COLUMNS["summary"]),
+        pd.DataFrame(per_frame, columns=TABLE_COLUMNS["per_frame"]),
+        pd.DataFrame(per_marker, columns=TABLE_COLUMNS["per_marker"]),
+        pd.DataFrame(per_view, columns=TABLE_COLUMNS["per_view"]),
     )
 
 
@@ -209,7 +218,7 @@ def _marker_rows(add, actor: str, err_mm: np.ndarray) -> None:
     s = error_summary(err_mm)
     for k in ("mean", "std", "median", "p90", "max"):
         add(actor, f"marker_{k}_mm", s[k])
-    with np.errstate(all="ignore"), _quiet():
+    with np.errstate(all="ignore"), _quiet_nan_means():
         add(actor, "marker_frame_max_mm", np.nanmax(np.nanmean(err_mm, axis=1)))
 
 
@@ -221,15 +230,6 @@ def _joint_rows(add, actor: str, pred: np.ndarray, gt: np.ndarray) -> None:
     add(actor, "pcp", pcp(pred, gt)[0])
 
 
-class _quiet:
+def _quiet_nan_means():
     """Silence numpy's 'mean of empty slice' warnings (NaN is the documented answer)."""
-
-    def __enter__(self):
-        import warnings
-
-        self._w = warnings.catch_warnings()
-        self._w.__enter__()
-        warnings.simplefilter("ignore", category=RuntimeWarning)
-
-    def __exit__(self, *exc):
-        self._w.__exit__(*exc)
+    return warnings.catch_warnings(action="ignore", category=RuntimeWarning)
