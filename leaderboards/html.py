@@ -8,10 +8,9 @@ from __future__ import annotations
 import base64
 from html import escape
 
-from .markdown import failures_by_sequence, sequence_order
-from .rank import rank
+from .markdown import page_facts
 from .results import ResultsFolder
-from .tables import RANKING_RULE, Table, actor_table, definitions, failures_table, overall_table, sequence_table
+from .tables import Table, actor_table, definitions, failures_table, overall_table, sequence_table
 
 __all__ = ["render_html", "html_table", "data_uri"]
 
@@ -74,13 +73,8 @@ def render_html(
     plots: dict[str, dict[str, bytes]] | None = None,
 ) -> str:
     """HTML text of the leaderboard. ``plots``: sequence -> {caption: PNG bytes}."""
-    title = title or folder.suite.get("name") or "Leaderboard"
-    res = folder.results
-    ranked = rank(res, primary)
-    failed = failures_by_sequence(folder.failures)
-    seqs = sequence_order(folder)
-    n_trackers = len(set(res["tracker"]) | {t for d in failed.values() for t in d})
-    n_fail = 0 if folder.failures is None else len(folder.failures)
+    page = page_facts(folder, title, primary)
+    title, res, ranked, failed, seqs = page.title, folder.results, page.ranked, page.failed, page.sequences
     b = [
         "<!DOCTYPE html>",
         '<html lang="en"><head><meta charset="utf-8">',
@@ -88,8 +82,7 @@ def render_html(
         f"<title>{escape(title)}</title>",
         f"<style>{_CSS}</style></head><body>",
         f"<h1>{escape(title)}</h1>",
-        f'<p class="summary">{len(seqs)} sequence(s), {n_trackers} tracker(s), {n_fail} failed run(s). '
-        f"{escape(RANKING_RULE.format(primary=primary))}</p>",
+        f'<p class="summary">{page.counts}{escape(page.rule)}</p>',
         '<h2 id="overall">Overall</h2>',
         html_table(overall_table(res, primary), "overall") if not res.empty else "<p>No results.</p>",
     ]

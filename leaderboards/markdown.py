@@ -6,6 +6,8 @@ plots), failures, metric definitions. Plots are referenced by relative path
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import pandas as pd
 
 from .rank import rank
@@ -49,6 +51,29 @@ def sequence_order(folder: ResultsFolder) -> list[str]:
     return seqs
 
 
+@dataclass
+class PageFacts:
+    """What the Markdown and the HTML page both show at the top and per sequence."""
+
+    title: str
+    ranked: pd.DataFrame
+    failed: dict[str, dict[str, str]]
+    sequences: list[str]
+    counts: str  # "N sequence(s), N tracker(s), N failed run(s). "
+    rule: str    # the ranking rule, for this primary metric
+
+
+def page_facts(folder: ResultsFolder, title: str | None, primary: str) -> PageFacts:
+    res = folder.results
+    failed = failures_by_sequence(folder.failures)
+    seqs = sequence_order(folder)
+    n_trackers = len(set(res["tracker"]) | {t for d in failed.values() for t in d})
+    n_fail = 0 if folder.failures is None else len(folder.failures)
+    return PageFacts(title or folder.suite.get("name") or "Leaderboard", rank(res, primary), failed, seqs,
+                     f"{len(seqs)} sequence(s), {n_trackers} tracker(s), {n_fail} failed run(s). ",
+                     RANKING_RULE.format(primary=primary))
+
+
 def render_markdown(
     folder: ResultsFolder,
     *,
@@ -57,16 +82,10 @@ def render_markdown(
     plots: dict[str, dict[str, str]] | None = None,
 ) -> str:
     """Markdown text of the leaderboard. ``plots``: sequence -> {caption: relative path}."""
-    title = title or folder.suite.get("name") or "Leaderboard"
-    res = folder.results
-    ranked = rank(res, primary)
-    failed = failures_by_sequence(folder.failures)
-    seqs = sequence_order(folder)
-    out = [f"# {escape_md(title)}", ""]
-    n_trackers = len(set(res["tracker"]) | {t for d in failed.values() for t in d})
-    n_fail = 0 if folder.failures is None else len(folder.failures)
-    out += [f"{len(seqs)} sequence(s), {n_trackers} tracker(s), {n_fail} failed run(s). "
-            + escape_md(RANKING_RULE.format(primary=primary)), ""]
+    page = page_facts(folder, title, primary)
+    res, ranked, failed, seqs = folder.results, page.ranked, page.failed, page.sequences
+    out = [f"# {escape_md(page.title)}", ""]
+    out += [page.counts + escape_md(page.rule), ""]
     out += ["## Overall", ""]
     if res.empty:
         out += ["No results.", ""]
