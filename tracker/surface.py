@@ -48,7 +48,10 @@ import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 from scipy.spatial import cKDTree
 
+from mhhi.geometry import vertex_normals
 from mhhi.raster import rasterize
+
+from .correspondences import mask_boundary
 
 
 @dataclass
@@ -67,17 +70,6 @@ class SurfaceConfig:
 
 
 # ----------------------------------------------------------------------------- geometry
-
-def vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    """(V, 3) unit area-weighted vertex normals (faces counter-clockwise seen from outside)."""
-    v = np.asarray(vertices, np.float64)
-    f = np.asarray(faces, np.int64)
-    fn = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
-    n = np.zeros_like(v)
-    for k in range(3):
-        np.add.at(n, f[:, k], fn)
-    return n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
-
 
 def laplacian(vertices: np.ndarray, faces: np.ndarray, kind: str = "cotangent") -> sp.csr_matrix:
     """Row-normalised mesh Laplacian ``(V, V)``: ``L_ii = 1``, ``L_ij = -w_ij / sum_k w_ik`` with
@@ -112,11 +104,8 @@ def laplacian(vertices: np.ndarray, faces: np.ndarray, kind: str = "cotangent") 
 
 def boundary_pixels(mask: np.ndarray) -> np.ndarray:
     """(N, 2) pixel coordinates (u, v) of foreground pixels with a background 8-neighbour (pixels
-    outside the image count as background)."""
-    m = np.asarray(mask, bool)
-    pad = np.pad(m, 1, constant_values=False).astype(np.uint8)
-    er = cv2.erode(pad, np.ones((3, 3), np.uint8), borderType=cv2.BORDER_CONSTANT, borderValue=0)[1:-1, 1:-1]
-    ys, xs = np.nonzero(m & ~er.astype(bool))
+    outside the image count as background): :func:`tracker.correspondences.mask_boundary`."""
+    ys, xs = np.nonzero(mask_boundary(mask))
     return np.stack([xs, ys], 1).astype(np.float64)
 
 
