@@ -20,11 +20,25 @@
 
 Background subtraction (``silhouettes/``)
 ------------------------------------------
-A pixel is foreground when the largest per-channel absolute difference between the rendered
-frame and the camera's plate (both 8-bit sRGB, as written) exceeds ``bg_threshold`` levels;
-the mask is then opened and closed with a ``bg_morph_px`` x ``bg_morph_px`` square (removes
-isolated noise pixels, fills pin holes). Shadows on the floor and path-tracing noise make it
-imperfect on purpose, like real footage; ``gt/silhouettes`` holds the exact mask.
+Computed from the rendered frame ``I`` and the camera's plate ``B`` (both 8-bit sRGB, as
+written), per pixel:
+
+1. difference: ``d = | G_s * (I - B) |``, the Euclidean norm over the three channels of the
+   signed difference smoothed by a Gaussian of ``bg_blur_sigma`` pixels (averages away part of
+   the per-pixel path-tracing noise before thresholding); foreground where ``d > bg_threshold``;
+2. shadows: a pixel is a cast shadow, and so background, when it is darker than the plate by
+   the same factor in every channel: with ``r_c = (G_s * I_c + 1) / (G_s * B_c + 1)`` and
+   ``l = mean_c r_c``, when ``0.35 < l < 0.95`` and ``max_c |r_c - l| < bg_shadow_chroma``
+   (0 = no shadow test; grey clothing darker than the backdrop is lost with it, as in a real
+   studio);
+3. clean-up: a morphological close with a ``bg_morph_px`` square (fills pin holes and one-pixel
+   gaps), then connected foreground regions (8-connected) smaller than ``bg_min_area`` pixels
+   are dropped (noise specks).
+
+Shadows that the test misses, noise and colours close to the backdrop's (dark hair, shaded
+skin) make it imperfect on purpose, like real footage; ``gt/silhouettes`` holds the exact
+mask. Measured on a ``small`` martial-arts clip (12 views x 2 frames, 16 spp): IoU with the
+exact mask 0.93, where a per-channel threshold with open/close gave 0.84.
 
 Marker visibility
 -----------------
@@ -61,7 +75,9 @@ import numpy as np
 
 GENERATOR_NAME = "mhhi.synth"
 #: "2": colour batched per frame (seed SeedSequence([seed, frame])), path max_depth 3, lens warp
-GENERATOR_VERSION = "2"
+#: "3": the area light sampled 30x as often as the environment (half the noise); background
+#: subtraction on the smoothed colour difference with a shadow test
+GENERATOR_VERSION = "3"
 #: preset -> (rig preset of :func:`mhhi.camera.rig_preset`, frames per second)
 PRESETS: dict[str, tuple[str, float]] = {"paper": ("studio", 44.0), "small": ("small", 44.0), "tiny": ("tiny", 44.0)}
 MARKER_DEPTH_TOL_M = 0.02
@@ -96,8 +112,13 @@ class SynthConfig:
         visibility is computed from the exact positions)
     plate_spp : samples per pixel of the background plates (None = 4 x spp: a clean plate is
         normally an average of many empty frames, so it is less noisy than one frame)
-    bg_threshold : background subtraction threshold, 8-bit levels (max over channels)
-    bg_morph_px : side of the square of the morphological open/close (0 or 1 = none)
+    bg_threshold : background subtraction threshold on the smoothed colour difference, 8-bit
+        levels (Euclidean over the channels; see the module doc)
+    bg_blur_sigma : Gaussian smoothing of the difference before the threshold, pixels (0 = none)
+    bg_shadow_chroma : largest per-channel deviation of the frame / plate ratio from its mean for
+        a darker pixel to count as a cast shadow (0 = no shadow test)
+    bg_morph_px : side of the square of the morphological close (0 or 1 = none)
+    bg_min_area : foreground regions smaller than this many pixels are dropped (0 = keep all)
     image_ext : ``png`` or ``jpg``
     distortion : OpenCV lens distortion ``(k1, k2, p1, p2, k3)`` given to every camera of the
         preset (None = ideal pinhole cameras). Rendered undistorted and warped
@@ -120,8 +141,11 @@ class SynthConfig:
     sensor_noise_sigma: float = 0.0
     marker_noise_mm: float = 0.0
     plate_spp: int | None = None
-    bg_threshold: float = 30.0
+    bg_threshold: float = 28.0
+    bg_blur_sigma: float = 0.5
+    bg_shadow_chroma: float = 0.02
     bg_morph_px: int = 3
+    bg_min_area: int = 15
     image_ext: str = "png"
     distortion: list[float] | None = None
 
@@ -132,7 +156,7 @@ class SynthConfig:
             raise ConfigError(f"interaction must be a generator name, got {self.interaction!r}")
         if not isinstance(self.interaction_params, dict):
             raise ConfigError(f"interaction_params must be a dict, got {self.interaction_params!r}")
-        for key in ("seed", "n_frames", "spp", "actor_faces", "texture_size", "bg_morph_px"):
+        for key in ("seed", "n_frames", "spp", "actor_faces", "texture_size", "bg_morph_px", "bg_min_area"):
             v = getattr(self, key)
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
                 raise ConfigError(f"{key} must be an integer, got {v!r}")
@@ -150,7 +174,7 @@ class SynthConfig:
         self.actor_shapes = tuple(None if s is None else dict(s) for s in self.actor_shapes)
         if not (len(self.actor_names) == len(self.actor_seeds) == len(self.actor_shapes) == 2):
             raise ConfigError("actor_names, actor_seeds and actor_shapes need one entry per actor (2)")
-        for key in ("sensor_noise_sigma", "marker_noise_mm", "bg_threshold"):
+        for key in ("sensor_noise_sigma", "marker_noise_mm", "bg_threshold", "bg_blur_sigma", "bg_shadow_chroma"):
             v = float(getattr(self, key))
             if not (np.isfinite(v) and v >= 0):
                 raise ConfigError(f"{key} must be a non-negative number, got {getattr(self, key)!r}")
@@ -240,17 +264,35 @@ def _noise_rng(seed: int, tag: int, frame: int, cam: int = 0) -> np.random.Gener
     return np.random.default_rng(np.random.SeedSequence([int(seed), 1000 + tag, int(frame), int(cam)]))
 
 
-def background_subtraction(image: np.ndarray, plate: np.ndarray, threshold: float, morph_px: int = 3) -> np.ndarray:
-    """(H, W) bool foreground: ``max_channel |image - plate| > threshold``, then a morphological
-    open and close with a ``morph_px`` square (see the module doc)."""
+def background_subtraction(image: np.ndarray, plate: np.ndarray, threshold: float, *, blur_sigma: float = 0.5,
+                           shadow_chroma: float = 0.02, morph_px: int = 3, min_area: int = 15) -> np.ndarray:
+    """(H, W) bool foreground of ``image`` (H, W, 3) against its background ``plate`` (same shape),
+    both 8-bit: the smoothed colour difference above ``threshold``, less cast shadows, closed
+    with a ``morph_px`` square, less regions under ``min_area`` pixels (the module doc has the
+    equations)."""
     import cv2
 
-    diff = np.abs(image.astype(np.int16) - plate.astype(np.int16)).max(axis=2)
-    m = (diff > threshold).astype(np.uint8)
+    if image.shape != plate.shape or image.ndim != 3 or image.shape[2] != 3:
+        raise ValueError(f"background_subtraction: image {image.shape} and plate {plate.shape} must both be (H, W, 3)")
+    img, bg = image.astype(np.float32), plate.astype(np.float32)
+
+    def smooth(x):
+        return cv2.GaussianBlur(x, (0, 0), blur_sigma) if blur_sigma > 0 else x
+
+    diff = smooth(img - bg)
+    m = np.einsum("hwc,hwc->hw", diff, diff) > float(threshold) ** 2
+    if shadow_chroma > 0:
+        ratio = (smooth(img) + 1.0) / (smooth(bg) + 1.0)
+        lum = ratio.mean(axis=2)
+        m &= ~((lum > 0.35) & (lum < 0.95) & (np.abs(ratio - lum[..., None]).max(axis=2) < shadow_chroma))
+    m = m.astype(np.uint8)
     if morph_px > 1:
-        k = np.ones((morph_px, morph_px), np.uint8)
-        m = cv2.morphologyEx(m, cv2.MORPH_OPEN, k)
-        m = cv2.morphologyEx(m, cv2.MORPH_CLOSE, k)
+        m = cv2.morphologyEx(m, cv2.MORPH_CLOSE, np.ones((morph_px, morph_px), np.uint8))
+    if min_area > 1:
+        _, lab, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)
+        keep = stats[:, cv2.CC_STAT_AREA] >= min_area
+        keep[0] = False
+        return keep[lab]
     return m > 0
 
 
@@ -370,7 +412,9 @@ def render_frame_with(st: dict, f: int, poses: np.ndarray, penetration: float | 
         if cfg.sensor_noise_sigma > 0:
             noise = _noise_rng(cfg.seed, _SENSOR, f, c).normal(0.0, cfg.sensor_noise_sigma, rgb.shape)
             rgb = np.clip(np.rint(rgb + noise), 0, 255).astype(np.uint8)
-        sil = background_subtraction(rgb, _plate(st, c), cfg.bg_threshold, cfg.bg_morph_px)
+        sil = background_subtraction(rgb, _plate(st, c), cfg.bg_threshold, blur_sigma=cfg.bg_blur_sigma,
+                                      shadow_chroma=cfg.bg_shadow_chroma, morph_px=cfg.bg_morph_px,
+                                      min_area=cfg.bg_min_area)
         for k in range(len(actors)):
             visible[c, k] = marker_visibility(cam, markers[k], lab["depth"])
         t1 = time.perf_counter()

@@ -193,17 +193,30 @@ def test_background_subtraction_matches_the_exact_silhouette(tmp_path, actors, c
     seq = Sequence.open(out)
     for c in range(2):
         g, s = seq.gt.silhouette(c, 0), seq.silhouette(c, 0)
-        assert (g & s).sum() / (g | s).sum() > 0.8, c
+        assert (g & s).sum() / (g | s).sum() > 0.88, c
 
 
 def test_background_subtraction_function():
-    plate = np.full((20, 20, 3), 100, np.uint8)
+    plate = np.full((30, 30, 3), 100, np.uint8)
     img = plate.copy()
-    img[5:15, 5:15] = 200  # a person
-    img[1, 1] = 255  # one noisy pixel: removed by the opening
+    img[5:15, 5:15] = (200, 90, 60)  # a person
+    img[1, 1] = 255  # one noisy pixel: a region under min_area
     img[10, 10] = 100  # a pin hole: filled by the closing
-    m = pipeline.background_subtraction(img, plate, threshold=30, morph_px=3)
-    assert m[5:15, 5:15].all() and m.sum() == 100
+    img[20:28, 3:18] = 60  # a cast shadow: 0.6 x the plate in every channel (difference 69 > 28)
+    img[20:24, 23:26] = (40, 60, 30)  # dark but coloured clothing: ratios 0.4, 0.6, 0.3, kept
+    m = pipeline.background_subtraction(img, plate, threshold=28, min_area=10)
+    assert m[5:15, 5:15].all() and m[20:24, 23:26].all()
+    assert m.sum() == 100 + 12
+    # without the shadow test the shadow is foreground; without min_area the speck stays
+    assert pipeline.background_subtraction(img, plate, 28, shadow_chroma=0, min_area=10)[20:28, 3:18].all()
+    assert pipeline.background_subtraction(img, plate, 28, blur_sigma=0, min_area=0)[1, 1]
+    # the threshold is on the Euclidean colour difference: 20 levels in each channel = 34.6
+    img2 = plate.copy()
+    img2[5:15, 5:15] = 120
+    assert pipeline.background_subtraction(img2, plate, 34, blur_sigma=0, shadow_chroma=0).sum() == 100
+    assert pipeline.background_subtraction(img2, plate, 35, blur_sigma=0, shadow_chroma=0).sum() == 0
+    with pytest.raises(ValueError, match="plate"):
+        pipeline.background_subtraction(img, plate[:, :20], 28)
 
 
 def test_config_round_trip_json_file_and_unknown_key(tmp_path):
