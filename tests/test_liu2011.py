@@ -89,7 +89,7 @@ def test_no_segmentation_fits_both_persons_to_the_same_silhouette(small_sequence
         sils = [seq.silhouette(c, 1) for c in seq.camera_names]
         seg = trk.segmenter.segment(images, sils, trk.poses, 1)
         depths = trk._depths(trk.verts)
-        out[name] = [trk._person_inputs(k, seg.labels, seg.contours, depths, images, sils)[0] for k in range(2)]
+        out[name] = [trk._person_inputs(k, seg.labels, seg.contours, depths, images, sils, trk._features(images, sils))[0] for k in range(2)]
     for c in range(seq.n_cameras):
         a, b = (set(map(tuple, out["liu2011-no-segmentation"][k][c][0].astype(int))) for k in range(2))
         assert a == b and len(a) > 50  # one unlabelled silhouette contour for both

@@ -326,6 +326,20 @@ def sift_features(image: np.ndarray, mask: np.ndarray | None, *, erode_px: int =
     return np.array([k.pt for k in kps], np.float64), np.asarray(desc, np.float32)
 
 
+def select_features(features: tuple[np.ndarray, np.ndarray], mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The features ``(keypoints (K, 2), descriptors (K, 128))`` whose keypoint's nearest pixel
+    lies in ``mask`` (H, W) bool: e.g. the features of one person, taken from features detected
+    once on the whole foreground of a view (:func:`sift_features`)."""
+    kp, desc = features
+    if len(kp) == 0:
+        return kp, desc
+    m = np.asarray(mask, bool)
+    iu = np.clip(np.rint(kp[:, 0]).astype(np.int64), 0, m.shape[1] - 1)
+    iv = np.clip(np.rint(kp[:, 1]).astype(np.int64), 0, m.shape[0] - 1)
+    on = m[iv, iu]
+    return kp[on], desc[on]
+
+
 def lift_to_mesh(
     camera,
     vertices: np.ndarray,
@@ -432,14 +446,17 @@ def sift_correspondences(
     occluder_depth_prev: np.ndarray | None = None,
     ratio: float = 0.8,
     max_px: float | None = None,
+    features_prev: tuple[np.ndarray, np.ndarray] | None = None,
     features_curr: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Texture correspondences of one person in one view between the previous and the current
     frame: ``(face_ids (M,), bary (M, 3), targets (M, 2))`` — the point (face, bary) of the
     mesh (in whatever pose the fit evaluates) should project onto ``targets``. Features are
     detected inside each frame's person mask, the previous ones lifted onto the previous mesh
-    ``prev_vertices`` (:func:`lift_to_mesh`) and matched (:func:`match_features`)."""
-    kp0, d0 = sift_features(image_prev, mask_prev)
+    ``prev_vertices`` (:func:`lift_to_mesh`) and matched (:func:`match_features`).
+    ``features_prev`` / ``features_curr`` are features already detected (and restricted to the
+    person, :func:`select_features`); the image and mask of that frame are then not used."""
+    kp0, d0 = sift_features(image_prev, mask_prev) if features_prev is None else features_prev
     kp1, d1 = sift_features(image_curr, mask_curr) if features_curr is None else features_curr
     fid, bary = lift_to_mesh(camera, prev_vertices, faces, kp0, raster_prev, occluder_depth=occluder_depth_prev)
     on = fid >= 0

@@ -44,7 +44,7 @@ from mhhi.raster import rasterize
 
 from .consistency import DEFAULT_THRESHOLD, ConsistencyEnergy, visible_parts
 from .contour import contour_pixels
-from .correspondences import contour_normals_from_mask, mask_boundary, sift_correspondences
+from .correspondences import contour_normals_from_mask, mask_boundary, select_features, sift_correspondences, sift_features
 from .interface import FrameEstimate, Tracker, TrackerError
 from .pose_global import GlobalSearchConfig, global_search, initial_sigma
 from .pose_local import LocalFitConfig, fit_pose
@@ -111,7 +111,15 @@ class Liu2011Tracker(Tracker):
         """Per view (2, H, W) depth of each person's mesh (inf = absent)."""
         return [np.stack([rasterize(cam, v, a.faces).depth for a, v in zip(self.actors, verts)]) for cam in self.cams]
 
-    def _person_inputs(self, k: int, labels, contours_map, depths_prev, images, sils):
+    def _features(self, images, sils):
+        """Per view the SIFT features of the whole foreground, detected once per image: a frame's
+        features serve its own fit and, as the previous frame's, the next one's; each person
+        takes those under its label (:func:`select_features`)."""
+        if not self.params["use_sift"]:
+            return None
+        return [sift_features(img, sil) for img, sil in zip(images, sils)]
+
+    def _person_inputs(self, k: int, labels, contours_map, depths_prev, images, sils, features):
         """Contours (with outward normals) and SIFT correspondences of person k in every view, and
         the seconds spent on SIFT."""
         contours, sift = [], []
@@ -133,7 +141,9 @@ class Liu2011Tracker(Tracker):
                 occ = depths_prev[c][1 - k]
                 sift.append(sift_correspondences(self.cams[c], self.verts[k], self.actors[k].faces,
                                                  self.images_prev[c], prev_mask, images[c], mask,
-                                                 occluder_depth_prev=occ, max_px=40.0 * self.cams[c].width / 324.0))
+                                                 occluder_depth_prev=occ, max_px=40.0 * self.cams[c].width / 324.0,
+                                                 features_prev=select_features(self.features_prev[c], prev_mask),
+                                                 features_curr=select_features(features[c], mask)))
                 t_sift += time.perf_counter() - ts
             else:
                 sift.append(None)
@@ -150,21 +160,24 @@ class Liu2011Tracker(Tracker):
         for k2, v in seg.timings.items():
             t[f"seg_{k2}"] = v
         labels = seg.labels
+        ts = time.perf_counter()
+        features = self._features(images, sils)
+        t["sift"] = time.perf_counter() - ts if features is not None else 0.0
         if frame == self.first:
-            self.labels_prev, self.sils_prev = labels, sils
+            self.labels_prev, self.sils_prev, self.features_prev = labels, sils, features
             return FrameEstimate(self.poses.copy(), {a.name: v for a, v in zip(self.actors, self.verts)},
                                  dict(zip(self.names, labels)), t)
         t1 = time.perf_counter()
         depths_prev = self._depths(self.verts)
         t["depth"] = time.perf_counter() - t1
         new_poses = self.poses.copy()
-        t["contours"] = t["sift"] = t["pose_local"] = t["pose_global"] = 0.0
+        t["contours"] = t["pose_local"] = t["pose_global"] = 0.0
         inputs = []
         # the sets J_v^k of Eq. 11: visible parts of both persons in the previous estimate
         vis_all = visible_parts(self.actors, self.poses, self.cams) if self.params["use_global"] else None
         for k, actor in enumerate(self.actors):
             ts = time.perf_counter()
-            contours, sift, t_sift = self._person_inputs(k, labels, seg.contours, depths_prev, images, sils)
+            contours, sift, t_sift = self._person_inputs(k, labels, seg.contours, depths_prev, images, sils, features)
             t["sift"] += t_sift
             t["contours"] += time.perf_counter() - ts - t_sift
             inputs.append(contours)
@@ -201,7 +214,7 @@ class Liu2011Tracker(Tracker):
                 verts.append(actor.skin(new_poses[k]))
         t["surface"] = time.perf_counter() - t2
         self.poses, self.verts = new_poses, verts
-        self.images_prev, self.labels_prev, self.sils_prev = images, labels, sils
+        self.images_prev, self.labels_prev, self.sils_prev, self.features_prev = images, labels, sils, features
         if self.params["segmentation"]:
             out_labels = labels
         else:  # report the projection of the estimates, as the baselines do
