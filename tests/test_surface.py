@@ -8,7 +8,7 @@ from mhhi.raster import rasterize
 from mhhi.sequence import Sequence
 from mhhi.skeleton import PARTS
 from tracker.contour import contour_pixels, label_contours
-from tracker.surface import SurfaceConfig, boundary_pixels, laplacian, refine_surface, vertex_normals
+from tracker.surface import SurfaceConfig, boundary_pixels, laplacian, refine_surface, unfold, vertex_normals
 
 
 @pytest.fixture(scope="module")
@@ -93,3 +93,42 @@ def test_offset_is_limited(scene):
     # no contour at all: nothing moves
     R0 = refine_surface(A, pose, cams, [np.zeros((0, 2))] * len(cams))
     np.testing.assert_allclose(R0, V, atol=1e-12)
+
+
+def _turned_over(S, R, faces):
+    F = np.asarray(faces)
+    n = lambda V: np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])  # noqa: E731
+    return int((np.einsum("ij,ij->i", n(R), n(S)) <= 0).sum())
+
+
+def test_unfold_two_triangles():
+    # a square of two triangles; moving vertex 2 across the diagonal turns triangle 0 over
+    S = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], float)
+    F = np.array([[0, 1, 2], [0, 2, 3]])
+    R = S.copy()
+    R[2] = [-0.5, -0.5, 0.0]
+    assert _turned_over(S, R, F) == 2
+    out, n = unfold(S, R, F)
+    assert _turned_over(S, out, F) == 0 and n == 4
+    # the displacement is only shrunk (halved until no fold), never redirected
+    d = out[2] - S[2]
+    assert np.allclose(np.cross(d, R[2] - S[2]), 0) and 0 < np.linalg.norm(d) < np.linalg.norm(R[2] - S[2])
+    same, n0 = unfold(S, S + 0.01, F)  # nothing turned over: unchanged
+    assert n0 == 0 and np.allclose(same, S + 0.01)
+
+
+def test_refined_hand_does_not_fold(scene):
+    """Contours of a hand 25 mm thinner than the model from some views and 25 mm thicker from
+    the others pull its two sides through each other; the result has no turned-over triangle."""
+    A, cams, pose, V = scene
+    n = vertex_normals(V, A.faces)
+    hand = np.isin(A.vertex_parts, [PARTS.index("hand_l"), PARTS.index("forearm_l")])
+    thin, thick = V.copy(), V.copy()
+    thin[hand] -= 0.025 * n[hand]
+    thick[hand] += 0.025 * n[hand]
+    conts = [boundary_pixels(rasterize(c, thin if i % 2 else thick, A.faces).mask) for i, c in enumerate(cams)]
+    info = {}
+    R = refine_surface(A, pose, cams, conts, SurfaceConfig(max_offset_mm=60.0), info=info)
+    assert _turned_over(V, R, A.faces) == 0
+    assert info["n_unfolded"] > 0  # the contradictory contours did fold it before the guard
+    assert np.linalg.norm(R - V, axis=1)[hand].max() > 0.005  # it still moved the hand

@@ -36,7 +36,14 @@ Per frame and person (:func:`refine_surface`):
    diagonal changes with the rim set, so they are factorised per solve with
    ``scipy.sparse.linalg.splu`` (one factorisation, three right-hand sides; ~0.1 s for 4.4k
    vertices). ``n_iterations > 1`` re-detects rims on the deformed mesh and solves again
-   (constraints accumulate against the same skinned ``V``).
+   (constraints accumulate against the same skinned ``V``);
+7. no folds (:func:`unfold`): rim constraints from different views on the two sides of a thin
+   part (a hand, a forearm, a foot) can pull its surface through itself, turning triangles
+   over; such a fold is not a deformation of the body, and it breaks inside/outside tests such
+   as the interpenetration metric. The displacement of every vertex of a turned-over triangle
+   (whose normal points against the skinned one's, ``n' . n <= 0``) and of its one-ring is
+   halved, repeatedly (8 times at most), and what is still turned over after that is reset to
+   the skinned surface.
 """
 from __future__ import annotations
 
@@ -184,13 +191,40 @@ def laplacian_solve(L: sp.csr_matrix, V: np.ndarray, ids: np.ndarray, targets: n
     return V + D
 
 
+def _face_normals(V: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    return np.cross(V[faces[:, 1]] - V[faces[:, 0]], V[faces[:, 2]] - V[faces[:, 0]])
+
+
+def unfold(skinned: np.ndarray, refined: np.ndarray, faces: np.ndarray, rounds: int = 8) -> tuple[np.ndarray, int]:
+    """``refined`` (V, 3) with its folds undone (step 7 of the module doc) and the number of
+    vertices whose displacement was reduced. A triangle is turned over when its normal and the
+    skinned triangle's have a non-positive dot product."""
+    F = np.asarray(faces)
+    S = np.asarray(skinned, np.float64)
+    n0 = _face_normals(S, F)
+    ok0 = np.einsum("ij,ij->i", n0, n0) > 0  # degenerate skinned triangles have no orientation
+    D = np.asarray(refined, np.float64) - S
+    touched = np.zeros(len(S), bool)
+    for r in range(rounds + 1):
+        bad = ok0 & (np.einsum("ij,ij->i", _face_normals(S + D, F), n0) <= 0)
+        if not bad.any():
+            break
+        ring = np.zeros(len(S), bool)
+        ring[F[bad].ravel()] = True
+        ring[F[ring[F].any(axis=1)].ravel()] = True  # and the one-ring of those vertices
+        touched |= ring
+        D[ring] *= 0.5 if r < rounds else 0.0
+    return S + D, int(touched.sum())
+
+
 def refine_surface(actor, pose: np.ndarray, cameras, contours, config: SurfaceConfig | None = None,
                    *, vertices: np.ndarray | None = None, info: dict | None = None) -> np.ndarray:
     """Refined vertices ``(V, 3)`` of ``actor`` in ``pose`` (or of given skinned ``vertices``).
 
     contours: per view ``(N, 2)`` pixel coordinates (u, v) of this person's contour at the
     cameras' resolution (:func:`tracker.contour.contour_pixels`, ``order="xy"``); an empty array
-    for a view without contour. ``info`` (a dict) receives ``n_rim`` per iteration."""
+    for a view without contour. ``info`` (a dict) receives ``n_rim`` per iteration and
+    ``n_unfolded``, the vertices whose displacement :func:`unfold` reduced."""
     cfg = config or SurfaceConfig()
     V = np.asarray(actor.skin(np.asarray(pose, np.float64)) if vertices is None else vertices, np.float64)
     faces = actor.faces
@@ -215,6 +249,8 @@ def refine_surface(actor, pose: np.ndarray, cameras, contours, config: SurfaceCo
         else:
             ids_all, tg_all = [ids], [tg]
         cur = laplacian_solve(L, V, ids_all[0], tg_all[0], cfg.w_contour, cfg.w_anchor)
+    cur, n_unfolded = unfold(V, cur, faces)
     if info is not None:
         info["n_rim"] = n_rim
+        info["n_unfolded"] = n_unfolded
     return cur
