@@ -325,3 +325,40 @@ def test_leapfrog_hands_on_the_back(long_clips, actors):
     on = plant[d < 0.04]
     assert len(on) >= 5, np.round(d * 1000)
     assert np.all(hands[on].mean(axis=1)[:, 2] > torso[on][..., 2].mean(axis=1))
+
+
+@pytest.fixture(scope="module")
+def hug_pairs():
+    """The suite's default pair (similar heights) and two seeded random pairs, the first
+    actor taller in one and shorter in the other (heights 1.55-1.95 m)."""
+    from mhhi.actor_generator import generate_actor
+    from mhhi.proportions import ShapeParams
+    from synth.pipeline import SynthConfig, generate_actors
+
+    pairs = {"default": tuple(generate_actors(SynthConfig(texture_size=64)))}
+    rng = np.random.default_rng(7)
+    for k in range(2):
+        sh = [ShapeParams(height=rng.uniform(1.55, 1.95), build=rng.uniform(0.2, 0.8), femininity=rng.uniform(0, 1))
+              for _ in range(2)]
+        pairs[f"rand{k}"] = (generate_actor("A", sh[0], seed=10 + k, target_faces=15000, texture_size=64),
+                             generate_actor("B", sh[1], seed=20 + k, target_faces=15000, texture_size=64))
+    h = {n: [p.skeleton.stature() for p in pair] for n, pair in pairs.items()}
+    assert h["rand0"][0] > h["rand0"][1] + 0.1 and h["rand1"][0] < h["rand1"][1] - 0.1  # both orders
+    return pairs
+
+
+@pytest.mark.parametrize("pair, seed", [("default", 0), ("rand0", 1), ("rand1", 2)])
+def test_hug_any_pair_within_tolerance_and_touching(hug_pairs, pair, seed):
+    """The hug (approach, hold, release: 60 frames at 22 fps = 2.7 s) for pairs of other
+    heights and builds: no unresolvable interpenetration, within tolerance, the bodies touch
+    in the hold and are apart before and after, smooth."""
+    actors = hug_pairs[pair]
+    fps = 22.0
+    c = generate_interaction("hug", actors, 60, fps=fps, seed=seed)
+    assert c.penetration_mm.max() <= PENETRATION_TOLERANCE * 1000 + 1e-9
+    t = np.arange(60) / fps
+    hold = (t > 0.9) & (t < 1.8)
+    assert np.all(c.contact_mm[hold] <= 30.0), np.round(c.contact_mm[hold])
+    assert c.contact_mm[0] > 100.0 and c.contact_mm[-1] > 100.0
+    _check_limits_floor("hug", c, actors)
+    _check_speed("hug", c, actors)
