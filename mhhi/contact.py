@@ -8,7 +8,13 @@ vertex normals) plus its face centroids (with face normals), about 3x the vertex
 every vertex ``p`` of one body the nearest sample ``q`` of the other body is found with a
 ``scipy.spatial.cKDTree``; ``p`` lies *inside* the other body when ``(p - q) · n_q < 0``
 (the normal of the nearest surface point points away from an inside point). The distance of
-``p`` to the other surface is estimated by ``|p - q|``.
+``p`` to the other surface is estimated by ``|p - q|``. The normal test is a fast filter, not
+a proof: far from the surface, or where a refined (estimated) mesh has a crumpled patch, the
+nearest sample's normal can point away from an outside point (an estimated head read as
+0.5 m "inside" a hand). So the candidates are confirmed, deepest first in chunks of 32, by
+the generalised winding number of the other (closed) mesh
+(:func:`mhhi.geometry.winding_numbers`, inside when >= 0.5); candidates it rejects count as
+outside, and the depth is that of the deepest confirmed one.
 
 Per frame, ``depth`` is the largest such distance over the inside vertices of both bodies
 (both directions; 0 when no vertex is inside) and ``min_distance`` is the smallest ``|p - q|``
@@ -28,7 +34,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .geometry import face_normals, vertex_face_incidence, vertex_normals
+from .geometry import face_normals, vertex_face_incidence, vertex_normals, winding_numbers
 
 __all__ = ["interpenetration"]
 
@@ -40,9 +46,10 @@ def _samples(verts: np.ndarray, faces: np.ndarray, incidence) -> tuple[np.ndarra
     return np.concatenate([verts, cen]), np.concatenate([vn, fn])
 
 
-def _one_way(p: np.ndarray, other: np.ndarray, pts: np.ndarray, normals: np.ndarray, margin: float = 0.1) -> tuple[float, float]:
+def _one_way(p: np.ndarray, other: np.ndarray, faces: np.ndarray, pts: np.ndarray, normals: np.ndarray,
+             margin: float = 0.1) -> tuple[float, float]:
     """Deepest inside distance and nearest outside distance of points ``p`` to the surface
-    sampled by ``pts``/``normals`` (whose vertices are ``other``). Only points within
+    sampled by ``pts``/``normals`` (whose vertices are ``other``, triangles ``faces``). Only points within
     ``margin`` of the other body's bounding box are queried, first only up to ``margin``
     away: a vertex farther than ``margin`` from the other surface is taken as outside unless
     some vertex is found inside (then the far ones are queried exactly). A vertex can thus be
@@ -66,7 +73,17 @@ def _one_way(p: np.ndarray, other: np.ndarray, pts: np.ndarray, normals: np.ndar
         d[far], i[far] = d2, i2
         inside[far] = np.einsum("ij,ij->i", q[far] - pts[i2], normals[i2]) < 0
         far[:] = False
-    depth = float(d[inside].max()) if inside.any() else 0.0
+    depth = 0.0
+    if inside.any():  # confirm the normal test's candidates, deepest first (module doc)
+        cand_idx = np.flatnonzero(inside)
+        cand_idx = cand_idx[np.argsort(-d[cand_idx], kind="stable")]
+        for s in range(0, len(cand_idx), 32):
+            chunk = cand_idx[s:s + 32]
+            really = winding_numbers(other, faces, q[chunk]) >= 0.5
+            inside[chunk[~really]] = False
+            if really.any():
+                depth = float(d[chunk[really]].max())
+                break
     out = d[~inside & ~far]
     near = float(out.min()) if out.size else np.inf
     if near > margin:
@@ -99,8 +116,8 @@ def interpenetration(actor_a, verts_a: np.ndarray, actor_b, verts_b: np.ndarray)
     for t in range(T):
         pa, na = _samples(va[t], fa, inc_a)
         pb, nb = _samples(vb[t], fb, inc_b)
-        d1, m1 = _one_way(va[t], vb[t], pb, nb)
-        d2, m2 = _one_way(vb[t], va[t], pa, na)
+        d1, m1 = _one_way(va[t], vb[t], fb, pb, nb)
+        d2, m2 = _one_way(vb[t], va[t], fa, pa, na)
         depth[t] = max(d1, d2)
         dist[t] = -depth[t] if depth[t] > 0 else min(m1, m2)
     if single:

@@ -63,6 +63,24 @@ def test_resolution_pushes_overlapping_bodies_apart(actors):
     np.testing.assert_allclose(out[:, :, 0], poses[:, :, 0])
 
 
+def test_crumpled_patch_is_not_read_as_deep_inside():
+    """A patch of A's surface turned inside out (its faces' winding reversed, as a crumpled
+    patch of a refined mesh) makes the nearest-sample normal test call a sphere hovering 5 cm
+    above it "inside"; the winding-number check rejects that."""
+    a, va = _sphere([0, 0, 0])
+    top = va[a.faces].mean(1)[:, 2] > 0.085
+    faces = a.faces.copy()
+    faces[top] = faces[top][:, ::-1]
+    bad = SimpleNamespace(faces=faces)
+    b, vb = _sphere([0, 0, 0.2], r=0.05)  # 5 cm above A's pole, not touching
+    depth, dist = interpenetration(bad, va, b, vb)
+    assert depth[0] == 0.0
+    assert dist[0] == pytest.approx(0.05, abs=0.003)
+    # and a real overlap with the same crumpled mesh is still measured (away from the patch)
+    depth, _ = interpenetration(bad, va, b, vb + [0.12, 0, -0.2])  # 3 cm into A from the side
+    assert depth[0] == pytest.approx(0.03, abs=0.004)
+
+
 # ----------------------------------------------------------------------------- generators
 @pytest.fixture(scope="module")
 def actors():
