@@ -43,7 +43,10 @@ def test_gt_pose_is_consistent(data):
             labels = [seq.gt.person_labels(c, f) for c in range(4)]
             vis = visible_parts(data["actors"], seq.gt.frame(f - 1).poses, data["cams"])
             e = consistency_error(data["actors"][k], seq.gt.frame(f).poses[k], data["cams"], labels, k, vis[k])
-            assert e < 0.5 * DEFAULT_THRESHOLD, (k, f, e)
+            # not 0: the z-buffer rasteriser and Mitsuba's labels differ on boundary pixels, a
+            # floor of 0.005-0.017 here at 324x243 (the smaller actor B has more boundary per
+            # area); measured the same with the visible sets of frame f as of f - 1
+            assert e < 0.6 * DEFAULT_THRESHOLD, (k, f, e)
             assert not needs_global(e)
 
 
