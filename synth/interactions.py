@@ -467,14 +467,13 @@ def _hold_arm(me, pose, side, verts, normals, target, pref, clearance=-0.002):
 
     dofs = _ARM[side]
     lo, hi = LOWER[dofs], UPPER[dofs]
-    rad = np.repeat(np.asarray(_arm_radii(me, side)), 8) + 0.01
+    rad3 = _arm_radii(me, side)
+    rad = np.repeat(np.asarray(rad3), 8) + 0.01
     arm = np.flatnonzero(np.isin(me.vertex_parts, [PARTS.index(f"{p}_{side}") for p in ("upper_arm", "forearm", "hand")]))[::2]
     is_hand = me.vertex_parts[arm] == PARTS.index(f"hand_{side}")
-    rad3 = _arm_radii(me, side)
     sh = me.joints(pose[None])[0, JOINTS.index(f"shoulder_{side}")]
     within = np.linalg.norm(verts - sh, axis=1) < 1.1 * _arm_length(me, side) + 0.2  # the partner within reach
     verts, normals = verts[within], normals[within]
-    near = verts
     tree = cKDTree(verts, balanced_tree=False, compact_nodes=False)
 
     def signed(pts):
@@ -498,7 +497,7 @@ def _hold_arm(me, pose, side, verts, normals, target, pref, clearance=-0.002):
             segs = ((ch[0], ch[1]), (ch[1], ch[2]), (ch[2], ch[2] + 0.45 * (ch[2] - ch[1])))
             for (p0, p1), r_ in zip(segs, rad3):
                 d = (p1 - p0)[:, None]
-                x = near[None] - p0[:, None]
+                x = verts[None] - p0[:, None]
                 u = np.clip(np.einsum("gnk,gnk->gn", x, d) / np.einsum("gnk,gnk->gn", d, d), 0, 1)
                 dist = np.linalg.norm(x - u[..., None] * d, axis=-1)
                 pen = np.concatenate([pen, np.maximum(r_ + clearance - dist, 0.0)], 1)
@@ -570,7 +569,7 @@ def _hug(actors, t, rng, params):
     # at different heights. The hold arm poses are searched on the hold frame
     # (:func:`_hold_arm`): the under arms clear of the partner's body, then the over arms
     # clear of the partner's body and arms. Open -> hold is interpolated in angle space.
-    from mhhi.geometry import vertex_face_incidence, vertex_normals
+    from mhhi.geometry import vertex_normals
 
     w_open = _window(t, t_in, t_out, 0.6 * ramp)
     w_close = _window(t, t_in + 0.4 * ramp, t_out - 0.4 * ramp, 0.6 * ramp)
@@ -596,7 +595,7 @@ def _hug(actors, t, rng, params):
         po = held[1 - k]
         v = other.skin(po[None])[0]
         f = np.asarray(other.faces)
-        n = vertex_normals(v, f, vertex_face_incidence(len(v), f))
+        n = vertex_normals(v, f)
         keep = ~np.isin(other.vertex_parts, arm_parts) if k == under else np.ones(len(v), bool)
         sp, nk, fwd_o, right_o = (x[0] for x in frame(k, po[None]))
         for side, sgn in (("r", 1.0), ("l", -1.0)):
@@ -615,11 +614,13 @@ def _hug(actors, t, rng, params):
             open_ = deg(roles[k]["open"] * [1, 1, 1, sgn])[None]
             refs[k, side] = hang + w_open[:, None] * (open_ - hang) + _smoothstep(w_close)[:, None] * (hold[k, side][None] - open_)
 
+    spines = [frame(k, base[1 - k])[0] for k in (0, 1)]  # the partner's spine joint (T, 3)
+
     def solve(push):
         out = [base[0].copy(), base[1].copy()]
         for k in (0, 1):
             p = out[k]
-            sp, _, _, _ = frame(k, base[1 - k])
+            sp = spines[k]
             for side in "lr":
                 p[:, _ARM[side]] = refs[k, side]
             p = clamp_to_limits(p)

@@ -55,7 +55,7 @@ import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 from scipy.spatial import cKDTree
 
-from mhhi.geometry import vertex_normals
+from mhhi.geometry import face_normals, vertex_normals
 from mhhi.raster import rasterize
 
 from .correspondences import mask_boundary
@@ -191,22 +191,18 @@ def laplacian_solve(L: sp.csr_matrix, V: np.ndarray, ids: np.ndarray, targets: n
     return V + D
 
 
-def _face_normals(V: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    return np.cross(V[faces[:, 1]] - V[faces[:, 0]], V[faces[:, 2]] - V[faces[:, 0]])
-
-
 def unfold(skinned: np.ndarray, refined: np.ndarray, faces: np.ndarray, rounds: int = 8) -> tuple[np.ndarray, int]:
     """``refined`` (V, 3) with its folds undone (step 7 of the module doc) and the number of
     vertices whose displacement was reduced. A triangle is turned over when its normal and the
     skinned triangle's have a non-positive dot product."""
     F = np.asarray(faces)
     S = np.asarray(skinned, np.float64)
-    n0 = _face_normals(S, F)
+    n0 = face_normals(S, F, normalize=False)
     ok0 = np.einsum("ij,ij->i", n0, n0) > 0  # degenerate skinned triangles have no orientation
     D = np.asarray(refined, np.float64) - S
     touched = np.zeros(len(S), bool)
     for r in range(rounds + 1):
-        bad = ok0 & (np.einsum("ij,ij->i", _face_normals(S + D, F), n0) <= 0)
+        bad = ok0 & (np.einsum("ij,ij->i", face_normals(S + D, F, normalize=False), n0) <= 0)
         if not bad.any():
             break
         ring = np.zeros(len(S), bool)
