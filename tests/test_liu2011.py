@@ -8,6 +8,9 @@ from tracker.driver import track_sequence
 from tracker.liu2011 import VARIANTS
 from tracker.registry import make_tracker, tracker_entry
 
+from mhhi.skeleton import JOINTS
+
+JOINT_WRIST_R = JOINTS.index("wrist_l")
 FAST = {"n_samples": 60, "global_particles": 40, "global_iterations": 5}
 
 
@@ -57,7 +60,7 @@ def test_full_tracker_follows_both_persons(small_sequence, liu_run, tmp_path):
 def two_frame_runs(small_sequence, tmp_path_factory):
     out = tmp_path_factory.mktemp("liu_switches")
     runs = {}
-    for name, extra in [("liu2011", {"global_threshold": 0.0}), ("liu2011-no-global", {}),
+    for name, extra in [("liu2011", {"global_margin": -10.0}), ("liu2011-no-global", {}),
                         ("liu2011-no-sift", {}), ("liu2011-no-surface", {})]:
         runs[name] = track_sequence(small_sequence, name, out / name, params={**FAST, **extra}, frames=range(0, 2),
                                     progress=False, overlays="none")
@@ -95,3 +98,30 @@ def test_no_segmentation_fits_both_persons_to_the_same_silhouette(small_sequence
         assert a == b and len(a) > 50  # one unlabelled silhouette contour for both
         sa, sb = (set(map(tuple, out["liu2011"][k][c][0].astype(int))) for k in range(2))
         assert len(sa & sb) < 0.1 * min(len(sa), len(sb))  # labelled contours: each person its own
+
+
+def test_a_lost_arm_triggers_the_global_search_and_is_recovered(small_sequence):
+    """The adaptive trigger (error above the person's floor by ``global_margin``) stays quiet
+    while the fit is good and fires when the previous pose has lost an arm: the first frame
+    seeds the floor with the ground-truth pose's error; frame 1 starts person A from a pose with
+    the right arm 60 degrees off, which the local fit cannot pull back from contours alone."""
+    from mhhi.skeleton import dof_index
+
+    seq = Sequence.open(small_sequence)
+    trk = make_tracker("liu2011", n_samples=60, use_sift=False, use_surface=False)
+    trk.start(seq, 0, seq.gt.frame(0).poses)
+    trk.step(0)
+    floor = trk.errors[0][0]
+    assert len(trk.errors[0]) == 1 and 0 < floor < 0.15  # the ground truth scores ~0.08 on real silhouettes
+    bad = trk.poses.copy()
+    bad[0, dof_index("shoulder_l_raise")] += np.radians(50)
+    trk.poses, trk.verts = bad, [a.skin(p) for a, p in zip(seq.actors, bad)]
+    est = trk.step(1)
+    gt = seq.gt.frame(1).poses
+    wrist = seq.actors[0].joints(est.poses[0])[JOINT_WRIST_R]
+    err_mm = 1000 * np.linalg.norm(wrist - seq.actors[0].joints(gt[0])[JOINT_WRIST_R])
+    start_mm = 1000 * np.linalg.norm(seq.actors[0].joints(bad[0])[JOINT_WRIST_R] - seq.actors[0].joints(gt[0])[JOINT_WRIST_R])
+    print(f"wrist error {start_mm:.0f} -> {err_mm:.0f} mm; Eq.11 floor {floor:.3f}, after {trk.errors[0][-1]:.3f}; "
+          f"global searches {trk.n_global}")
+    assert est.timings["pose_global"] > 0 and trk.n_global >= 1
+    assert start_mm > 200 and err_mm < 60

@@ -6,8 +6,10 @@ import pytest
 from mhhi.sequence import Sequence
 from mhhi.skeleton import JOINTS, N_PARTS, PARTS, clamp_to_limits, dof_index
 from tracker.consistency import (DEFAULT_THRESHOLD, ConsistencyEnergy, consistency_error, consistency_errors,
-                                 needs_global, prepare_target, visible_parts)
-from tracker.pose_global import GlobalSearchConfig, adaptive_beta, dofs_of_parts, global_search, isa_select
+                                 error_floor, needs_global, part_outside_fractions, prepare_target,
+                                 stuck_parts, visible_parts)
+from tracker.pose_global import (GlobalSearchConfig, adaptive_beta, dofs_of_parts, global_search, isa_select,
+                                 limb_parts)
 
 ARM_R = [JOINTS.index("elbow_r"), JOINTS.index("wrist_r")]
 
@@ -152,3 +154,60 @@ def test_global_search_deterministic(data):
     sig[dof_index("elbow_r_flex")] = 0.3
     p4, _ = global_search(A, bad, en, GlobalSearchConfig(n_particles=20, n_iterations=3, initial_sigma=sig))
     assert np.array_equal(np.delete(p4, dof_index("elbow_r_flex")), np.delete(bad, dof_index("elbow_r_flex")))
+
+
+def test_floor_is_the_median_of_recent_errors_and_lifts_the_trigger():
+    # a real segmentation's floor: a good fit scores ~0.10, not 0 (consistency module doc)
+    hist = [0.10, 0.09, 0.12, 0.10, 0.50]  # one bad frame must not raise the floor
+    assert error_floor(hist) == pytest.approx(0.10)
+    assert error_floor(hist, window=2) == pytest.approx(0.30)  # only the last two
+    assert error_floor([]) == 0.0
+    with pytest.raises(ValueError, match="window"):
+        error_floor(hist, window=0)
+    f = error_floor(hist)
+    assert not needs_global(0.12, floor=f) and needs_global(0.14, floor=f)  # 0.03 above the floor
+    assert needs_global(0.04) and not needs_global(0.04, floor=f)  # the fixed rule would fire on every frame
+    assert needs_global(0.0, threshold=-1.0, floor=f)  # a negative margin forces the search
+
+
+def test_part_outside_fractions_name_the_lost_limb(data):
+    A, gt = data["actors"][0], data["poses"][0]
+    en = ConsistencyEnergy(A, 0, data["cams"], data["labels"], data["vis"][0])
+    f_gt = part_outside_fractions(A, gt, en.target)
+    assert f_gt.shape == (N_PARTS,) and np.nanmax(f_gt) < 0.2 and stuck_parts(f_gt) == ()
+    bad = _perturbed(gt, elbow_r_flex=50, shoulder_r_raise=-40)
+    f_bad = part_outside_fractions(A, bad, en.target)
+    names = {PARTS[j] for j in stuck_parts(f_bad)}
+    assert names and names <= {"upper_arm_r", "forearm_r", "hand_r"}, names  # the lost arm, nothing else
+    assert {PARTS[j] for j in limb_parts(stuck_parts(f_bad))} == {"upper_arm_r", "forearm_r", "hand_r"}
+    # the fractions split Eq. 11's f_j term by part: with one visible part in one view the
+    # fraction is that view's second term
+    vis1 = np.zeros_like(data["vis"][0])
+    vis1[0, PARTS.index("forearm_r")] = True
+    en1 = ConsistencyEnergy(A, 0, data["cams"][:1], data["labels"][:1], vis1[:1])
+    f1 = part_outside_fractions(A, bad, en1.target)
+    e2 = en1(bad[None])[0] - (en1.target.area_f[0] - _covered(A, bad, en1)) / en1.target.area_f[0]
+    assert f1[PARTS.index("forearm_r")] == pytest.approx(e2, abs=1e-6)
+    assert np.isnan(f1[PARTS.index("torso")])  # not in J: not counted
+
+
+def _covered(actor, pose, energy):
+    """sum of F under the model's pixels in view 0 (Eq. 11's first term, by hand)."""
+    from tracker.label_raster import render_labels
+
+    m = energy.mesh
+    maps = render_labels(energy.target.cameras, [m.actor.skin(pose[None])], [m.faces],
+                         [(m.face_parts + 1).astype(np.uint8)], intersection=False)[0]
+    return float(energy.target.fg[0][maps[0] > 0].sum())
+
+
+def test_limb_parts():
+    assert limb_parts(["hand_l"]) == tuple(PARTS.index(p) for p in ("upper_arm_l", "forearm_l", "hand_l"))
+    assert limb_parts(["head", "shin_r"]) == tuple(sorted(PARTS.index(p) for p in ("head", "thigh_r", "shin_r", "foot_r")))
+    assert limb_parts([]) == ()
+
+
+def test_stuck_parts_threshold():
+    f = np.full(N_PARTS, 0.1)
+    f[3], f[7] = 0.41, np.nan
+    assert stuck_parts(f) == (3,) and stuck_parts(f, 0.05) == tuple(j for j in range(N_PARTS) if j != 7)

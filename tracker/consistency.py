@@ -45,6 +45,16 @@ Threshold. :data:`DEFAULT_THRESHOLD` = 0.03 (mean over views; :func:`needs_globa
 20 degrees scores 0.038-0.23, the body shifted by 10 cm 0.3-0.6 (tests/test_pose_global.py).
 The nearest-pixel reduction of the labels matters: with area-averaged labels the boundary
 pixels alone give the ground truth ~0.08 (thin limbs at 108x81).
+
+Floor. Against a real segmentation (background-subtracted silhouettes, MRF labels) a pose
+that tracks well does not score near 0: on the 12-view ``small`` martial-arts sequence the
+local fit's poses (MPJPE 10-19 mm) score 0.085-0.122 per frame, median 0.10, because the
+silhouettes' own errors (IoU ~0.93 against the exact masks) count in both terms. A fixed
+threshold is then either below that floor (the global search runs on every frame, 3.6x the
+tracker's time for no gain) or too high to see a lost limb. :func:`needs_global` therefore
+compares the error with ``floor + threshold``, where the tracker's floor is the median of the
+person's recent errors (:func:`error_floor`): stuck means clearly worse than this person's
+usual fit on this sequence, by the margin a limb 20 degrees off adds on clean labels.
 """
 from __future__ import annotations
 
@@ -72,10 +82,30 @@ DEFAULT_MIN_PIXELS = 4
 DEFAULT_OTHER = "ignore"
 
 
-def needs_global(error: float, threshold: float = DEFAULT_THRESHOLD) -> bool:
-    """True when the consistency error (mean of Eq. 11 over views) exceeds ``threshold``: the
-    local optimisation is stuck and the global search (:mod:`tracker.pose_global`) should run."""
-    return bool(error > threshold)
+#: Number of recent frames whose errors give the floor (:func:`error_floor`).
+DEFAULT_FLOOR_WINDOW = 50
+
+
+def needs_global(error: float, threshold: float = DEFAULT_THRESHOLD, floor: float = 0.0) -> bool:
+    """True when the consistency error (mean of Eq. 11 over views) exceeds ``floor +
+    threshold``: the local optimisation is stuck and the global search
+    (:mod:`tracker.pose_global`) should run. ``floor`` is the error a good fit reaches on these
+    labels (:func:`error_floor`; 0 for exact labels); a negative ``threshold`` below ``-floor``
+    makes every error count as stuck."""
+    return bool(error > floor + threshold)
+
+
+def error_floor(history, window: int = DEFAULT_FLOOR_WINDOW) -> float:
+    """The median of the last ``window`` errors of ``history`` (a person's accepted poses, the
+    initial pose first), or 0.0 for an empty history.
+
+    The median, not the mean or the minimum: one bad frame does not raise it, one lucky frame
+    does not lower it. The window bounds how fast it follows a slow change of the
+    silhouettes' quality (a person walking into a view's shadow)."""
+    if window < 1:
+        raise ValueError(f"error_floor: window must be >= 1, got {window}")
+    h = list(history)[-window:]
+    return float(np.median(h)) if h else 0.0
 
 
 def _mesh_of(model, cell_m) -> CoarseMesh:
@@ -231,6 +261,46 @@ def consistency_errors(model, poses_or_vertices, target: ConsistencyTarget, *, c
     if not counted.any():
         return np.zeros(S)
     return np.nanmean(ev[:, counted], axis=1)
+
+
+#: A part is stuck when more than this share of its visible model pixels lies outside the
+#: silhouette (:func:`stuck_parts`). On the 12-view ``small`` martial-arts sequence the worst
+#: part of a well-tracked person (MPJPE 10-19 mm) has 0.10-0.22 outside (feet and hands, thin at
+#: the render resolution); a forearm left 15 cm off its image has 0.67.
+DEFAULT_STUCK_FRACTION = 0.4
+
+
+def part_outside_fractions(model, pose: np.ndarray, target: ConsistencyTarget, *,
+                           cell_m: float | None = DEFAULT_CELL_M) -> np.ndarray:
+    """``(15,)`` per part ``j`` the share of its model pixels, over the views where it is
+    visible (``j in J_v^k``), that fall outside the silhouette: Eq. 11's ``f_j`` term split by
+    part, ``sum_v sum_i f_j(B_i, F_i) / sum_v #{i: B_i = j}``; NaN for a part with no counted
+    pixel. One pose."""
+    mesh = _mesh_of(model, cell_m)
+    verts = mesh.actor.skin(np.asarray(pose, np.float64)[None])
+    codes = (mesh.face_parts + 1).astype(np.uint8)
+    crops = render_crops(target.cameras, [verts], [mesh.faces], [codes], intersection=False)
+    out_sum = np.zeros(N_PARTS)
+    count = np.zeros(N_PARTS)
+    for c in range(len(target.cameras)):
+        x0, y0, x1, y1 = crops.bbox[0, c]
+        if x1 < x0:
+            continue
+        lab = crops.crop(0, c).astype(np.int64)
+        nb = target.nb[c, y0:y1 + 1, x0:x1 + 1]
+        keep = (lab > 0) & target.visible[c][np.maximum(lab - 1, 0)]
+        part = lab[keep] - 1
+        count += np.bincount(part, minlength=N_PARTS)
+        out_sum += np.bincount(part, weights=nb[keep], minlength=N_PARTS)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(count > 0, out_sum / np.maximum(count, 1), np.nan)
+
+
+def stuck_parts(fractions: np.ndarray, threshold: float = DEFAULT_STUCK_FRACTION) -> tuple[int, ...]:
+    """Indices of the parts whose outside share (:func:`part_outside_fractions`) exceeds
+    ``threshold``: where the global search should look (a lost forearm, a kicked leg)."""
+    f = np.asarray(fractions, np.float64)
+    return tuple(int(j) for j in np.flatnonzero(np.nan_to_num(f, nan=0.0) > threshold))
 
 
 def consistency_error(model, pose_or_vertices, cameras, labels, person: int, visible, *,

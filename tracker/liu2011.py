@@ -17,9 +17,14 @@ appearance models on that frame; then for every frame ``t``:
    pose parameters (skinning Jacobian, joint limits) is iterated with re-established
    correspondences;
 4. **global optimisation** where the local one got stuck: the occlusion-aware consistency
-   error of Eq. (11) (:mod:`tracker.consistency`) above its threshold triggers an
+   error of Eq. (11) (:mod:`tracker.consistency`) more than ``global_margin`` above the
+   person's floor (the median error of its last ``global_window`` accepted poses, the initial
+   pose's first; :func:`tracker.consistency.error_floor`), or a part with more than
+   ``stuck_fraction`` of its visible pixels outside the silhouette
+   (:func:`tracker.consistency.stuck_parts`; the search then spreads on that part's DOFs), triggers an
    interacting-simulated-annealing search over that person's pose
-   (:func:`tracker.pose_global.global_search`), followed by local refinement;
+   (:func:`tracker.pose_global.global_search`), followed by local refinement. The stage
+   ``consistency`` times the check, ``pose_global`` the search (0 on frames without one);
 5. **surface estimation** (:func:`tracker.surface.refine_surface`): the skinned mesh is refined
    towards that person's labelled contours with a Laplacian (detail-preserving) deformation.
 
@@ -41,12 +46,14 @@ from dataclasses import fields, replace
 import numpy as np
 
 from mhhi.raster import rasterize
+from mhhi.skeleton import PARTS
 
-from .consistency import DEFAULT_THRESHOLD, ConsistencyEnergy, visible_parts
+from .consistency import (DEFAULT_FLOOR_WINDOW, DEFAULT_STUCK_FRACTION, DEFAULT_THRESHOLD, ConsistencyEnergy, error_floor, needs_global,
+                          part_outside_fractions, stuck_parts, visible_parts)
 from .contour import contour_pixels
 from .correspondences import contour_normals_from_mask, mask_boundary, select_features, sift_correspondences, sift_features
 from .interface import FrameEstimate, Tracker, TrackerError
-from .pose_global import GlobalSearchConfig, global_search, initial_sigma
+from .pose_global import GlobalSearchConfig, global_search, initial_sigma, limb_parts
 from .pose_local import LocalFitConfig, fit_pose
 from .registry import register
 from .segmentation import SegmentationConfig, Segmenter
@@ -61,7 +68,9 @@ TRACK_DEFAULTS = {
     "use_sift": True,
     "use_global": True,
     "use_surface": True,
-    "global_threshold": 2 * DEFAULT_THRESHOLD,
+    "global_margin": DEFAULT_THRESHOLD,
+    "global_window": DEFAULT_FLOOR_WINDOW,
+    "stuck_fraction": DEFAULT_STUCK_FRACTION,
     "global_particles": 100,
     "global_iterations": 10,
     "outer_iterations": 4,
@@ -105,6 +114,10 @@ class Liu2011Tracker(Tracker):
         self.segmenter.learn(self.images_prev, sils, self.poses)
         self.labels_prev = None
         self.n_global = 0
+        if int(p["global_window"]) < 1:
+            raise TrackerError(f"tracker {self.name!r}: global_window must be >= 1, got {p['global_window']}")
+        #: per person the Eq. 11 errors of its accepted poses (the floor of the global trigger)
+        self.errors = [[] for _ in self.actors]
 
     # ------------------------------------------------------------------ helpers
     def _depths(self, verts) -> list[np.ndarray]:
@@ -149,6 +162,22 @@ class Liu2011Tracker(Tracker):
                 sift.append(None)
         return contours, sift, t_sift
 
+    def _own_labels(self, labels, sils, k: int):
+        """The labels person k's Eq. 11 error is measured against: the segmentation, or without
+        it (Fig. 7b) the unlabelled silhouette as person k's."""
+        return labels if self.params["segmentation"] else [np.where(s, k + 1, 0) for s in sils]
+
+    def _search_sigma(self, parts) -> np.ndarray:
+        """Initial spread of the global search: wide (40 degrees) on the DOFs that move the
+        limbs of the stuck parts (:func:`tracker.consistency.stuck_parts`,
+        :func:`tracker.pose_global.limb_parts`); when no part sticks out of the silhouette (the
+        model misses silhouette instead) or the trunk does, a moderate spread on every part and
+        on the whole body's placement."""
+        parts = limb_parts(parts)
+        if parts and not {PARTS.index("pelvis"), PARTS.index("torso")} & set(parts):
+            return initial_sigma(stuck_parts=parts, stuck_rot_deg=40.0)
+        return initial_sigma(stuck_parts=range(15), stuck_rot_deg=15.0, stuck_global=True, stuck_trans_m=0.05)
+
     # ------------------------------------------------------------------ one frame
     def step(self, frame):
         seq = self.seq
@@ -164,6 +193,13 @@ class Liu2011Tracker(Tracker):
         features = self._features(images, sils)
         t["sift"] = time.perf_counter() - ts if features is not None else 0.0
         if frame == self.first:
+            if self.params["use_global"]:
+                tc = time.perf_counter()
+                vis = visible_parts(self.actors, self.poses, self.cams)
+                for k, actor in enumerate(self.actors):
+                    energy = ConsistencyEnergy(actor, k, self.cams, self._own_labels(labels, sils, k), vis[k])
+                    self.errors[k].append(float(energy(self.poses[k][None])[0]))
+                t["consistency"] = time.perf_counter() - tc
             self.labels_prev, self.sils_prev, self.features_prev = labels, sils, features
             return FrameEstimate(self.poses.copy(), {a.name: v for a, v in zip(self.actors, self.verts)},
                                  dict(zip(self.names, labels)), t)
@@ -171,7 +207,7 @@ class Liu2011Tracker(Tracker):
         depths_prev = self._depths(self.verts)
         t["depth"] = time.perf_counter() - t1
         new_poses = self.poses.copy()
-        t["contours"] = t["pose_local"] = t["pose_global"] = 0.0
+        t["contours"] = t["pose_local"] = t["pose_global"] = t["consistency"] = 0.0
         inputs = []
         # the sets J_v^k of Eq. 11: visible parts of both persons in the previous estimate
         vis_all = visible_parts(self.actors, self.poses, self.cams) if self.params["use_global"] else None
@@ -186,23 +222,28 @@ class Liu2011Tracker(Tracker):
             pose, _ = fit_pose(actor, self.poses[k], self.cams, contours, sift, self.fit_config, occluder_depths=occ)
             t["pose_local"] += time.perf_counter() - tl
             if self.params["use_global"]:
-                tg = time.perf_counter()
-                seg_labels = labels if self.params["segmentation"] else [np.where(s, k + 1, 0) for s in sils]
-                energy = ConsistencyEnergy(actor, k, self.cams, seg_labels, vis_all[k])
+                tc = time.perf_counter()
+                energy = ConsistencyEnergy(actor, k, self.cams, self._own_labels(labels, sils, k), vis_all[k])
                 err = float(energy(pose[None])[0])
-                if err > self.params["global_threshold"]:
+                floor = error_floor(self.errors[k], int(self.params["global_window"]))
+                parts = stuck_parts(part_outside_fractions(actor, pose, energy.target),
+                                    float(self.params["stuck_fraction"]))
+                t["consistency"] += time.perf_counter() - tc
+                if parts or needs_global(err, float(self.params["global_margin"]), floor):
+                    tg = time.perf_counter()
                     self.n_global += 1
                     cfg = GlobalSearchConfig(n_particles=int(self.params["global_particles"]),
                                              n_iterations=int(self.params["global_iterations"]),
-                                             initial_sigma=initial_sigma(stuck_parts=range(15), stuck_rot_deg=15.0,
-                                                                         stuck_global=True, stuck_trans_m=0.05),
+                                             initial_sigma=self._search_sigma(parts),
                                              seed=int(self.params["seed"]) * 100003 + frame * 2 + k)
                     cand, info = global_search(actor, pose, energy, cfg)
                     if info["energy"] < err:
                         pose, _ = fit_pose(actor, cand, self.cams, contours, sift, self.fit_config, occluder_depths=occ)
-                        if float(energy(pose[None])[0]) > info["energy"]:
-                            pose = cand  # the refinement must not undo the global search
-                t["pose_global"] += time.perf_counter() - tg
+                        err = float(energy(pose[None])[0])
+                        if err > info["energy"]:
+                            pose, err = cand, info["energy"]  # the refinement must not undo the global search
+                    t["pose_global"] += time.perf_counter() - tg
+                self.errors[k].append(err)
             new_poses[k] = pose
         t2 = time.perf_counter()
         verts = []

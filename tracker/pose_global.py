@@ -51,6 +51,26 @@ def dofs_of_parts(parts) -> np.ndarray:
     return np.array(sorted(i for i in range(N_DOFS) if DOF_JOINT[i] in joints), np.int64)
 
 
+#: The limbs as chains of parts from the torso outwards.
+LIMBS: tuple[tuple[str, ...], ...] = (
+    ("upper_arm_l", "forearm_l", "hand_l"), ("upper_arm_r", "forearm_r", "hand_r"),
+    ("thigh_l", "shin_l", "foot_l"), ("thigh_r", "shin_r", "foot_r"),
+)
+
+
+def limb_parts(parts) -> tuple[int, ...]:
+    """The parts (indices) of every limb that contains one of ``parts`` (names or indices), plus
+    ``parts`` themselves: a hand outside the silhouette may be lost at the shoulder, so the
+    search must be free to move the whole arm."""
+    idx = {PARTS.index(p) if isinstance(p, str) else int(p) for p in parts}
+    out = set(idx)
+    for limb in LIMBS:
+        li = {PARTS.index(p) for p in limb}
+        if li & idx:
+            out |= li
+    return tuple(sorted(out))
+
+
 def initial_sigma(stuck_parts=(), *, rot_deg: float = 0.5, trans_m: float = 0.003, stuck_rot_deg: float = 40.0,
                   stuck_trans_m: float = 0.15, stuck_global: bool = False) -> np.ndarray:
     """(39,) initial standard deviations: ``rot_deg`` / ``trans_m`` everywhere, ``stuck_rot_deg``
