@@ -26,11 +26,12 @@ import numpy as np
 
 from .kinematics import Posed, forward_kinematics
 from .rotation import quaternion_conjugate, quaternion_multiply, rigid_to_dual_quaternion, dual_quaternion_transform
-from .skeleton import DOF_JOINT, DOFS, N_JOINTS, PARENTS, Skeleton, descendants_mask
+from .skeleton import DOF_JOINT, DOFS, N_DOFS, N_JOINTS, PARENTS, Skeleton, descendants_mask
 
 METHODS = ("dqs", "lbs")
 _DESC = descendants_mask()  # (17 joints, 17 bones)
 _IS_TRANSLATION = np.array([d.kind == "t" for d in DOFS])
+_DOF_JOINT = np.ascontiguousarray(np.asarray(DOF_JOINT, np.int64))
 
 
 def sparse_weights(weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -186,6 +187,67 @@ def _sandwich(a: np.ndarray, b: np.ndarray, x: np.ndarray) -> np.ndarray:
     return quaternion_multiply(quaternion_multiply(a, xq), quaternion_conjugate(b))[..., 1:]
 
 
+@numba.njit(cache=True, inline="always")
+def _qmul(a0, a1, a2, a3, b0, b1, b2, b3):  # pragma: no cover - compiled
+    """Hamilton product of two quaternions given by components."""
+    return (a0 * b0 - a1 * b1 - a2 * b2 - a3 * b3,
+            a0 * b1 + a1 * b0 + a2 * b3 - a3 * b2,
+            a0 * b2 - a1 * b3 + a2 * b0 + a3 * b1,
+            a0 * b3 + a1 * b2 - a2 * b1 + a3 * b0)
+
+
+@numba.njit(cache=True, parallel=True, fastmath=False)
+def _dqs_jacobian_kernel(q, D, dof_joint, desc, idx, val, x, out):  # pragma: no cover - compiled
+    """out[v, k] = d x'_v / d theta_k for one pose, the DQS Jacobian of
+    :func:`skinning_jacobian` vertex by vertex (same equations, no (V, 39, 8) temporaries).
+    q (17, 8) bone dual quaternions; D (39, 8) DOF generators; dof_joint (39,); desc (17, 17)
+    joint -> descendant bone mask; idx, val (V, K) sparse weights; x (V, 3) rest vertices."""
+    V, K, ND = x.shape[0], idx.shape[1], D.shape[0]
+    for v in numba.prange(V):
+        B = np.zeros(8)
+        for kk in range(K):
+            wk = val[v, kk]
+            if wk != 0.0:
+                for c in range(8):
+                    B[c] += wk * q[idx[v, kk], c]
+        r0, r1, r2, r3 = B[0], B[1], B[2], B[3]
+        d0, d1, d2, d3 = B[4], B[5], B[6], B[7]
+        n2 = r0 * r0 + r1 * r1 + r2 * r2 + r3 * r3
+        px, py, pz = x[v, 0], x[v, 1], x[v, 2]
+        # x' = (r x r* + 2 d r*)_vec / |r|^2
+        a0, a1, a2, a3 = _qmul(r0, r1, r2, r3, 0.0, px, py, pz)
+        _, o1, o2, o3 = _qmul(a0, a1, a2, a3, r0, -r1, -r2, -r3)
+        _, t1, t2, t3 = _qmul(d0, d1, d2, d3, r0, -r1, -r2, -r3)
+        vx, vy, vz = (o1 + 2.0 * t1) / n2, (o2 + 2.0 * t2) / n2, (o3 + 2.0 * t3) / n2
+        S = np.zeros(8)
+        for k in range(ND):
+            j = dof_joint[k]
+            for c in range(8):
+                S[c] = 0.0
+            for kk in range(K):
+                wk = val[v, kk]
+                b = idx[v, kk]
+                if wk != 0.0 and desc[j, b]:
+                    for c in range(8):
+                        S[c] += wk * q[b, c]
+            # dr = Dr S_r, dd = Dr S_d + Dd S_r
+            e0, e1, e2, e3 = _qmul(D[k, 0], D[k, 1], D[k, 2], D[k, 3], S[0], S[1], S[2], S[3])
+            f0, f1, f2, f3 = _qmul(D[k, 0], D[k, 1], D[k, 2], D[k, 3], S[4], S[5], S[6], S[7])
+            g0, g1, g2, g3 = _qmul(D[k, 4], D[k, 5], D[k, 6], D[k, 7], S[0], S[1], S[2], S[3])
+            f0, f1, f2, f3 = f0 + g0, f1 + g1, f2 + g2, f3 + g3
+            # dnum = (dr x r*) + (r x dr*) + 2 (dd r*) + 2 (d dr*), vector parts
+            a0, a1, a2, a3 = _qmul(e0, e1, e2, e3, 0.0, px, py, pz)
+            _, s1, s2, s3 = _qmul(a0, a1, a2, a3, r0, -r1, -r2, -r3)
+            a0, a1, a2, a3 = _qmul(r0, r1, r2, r3, 0.0, px, py, pz)
+            _, u1, u2, u3 = _qmul(a0, a1, a2, a3, e0, -e1, -e2, -e3)
+            _, w1, w2, w3 = _qmul(f0, f1, f2, f3, r0, -r1, -r2, -r3)
+            _, z1, z2, z3 = _qmul(d0, d1, d2, d3, e0, -e1, -e2, -e3)
+            dn2 = 2.0 * (r0 * e0 + r1 * e1 + r2 * e2 + r3 * e3)
+            out[v, k, 0] = (s1 + u1 + 2.0 * w1 + 2.0 * z1 - vx * dn2) / n2
+            out[v, k, 1] = (s2 + u2 + 2.0 * w2 + 2.0 * z2 - vy * dn2) / n2
+            out[v, k, 2] = (s3 + u3 + 2.0 * w3 + 2.0 * z3 - vz * dn2) / n2
+
+
 def skinning_jacobian(
     skeleton: Skeleton,
     weights: np.ndarray,
@@ -193,10 +255,13 @@ def skinning_jacobian(
     pose: np.ndarray,
     *,
     method: str = "dqs",
+    reference: bool = False,
 ) -> np.ndarray:
     """Exact Jacobian of posed vertices with respect to the 39 pose parameters.
 
-    Parameters as :func:`skin_vertices`, with ``pose`` of shape (..., 39).
+    Parameters as :func:`skin_vertices`, with ``pose`` of shape (..., 39). One DQS pose is
+    computed by a compiled kernel vertex by vertex; a batch of poses (and ``reference=True``)
+    by the plain-numpy expressions below, against which the tests check the kernel.
 
     Returns
     -------
@@ -209,8 +274,8 @@ def skinning_jacobian(
     posed = forward_kinematics(skeleton, pose)
     omega = posed.dof_axes  # (..., 39, 3)
     centre = posed.positions[..., DOF_JOINT, :]  # (..., 39, 3)
-    sub_w = weights[:, None, :] * _DESC[None, :, :]  # (V, 17 joints, 17 bones)
     if method == "lbs":
+        sub_w = weights[:, None, :] * _DESC[None, :, :]  # (V, 17 joints, 17 bones)
         R, t = posed.skinning_transforms(skeleton)
         per_bone = np.einsum("...bij,vj->...vbi", R, rest_vertices) + t[..., None, :, :]  # (..., V, 17, 3)
         S = np.einsum("vjb,...vbi->...vji", sub_w, per_bone)  # (..., V, 17, 3)
@@ -220,12 +285,19 @@ def skinning_jacobian(
         J[..., _IS_TRANSLATION, :] = omega[..., None, _IS_TRANSLATION, :]
         return J
     q = bone_dual_quaternions(posed, skeleton)  # (..., 17, 8)
-    S = np.einsum("vjb,...bk->...vjk", sub_w, q)[..., DOF_JOINT, :]  # (..., V, 39, 8)
     D = np.zeros(omega.shape[:-1] + (8,))
     rot = ~_IS_TRANSLATION
     D[..., rot, 1:4] = 0.5 * omega[..., rot, :]
     D[..., rot, 5:8] = -0.5 * np.cross(omega[..., rot, :], centre[..., rot, :])
     D[..., _IS_TRANSLATION, 5:8] = 0.5 * omega[..., _IS_TRANSLATION, :]
+    if q.ndim == 2 and not reference:  # one pose: the compiled kernel, vertex by vertex
+        idx, val = sparse_weights(weights)
+        out = np.empty((len(rest_vertices), N_DOFS, 3))
+        _dqs_jacobian_kernel(np.ascontiguousarray(q), np.ascontiguousarray(D), _DOF_JOINT, _DESC, idx, val,
+                             np.ascontiguousarray(rest_vertices), out)
+        return out
+    sub_w = weights[:, None, :] * _DESC[None, :, :]  # (V, 17 joints, 17 bones)
+    S = np.einsum("vjb,...bk->...vjk", sub_w, q)[..., DOF_JOINT, :]  # (..., V, 39, 8)
     Dq = D[..., None, :, :]  # (..., 1, 39, 8)
     dr = quaternion_multiply(Dq[..., :4], S[..., :4])
     dd = quaternion_multiply(Dq[..., :4], S[..., 4:]) + quaternion_multiply(Dq[..., 4:], S[..., :4])

@@ -145,3 +145,12 @@ def test_compiled_kernels_match_numpy_reference(skeleton, cloud, rng, method):
         skin_vertices(skeleton, W, x, poses, method=method),
         skin_vertices_reference(skeleton, W, x, poses, method=method), atol=1e-12,
     )
+
+
+def test_compiled_jacobian_matches_numpy_reference(skeleton, cloud, rng):
+    """The one-pose DQS kernel against the plain-numpy expressions it replaces."""
+    x, W = cloud
+    for _ in range(3):
+        pose = skeleton.rest_pose() + rng.normal(size=39) * 0.6
+        np.testing.assert_allclose(skinning_jacobian(skeleton, W, x, pose),
+                                   skinning_jacobian(skeleton, W, x, pose, reference=True), atol=1e-12)
