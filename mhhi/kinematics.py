@@ -58,6 +58,7 @@ def forward_kinematics(skeleton: Skeleton, poses: np.ndarray) -> Posed:
     pos = np.empty(batch + (N_JOINTS, 3))
     axes = np.empty(batch + (len(DOFS), 3))
     axes[..., :3, :] = np.eye(3)
+    dof_rot = axis_angle_matrix(_AXES, poses)  # (..., 39, 3, 3), all DOFs at once (translations unused)
     for j in range(N_JOINTS):
         p = PARENTS[j]
         if p < 0:
@@ -68,7 +69,7 @@ def forward_kinematics(skeleton: Skeleton, poses: np.ndarray) -> Posed:
             pos[..., j, :] = pos[..., p, :] + R @ offsets[j]
         for k in _JOINT_DOFS[j]:
             axes[..., k, :] = R @ _AXES[k]
-            R = R @ axis_angle_matrix(_AXES[k], poses[..., k])
+            R = R @ dof_rot[..., k, :, :]
         rot[..., j, :, :] = R
     return Posed(rot, pos, axes)
 
