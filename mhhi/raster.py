@@ -81,6 +81,62 @@ def rasterize(camera, vertices: np.ndarray, faces: np.ndarray) -> Raster:
     return Raster(face_id, depth, bary)
 
 
+@numba.njit(cache=True)
+def _depth_kernel(uv, z, faces, ox, oy, width, height, depth):  # pragma: no cover - compiled
+    """:func:`_raster_kernel` writing only depth, into the crop ``depth (height, width)`` whose
+    top-left pixel is (ox, oy) of the image (same pixel-centre arithmetic, image coordinates)."""
+    for f in range(faces.shape[0]):
+        a, b, c = faces[f, 0], faces[f, 1], faces[f, 2]
+        za, zb, zc = z[a], z[b], z[c]
+        if za <= 0.0 or zb <= 0.0 or zc <= 0.0:
+            continue
+        ax, ay = uv[a, 0], uv[a, 1]
+        bx, by = uv[b, 0], uv[b, 1]
+        cx, cy = uv[c, 0], uv[c, 1]
+        area = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+        if area == 0.0:
+            continue
+        x0 = max(int(np.ceil(min(ax, bx, cx))), ox)
+        x1 = min(int(np.floor(max(ax, bx, cx))), ox + width - 1)
+        y0 = max(int(np.ceil(min(ay, by, cy))), oy)
+        y1 = min(int(np.floor(max(ay, by, cy))), oy + height - 1)
+        inv = 1.0 / area
+        for py in range(y0, y1 + 1):
+            for px in range(x0, x1 + 1):
+                w0 = ((bx - px) * (cy - py) - (by - py) * (cx - px)) * inv
+                w1 = ((cx - px) * (ay - py) - (cy - py) * (ax - px)) * inv
+                w2 = 1.0 - w0 - w1
+                if w0 < 0.0 or w1 < 0.0 or w2 < 0.0:
+                    continue
+                d = w0 * za + w1 * zb + w2 * zc
+                if d < depth[py - oy, px - ox]:
+                    depth[py - oy, px - ox] = d
+
+
+def depth_map(camera, vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """``(H, W)`` camera depth of the nearest surface (inf = background): exactly
+    :func:`rasterize`'s ``depth``, computed in the bounding box of the projected vertices only
+    and without face ids or barycentrics (at 1296x972 those are 40 MB per call)."""
+    v = np.asarray(vertices, dtype=np.float64)
+    uv = np.ascontiguousarray(camera.project(v), dtype=np.float64)
+    z = np.ascontiguousarray(camera.depth(v), dtype=np.float64)
+    H, W = camera.height, camera.width
+    out = np.full((H, W), np.inf)
+    front = (z > 0.0) & np.isfinite(uv).all(1)
+    if not front.any():
+        return out
+    lo = np.floor(uv[front].min(0)).astype(np.int64)
+    hi = np.ceil(uv[front].max(0)).astype(np.int64)
+    x0, y0 = max(int(lo[0]), 0), max(int(lo[1]), 0)
+    x1, y1 = min(int(hi[0]), W - 1), min(int(hi[1]), H - 1)
+    if x1 < x0 or y1 < y0:
+        return out
+    crop = np.full((y1 - y0 + 1, x1 - x0 + 1), np.inf)
+    _depth_kernel(uv, z, np.ascontiguousarray(faces, dtype=np.int64), x0, y0, x1 - x0 + 1, y1 - y0 + 1, crop)
+    out[y0:y1 + 1, x0:x1 + 1] = crop
+    return out
+
+
 def shade(
     raster: Raster,
     vertices: np.ndarray,

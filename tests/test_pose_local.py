@@ -186,3 +186,22 @@ def test_sift_does_not_hurt_the_fit(scene, k):
     assert info["n_sift"][0] > 0
     assert vs <= vc + 2.0 and js <= jc + 2.0
     assert within_limits(ps)
+
+
+def test_sift_at_reduced_scale_reports_full_size_pixels(scene):
+    """Known answer: an image blown up 2x by pixel repetition, searched at scale 0.5 (area
+    averaging gives back the original exactly), yields the original's features with keypoints
+    at 2 (u + 0.5) - 0.5."""
+    import cv2
+
+    seq = scene["seq"]
+    img, lab = seq.image(0, FRAME), seq.gt.person_labels(0, FRAME) == 1
+    big = cv2.resize(img, None, fx=2, fy=2, interpolation=cv2.INTER_NEAREST)
+    big_mask = cv2.resize(lab.astype(np.uint8), None, fx=2, fy=2, interpolation=cv2.INTER_NEAREST) > 0
+    kp, desc = sift_features(img, lab)
+    kp2, desc2 = sift_features(big, big_mask, scale=0.5)
+    assert len(kp) > 20 and len(kp2) == len(kp)
+    np.testing.assert_allclose(kp2, 2 * (kp + 0.5) - 0.5, atol=1e-3)
+    np.testing.assert_array_equal(desc2, desc)
+    with pytest.raises(ValueError, match="scale"):
+        sift_features(img, lab, scale=0.0)

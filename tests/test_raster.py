@@ -2,7 +2,7 @@
 import numpy as np
 
 from mhhi.camera import Camera
-from mhhi.raster import rasterize
+from mhhi.raster import depth_map, rasterize
 
 
 def _cam():
@@ -39,3 +39,21 @@ def test_nearer_surface_wins():
 def test_behind_camera_is_not_drawn():
     v, f = _square(0.5, -2.0)
     assert not rasterize(_cam(), v, f).mask.any()
+
+
+def test_depth_map_equals_the_full_rasteriser():
+    """depth_map draws only the projected bounding box, without face ids: the same depth,
+    bit for bit, for a body mesh in view, one partly outside the image, one partly behind the
+    camera, and one wholly outside."""
+    import trimesh
+
+    cam = _cam()
+    rng = np.random.default_rng(0)
+    sphere = trimesh.creation.icosphere(subdivisions=3, radius=0.4)
+    for centre in ([0.0, 0.0, 2.0], [0.45, -0.3, 1.5], [0.0, 0.0, 0.2], [5.0, 0.0, 2.0]):
+        v = sphere.vertices * (1 + 0.1 * rng.random((len(sphere.vertices), 1))) + centre
+        ref = rasterize(cam, v, sphere.faces).depth
+        got = depth_map(cam, v, sphere.faces)
+        np.testing.assert_array_equal(got, ref)
+    assert np.isfinite(depth_map(cam, sphere.vertices + [0.45, -0.3, 1.5], sphere.faces)).any()
+    assert not np.isfinite(depth_map(cam, sphere.vertices + [5.0, 0.0, 2.0], sphere.faces)).any()

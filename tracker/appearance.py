@@ -40,7 +40,7 @@ import cv2
 import numpy as np
 from scipy.ndimage import gaussian_filter
 
-from mhhi.raster import rasterize
+from mhhi.raster import depth_map, rasterize
 
 N_PERSONS = 2
 N_PARTS = 15
@@ -186,7 +186,7 @@ def model_part_codes(camera, actors, poses) -> tuple[np.ndarray, np.ndarray]:
     for k, (actor, pose) in enumerate(zip(actors, poses)):
         v = actor.skin(pose)
         f = np.asarray(actor.faces, dtype=np.int64)
-        depths.append(rasterize(camera, v, f).depth)
+        depths.append(depth_map(camera, v, f))
         verts.append(v)
         faces.append(f + off)
         codes_lut.append(k * N_PARTS + np.asarray(actor.face_parts, dtype=np.int64) + 1)

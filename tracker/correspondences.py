@@ -27,7 +27,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from mhhi.geometry import vertex_normals
-from mhhi.raster import Raster, rasterize
+from mhhi.raster import Raster, depth_map, rasterize
 
 # ----------------------------------------------------------------------------- helpers
 
@@ -140,11 +140,11 @@ def rim_vertices(
        to the front person, see :mod:`tracker.contour`).
 
     ``normals`` (V, 3) defaults to :func:`mhhi.geometry.vertex_normals`; ``depth`` defaults to a
-    fresh :func:`mhhi.raster.rasterize` of the mesh.
+    fresh :func:`mhhi.raster.depth_map` of the mesh.
     """
     V = np.asarray(vertices, np.float64)
     if depth is None:
-        depth = rasterize(camera, V, faces).depth
+        depth = depth_map(camera, V, faces)
     depth = np.asarray(depth)
     mask = np.isfinite(depth)
     z = camera.depth(V)
@@ -302,12 +302,20 @@ def _sift():
     return _SIFT
 
 
-def sift_features(image: np.ndarray, mask: np.ndarray | None, *, erode_px: int = 0) -> tuple[np.ndarray, np.ndarray]:
+def sift_features(image: np.ndarray, mask: np.ndarray | None, *, erode_px: int = 0,
+                  scale: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
     """SIFT keypoints and descriptors of ``image`` (H, W[, 3]) uint8 (RGB or grey) restricted to
     ``mask`` (H, W) bool, e.g. ``labels == k`` for person k (``erode_px`` shrinks the mask first
     to keep features off the silhouette border).
 
+    ``scale`` < 1 detects on the image resized by that factor (area averaging; the mask by
+    nearest neighbour) and returns keypoints in the full image's pixels: at 1296x972, half
+    size takes a quarter of the time (0.11 vs 0.44 s per view) and still gives ~150 features
+    per view.
+
     Returns ``keypoints (K, 2)`` float (u, v) and ``descriptors (K, 128)`` float32."""
+    if not 0.0 < scale <= 1.0:
+        raise ValueError(f"sift_features: scale must be in (0, 1], got {scale}")
     img = np.asarray(image)
     if img.ndim == 3:
         img = cv2.cvtColor(img[..., :3], cv2.COLOR_RGB2GRAY)
@@ -320,10 +328,17 @@ def sift_features(image: np.ndarray, mask: np.ndarray | None, *, erode_px: int =
             m = cv2.erode(m, np.ones((2 * erode_px + 1,) * 2, np.uint8))
         if not m.any():
             return np.zeros((0, 2)), np.zeros((0, 128), np.float32)
+    if scale < 1.0:
+        size = (max(1, round(img.shape[1] * scale)), max(1, round(img.shape[0] * scale)))
+        img = cv2.resize(img, size, interpolation=cv2.INTER_AREA)
+        m = None if m is None else cv2.resize(m, size, interpolation=cv2.INTER_NEAREST)
     kps, desc = _sift().detectAndCompute(img, m)
     if desc is None or not kps:
         return np.zeros((0, 2)), np.zeros((0, 128), np.float32)
-    return np.array([k.pt for k in kps], np.float64), np.asarray(desc, np.float32)
+    kp = np.array([k.pt for k in kps], np.float64)
+    if scale < 1.0:  # pixel centres: u_full + 0.5 = (u_small + 0.5) * W / w
+        kp = (kp + 0.5) * (np.array([image.shape[1], image.shape[0]]) / np.array(size)) - 0.5
+    return kp, np.asarray(desc, np.float32)
 
 
 def select_features(features: tuple[np.ndarray, np.ndarray], mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

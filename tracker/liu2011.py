@@ -45,7 +45,7 @@ from dataclasses import fields, replace
 
 import numpy as np
 
-from mhhi.raster import rasterize
+from mhhi.raster import depth_map
 from mhhi.skeleton import PARTS
 
 from .consistency import (DEFAULT_FLOOR_WINDOW, DEFAULT_STUCK_FRACTION, DEFAULT_THRESHOLD, ConsistencyEnergy, error_floor, needs_global,
@@ -66,6 +66,7 @@ _SEG_KEYS = [f.name for f in fields(SegmentationConfig)]
 TRACK_DEFAULTS = {
     "segmentation": True,
     "use_sift": True,
+    "sift_max_width": 648,
     "use_global": True,
     "use_surface": True,
     "global_margin": DEFAULT_THRESHOLD,
@@ -122,15 +123,17 @@ class Liu2011Tracker(Tracker):
     # ------------------------------------------------------------------ helpers
     def _depths(self, verts) -> list[np.ndarray]:
         """Per view (2, H, W) depth of each person's mesh (inf = absent)."""
-        return [np.stack([rasterize(cam, v, a.faces).depth for a, v in zip(self.actors, verts)]) for cam in self.cams]
+        return [np.stack([depth_map(cam, v, a.faces) for a, v in zip(self.actors, verts)]) for cam in self.cams]
 
     def _features(self, images, sils):
         """Per view the SIFT features of the whole foreground, detected once per image: a frame's
         features serve its own fit and, as the previous frame's, the next one's; each person
-        takes those under its label (:func:`select_features`)."""
+        takes those under its label (:func:`select_features`). Images wider than
+        ``sift_max_width`` are searched at that width (keypoints in full-size pixels)."""
         if not self.params["use_sift"]:
             return None
-        return [sift_features(img, sil) for img, sil in zip(images, sils)]
+        scale = min(1.0, float(self.params["sift_max_width"]) / images[0].shape[1])
+        return [sift_features(img, sil, scale=scale) for img, sil in zip(images, sils)]
 
     def _person_inputs(self, k: int, labels, contours_map, depths_prev, images, sils, features):
         """Contours (with outward normals) and SIFT correspondences of person k in every view, and

@@ -48,7 +48,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from mhhi.geometry import vertex_face_incidence, vertex_normals
-from mhhi.raster import rasterize
+from mhhi.raster import depth_map
 from mhhi.skeleton import DOFS, LOWER, UPPER, clamp_to_limits
 from mhhi.skinning import skin_vertices
 
@@ -202,7 +202,7 @@ def _build_terms(actor, pose, cameras, conts, sift_terms, occluder_depths, cfg, 
         px, cn, signed, tree = conts[v]
         if len(px) == 0:
             continue
-        depth = rasterize(cam, V, actor.faces).depth
+        depth = depth_map(cam, V, actor.faces)
         occ = None if occluder_depths is None else occluder_depths[v]
         rim = rim_vertices(cam, V, actor.faces, N, depth, occluder_depth=occ, **cfg.rim_kwargs)
         ids, tg, n = contour_matches(cam, V, rim, px, max_dist, normals=N, contour_normals=cn, signed=signed,

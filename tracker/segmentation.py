@@ -29,7 +29,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from mhhi.raster import rasterize
+from mhhi.raster import depth_map
 
 from .appearance import AppearanceModel, model_part_codes
 from .contour import label_contours
@@ -180,7 +180,7 @@ class Segmenter:
         rasterised at the prior resolution."""
         small = scaled_cameras(self.cameras, self.prior_config.scale)
         verts = [a.skin(p) for a, p in zip(self.actors, prev_poses)]
-        return [np.stack([rasterize(sc, v, a.faces).depth for a, v in zip(self.actors, verts)]) for sc in small]
+        return [np.stack([depth_map(sc, v, a.faces) for a, v in zip(self.actors, verts)]) for sc in small]
 
     def _contours(self, labels: np.ndarray, depth_small: np.ndarray) -> np.ndarray:
         """Contour labels of one view, computed on the bounding box of the foreground only,

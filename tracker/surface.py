@@ -6,7 +6,7 @@ body shape) while keeping the mesh's details.
 Per frame and person (:func:`refine_surface`):
 
 1. skin the mesh with the pose (``V``, world metres) and compute area-weighted vertex normals;
-2. per view, rasterise the person's mesh alone (:func:`mhhi.raster.rasterize`, the cameras'
+2. per view, rasterise the person's mesh alone (:func:`mhhi.raster.depth_map`, the cameras'
    resolution) and take its silhouette *boundary pixels* (foreground pixels with a background
    8-neighbour, the same discretisation as :func:`tracker.contour.boundary_masks`);
 3. rim vertices of a view: in the image, visible (camera depth within ``visible_tol_m`` of the
@@ -56,7 +56,7 @@ from scipy.sparse.linalg import splu
 from scipy.spatial import cKDTree
 
 from mhhi.geometry import face_normals, vertex_normals
-from mhhi.raster import rasterize
+from mhhi.raster import depth_map
 
 from .correspondences import mask_boundary
 
@@ -130,8 +130,8 @@ def rim_targets(camera, vertices: np.ndarray, faces: np.ndarray, normals: np.nda
     contour = np.asarray(contour, np.float64).reshape(-1, 2)
     if len(contour) == 0:
         return empty
-    r = rasterize(camera, vertices, faces)
-    bnd = boundary_pixels(r.mask)
+    depth = depth_map(camera, vertices, faces)
+    bnd = boundary_pixels(np.isfinite(depth))
     if len(bnd) == 0:
         return empty
     uv = camera.project(vertices)
@@ -139,7 +139,7 @@ def rim_targets(camera, vertices: np.ndarray, faces: np.ndarray, normals: np.nda
     H, W = camera.height, camera.width
     ui, vi = np.rint(uv[:, 0]).astype(np.int64), np.rint(uv[:, 1]).astype(np.int64)
     inside = (z > 0) & (ui >= 0) & (ui < W) & (vi >= 0) & (vi < H)
-    zmin = _window_min(r.depth)
+    zmin = _window_min(depth)
     vis = np.zeros(len(vertices), bool)
     vis[inside] = z[inside] <= zmin[vi[inside], ui[inside]] + cfg.visible_tol_m
     ray = vertices - camera.center
