@@ -8,7 +8,8 @@ from mhhi.raster import rasterize
 from mhhi.sequence import Sequence
 from mhhi.skeleton import PARTS
 from tracker.contour import contour_pixels, label_contours
-from tracker.surface import SurfaceConfig, boundary_pixels, laplacian, refine_surface, unfold, vertex_normals
+from tracker.correspondences import boundary_pixels
+from tracker.surface import SurfaceConfig, laplacian, refine_surface, unfold, vertex_normals
 
 
 @pytest.fixture(scope="module")
@@ -31,6 +32,20 @@ def test_boundary_pixels_match_contour_module(scene):
     ref = contour_pixels(label_contours(lab, np.full((2,) + lab.shape, np.inf)), 1)
     got = boundary_pixels(m)
     assert {tuple(p) for p in ref.astype(int)} == {tuple(p) for p in got.astype(int)}
+
+
+def test_boundary_pixels_in_the_bounding_box_equal_the_whole_image():
+    from tracker.correspondences import mask_boundary
+
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        m = np.zeros((40, 50), bool)
+        y, x = rng.integers(-5, 40, 2)
+        m[max(y, 0):y + rng.integers(3, 30), max(x, 0):x + rng.integers(3, 30)] = True  # may touch the border
+        m &= rng.random(m.shape) > 0.1  # with holes
+        ys, xs = np.nonzero(mask_boundary(m))
+        np.testing.assert_array_equal(boundary_pixels(m), np.stack([xs, ys], 1))
+    assert boundary_pixels(np.zeros((4, 4), bool)).shape == (0, 2)
 
 
 def test_laplacian_rows():

@@ -100,6 +100,19 @@ def projection_jacobian(camera, points: np.ndarray) -> np.ndarray:
     return np.einsum("nij,njk,kl->nil", A, P, camera.R)
 
 
+def boundary_pixels(mask: np.ndarray) -> np.ndarray:
+    """(N, 2) pixel coordinates (u, v), row by row, of the pixels of :func:`mask_boundary`;
+    computed in the mask's bounding box (exactly the same pixels, a fraction of the time
+    for a person in a 1296x972 view)."""
+    m = np.asarray(mask, bool)
+    rows, cols = np.flatnonzero(m.any(1)), np.flatnonzero(m.any(0))
+    if len(rows) == 0:
+        return np.zeros((0, 2))
+    y0, y1, x0, x1 = rows[0], rows[-1] + 1, cols[0], cols[-1] + 1
+    ys, xs = np.nonzero(mask_boundary(m[y0:y1, x0:x1]))
+    return np.stack([xs + x0, ys + y0], 1).astype(np.float64)
+
+
 # ----------------------------------------------------------------------------- rim vertices
 
 
@@ -168,10 +181,10 @@ def rim_vertices(
         omin = _window_min_at(np.asarray(occluder_depth), uv[ids], occluder_radius)
         ids = ids[~(omin < z[ids] - occluder_tol)]
     # 2. on the boundary of the projected mask
-    by, bx = np.nonzero(mask_boundary(mask))
-    if len(by) == 0 or len(ids) == 0:
+    bnd = boundary_pixels(mask)
+    if len(bnd) == 0 or len(ids) == 0:
         return ids[:0]
-    d, _ = cKDTree(np.stack([bx, by], 1).astype(np.float64)).query(uv[ids], distance_upper_bound=rim_px + 1e-9)
+    d, _ = cKDTree(bnd).query(uv[ids], distance_upper_bound=rim_px + 1e-9)
     return ids[d <= rim_px]
 
 

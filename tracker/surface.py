@@ -58,7 +58,7 @@ from scipy.spatial import cKDTree
 from mhhi.geometry import face_normals, vertex_normals
 from mhhi.raster import depth_map
 
-from .correspondences import mask_boundary
+from .correspondences import boundary_pixels
 
 
 @dataclass
@@ -107,13 +107,6 @@ def laplacian(vertices: np.ndarray, faces: np.ndarray, kind: str = "cotangent") 
     deg = np.asarray(A.sum(1)).ravel()
     Dinv = sp.diags(1.0 / np.maximum(deg, 1e-12))
     return (sp.eye(n) - Dinv @ A).tocsr()
-
-
-def boundary_pixels(mask: np.ndarray) -> np.ndarray:
-    """(N, 2) pixel coordinates (u, v) of foreground pixels with a background 8-neighbour (pixels
-    outside the image count as background): :func:`tracker.correspondences.mask_boundary`."""
-    ys, xs = np.nonzero(mask_boundary(mask))
-    return np.stack([xs, ys], 1).astype(np.float64)
 
 
 def _window_min(depth: np.ndarray) -> np.ndarray:
