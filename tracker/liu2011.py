@@ -21,7 +21,8 @@ appearance models on that frame; then for every frame ``t``:
    person's floor (the median error of its last ``global_window`` accepted poses, the initial
    pose's first; :func:`tracker.consistency.error_floor`), or a part with more than
    ``stuck_fraction`` of its visible pixels outside the silhouette
-   (:func:`tracker.consistency.stuck_parts`; the search then spreads on that part's DOFs), triggers an
+   (:func:`tracker.consistency.stuck_parts`; the search then spreads on that limb's DOFs),
+   triggers an
    interacting-simulated-annealing search over that person's pose
    (:func:`tracker.pose_global.global_search`), followed by local refinement. The stage
    ``consistency`` times the check, ``pose_global`` the search (0 on frames without one);
@@ -48,8 +49,8 @@ import numpy as np
 from mhhi.raster import depth_map
 from mhhi.skeleton import PARTS
 
-from .consistency import (DEFAULT_FLOOR_WINDOW, DEFAULT_STUCK_FRACTION, DEFAULT_THRESHOLD, ConsistencyEnergy, error_floor, needs_global,
-                          part_outside_fractions, stuck_parts, visible_parts)
+from .consistency import (DEFAULT_FLOOR_WINDOW, DEFAULT_STUCK_FRACTION, DEFAULT_THRESHOLD, ConsistencyEnergy,
+                          error_floor, needs_global, part_outside_fractions, stuck_parts, visible_parts)
 from .contour import contour_pixels
 from .correspondences import contour_normals_from_mask, mask_boundary, select_features, sift_correspondences, sift_features
 from .interface import FrameEstimate, Tracker, TrackerError
