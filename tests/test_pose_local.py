@@ -6,7 +6,7 @@ from scipy.spatial import cKDTree
 
 from mhhi.raster import rasterize
 from mhhi.sequence import Sequence
-from mhhi.skeleton import DOFS, clamp_to_limits, within_limits
+from mhhi.skeleton import DOFS, clamp_to_limits, dof_index, within_limits
 from tracker.contour import contour_pixels, label_contours
 from tracker.correspondences import (
     contour_normals_from_mask,
@@ -205,3 +205,47 @@ def test_sift_at_reduced_scale_reports_full_size_pixels(scene):
     np.testing.assert_array_equal(desc2, desc)
     with pytest.raises(ValueError, match="scale"):
         sift_features(img, lab, scale=0.0)
+
+
+def test_neutral_prior_pulls_the_head_twist_back():
+    """Known answer of the prior alone: with pose0 = theta0 and only the two quadratic terms
+    (temporal weight p, neutral weight n), the minimiser of p (t - t0)^2 + n t^2 is
+    t0 p / (p + n); the cost and its LM quantities are built from the same diagonal."""
+    from dataclasses import replace as _replace
+
+    from tracker.pose_local import _neutral_diag, _prior_cost, _prior_diag
+
+    cfg = _replace(LocalFitConfig(), neutral_weight=300.0)
+    d = dof_index("neck_twist")
+    n, p = _neutral_diag(cfg), _prior_diag(cfg)
+    assert n[d] == 300.0 and np.count_nonzero(n) == 1
+    assert not np.any(_neutral_diag(LocalFitConfig()))  # off by default
+    pose0 = np.zeros(39)
+    pose0[d] = np.radians(60)
+    t = np.linspace(-1, 2, 3001)
+    costs = []
+    for v in t:
+        q = pose0.copy()
+        q[d] = v
+        costs.append(_prior_cost(q, pose0, cfg))
+    assert t[int(np.argmin(costs))] == pytest.approx(pose0[d] * p[d] / (p[d] + n[d]), abs=1e-3)
+
+
+def test_neutral_prior_acts_in_the_fit(scene):
+    """In the LM fit the silhouettes barely constrain the head's twist: started 50 degrees off,
+    the fit leaves it far off without the neutral prior and brings it towards 0 with it."""
+    from dataclasses import replace as _replace
+
+    k = 0
+    actor, P = scene["actors"][k], scene["P"]
+    d = dof_index("neck_twist")
+    p0 = P[k].copy()
+    p0[d] += np.radians(50)
+    out = {}
+    for w in (0.0, 3000.0):
+        pose, _ = fit_pose(actor, p0, scene["cams"], scene["contours"][k], None,
+                           _replace(LocalFitConfig(), neutral_weight=w), scene["occ"][k])
+        out[w] = pose[d]
+    print("neck twist after the fit (deg): without %.1f, with %.1f; truth %.1f"
+          % (np.degrees(out[0.0]), np.degrees(out[3000.0]), np.degrees(P[k][d])))
+    assert abs(out[3000.0]) < abs(out[0.0]) - np.radians(10)

@@ -75,6 +75,10 @@ TRACK_DEFAULTS = {
     "stuck_fraction": DEFAULT_STUCK_FRACTION,
     "global_particles": 100,
     "global_iterations": 10,
+    # prior (px^2 per rad^2 at 324 px wide) pulling the head's twist towards the rest pose: the
+    # silhouettes barely constrain it (tests/test_pose_local.py); off by default because it
+    # biases heads that really are turned (100-frame hug at 300: 18.3 -> 16.9 mm, A better, B worse)
+    "neck_twist_prior": 0.0,
     "outer_iterations": 4,
     "lm_iterations": 8,
 }
@@ -109,7 +113,8 @@ class Liu2011Tracker(Tracker):
         self.fit_config = replace(LocalFitConfig(), outer_iterations=int(p["outer_iterations"]),
                                   lm_iterations=int(p["lm_iterations"]), use_sift=bool(p["use_sift"]),
                                   huber_px=2.0 * px, max_dist_px=15.0 * px, max_dist_final_px=8.0 * px,
-                                  prior_weight=100.0 * px * px)
+                                  prior_weight=100.0 * px * px,
+                                  neutral_weight=float(p["neck_twist_prior"]) * px * px)
         self.segmenter = Segmenter(self.cams, self.actors, self.seg_config)
         self.images_prev = [seq.image(c, first_frame) for c in self.names]
         sils = [seq.silhouette(c, first_frame) for c in self.names]

@@ -49,7 +49,7 @@ from scipy.spatial import cKDTree
 
 from mhhi.geometry import vertex_face_incidence, vertex_normals
 from mhhi.raster import depth_map
-from mhhi.skeleton import DOFS, LOWER, UPPER, clamp_to_limits
+from mhhi.skeleton import DOFS, LOWER, UPPER, clamp_to_limits, dof_index
 from mhhi.skinning import skin_vertices
 
 from .correspondences import contour_matches, contour_normals_pca, projection_jacobian, rim_vertices
@@ -72,6 +72,11 @@ class LocalFitConfig:
     max_angle_deg: float = 60.0  # model vs contour normal agreement
     contour_offset_px: float = 0.2  # shift targets outward (pixel centres lie inside the edge; measured)
     prior_weight: float = 100.0  # px^2 per (rad or translation_scale m)^2
+    #: weight (px^2 per rad^2) of a prior pulling ``neutral_dofs`` towards 0 (the rest pose):
+    #: for rotations the images barely constrain, e.g. the head's twist about its own axis,
+    #: which otherwise drifts to its joint limit; 0 = off
+    neutral_weight: float = 0.0
+    neutral_dofs: tuple = ("neck_twist",)
     translation_scale: float = 0.5
     use_sift: bool = True
     lambda_init: float = 1e-3
@@ -165,9 +170,18 @@ def _prior_diag(cfg) -> np.ndarray:
     return cfg.prior_weight / (s * s)
 
 
+def _neutral_diag(cfg) -> np.ndarray:
+    w = np.zeros(len(_IS_T))
+    if cfg.neutral_weight > 0:
+        w[[dof_index(n) for n in cfg.neutral_dofs]] = cfg.neutral_weight
+    return w
+
+
 def _prior_cost(pose, pose0, cfg) -> float:
+    """Tikhonov prior: ``sum_d p_d (theta_d - theta0_d)^2 + sum_d n_d theta_d^2`` (the second
+    only on ``neutral_dofs``)."""
     d = pose - pose0
-    return float(np.sum(_prior_diag(cfg) * d * d))
+    return float(np.sum(_prior_diag(cfg) * d * d) + np.sum(_neutral_diag(cfg) * pose * pose))
 
 
 def _solve(H, g, lam, pose):
@@ -291,6 +305,7 @@ def fit_pose(
         hist = [cost]
         lam = cfg.lambda_init
         pd = _prior_diag(cfg)
+        pn = _neutral_diag(cfg)
         J = None
         for _ in range(cfg.lm_iterations):
             info["iterations"] += 1
@@ -300,8 +315,8 @@ def fit_pose(
                 JW = J * W[:, None]
                 # einsum, not BLAS: a threaded BLAS call on this tall-thin product was measured
                 # 100x slower on a busy 2-core machine (thread oversubscription)
-                H = np.einsum("ri,rj->ij", JW, J) + np.diag(pd)
-                g = np.einsum("ri,r->i", JW, r) + pd * (pose - pose0)
+                H = np.einsum("ri,rj->ij", JW, J) + np.diag(pd + pn)
+                g = np.einsum("ri,r->i", JW, r) + pd * (pose - pose0) + pn * pose
             cand = _solve(H, g, lam, pose)
             Xc = prob.points(cand)
             ccost = prob.cost(cand, pose0, Xc)
