@@ -20,71 +20,11 @@ import numpy as np
 
 
 @numba.njit(cache=True)
-def _raster_kernel(uv, z, faces, width, height, depth, face_id, bary):  # pragma: no cover - compiled
-    for f in range(faces.shape[0]):
-        a, b, c = faces[f, 0], faces[f, 1], faces[f, 2]
-        za, zb, zc = z[a], z[b], z[c]
-        if za <= 0.0 or zb <= 0.0 or zc <= 0.0:
-            continue
-        ax, ay = uv[a, 0], uv[a, 1]
-        bx, by = uv[b, 0], uv[b, 1]
-        cx, cy = uv[c, 0], uv[c, 1]
-        area = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
-        if area == 0.0:
-            continue
-        x0 = max(int(np.ceil(min(ax, bx, cx))), 0)
-        x1 = min(int(np.floor(max(ax, bx, cx))), width - 1)
-        y0 = max(int(np.ceil(min(ay, by, cy))), 0)
-        y1 = min(int(np.floor(max(ay, by, cy))), height - 1)
-        inv = 1.0 / area
-        for py in range(y0, y1 + 1):
-            for px in range(x0, x1 + 1):
-                w0 = ((bx - px) * (cy - py) - (by - py) * (cx - px)) * inv
-                w1 = ((cx - px) * (ay - py) - (cy - py) * (ax - px)) * inv
-                w2 = 1.0 - w0 - w1
-                if w0 < 0.0 or w1 < 0.0 or w2 < 0.0:
-                    continue
-                d = w0 * za + w1 * zb + w2 * zc
-                if d < depth[py, px]:
-                    depth[py, px] = d
-                    face_id[py, px] = f
-                    bary[py, px, 0] = w0
-                    bary[py, px, 1] = w1
-                    bary[py, px, 2] = w2
-
-
-@dataclass
-class Raster:
-    """Per-pixel result: ``face_id (H, W)`` int (-1 = background), ``depth (H, W)`` camera z in
-    metres (inf = background), ``bary (H, W, 3)`` barycentric weights of the face corners."""
-
-    face_id: np.ndarray
-    depth: np.ndarray
-    bary: np.ndarray
-
-    @property
-    def mask(self) -> np.ndarray:
-        return self.face_id >= 0
-
-
-def rasterize(camera, vertices: np.ndarray, faces: np.ndarray) -> Raster:
-    """Rasterise a mesh (``vertices (V, 3)`` world metres, ``faces (F, 3)``) into ``camera``
-    (an :class:`mhhi.camera.Camera`). Both windings are drawn (no culling)."""
-    v = np.asarray(vertices, dtype=np.float64)
-    uv = np.ascontiguousarray(camera.project(v), dtype=np.float64)
-    z = np.ascontiguousarray(camera.depth(v), dtype=np.float64)
-    H, W = camera.height, camera.width
-    depth = np.full((H, W), np.inf)
-    face_id = np.full((H, W), -1, dtype=np.int64)
-    bary = np.zeros((H, W, 3))
-    _raster_kernel(uv, z, np.ascontiguousarray(faces, dtype=np.int64), W, H, depth, face_id, bary)
-    return Raster(face_id, depth, bary)
-
-
-@numba.njit(cache=True)
-def _depth_kernel(uv, z, faces, ox, oy, width, height, depth):  # pragma: no cover - compiled
-    """:func:`_raster_kernel` writing only depth, into the crop ``depth (height, width)`` whose
-    top-left pixel is (ox, oy) of the image (same pixel-centre arithmetic, image coordinates)."""
+def _raster_kernel(uv, z, faces, ox, oy, depth, face_id, bary, with_ids):  # pragma: no cover - compiled
+    """Z-buffer the faces into ``depth (h, w)``, the window of the image whose top-left pixel is
+    (ox, oy) (pixel-centre arithmetic in image coordinates); with ``with_ids`` also the nearest
+    face's id and barycentrics into ``face_id (h, w)`` and ``bary (h, w, 3)``."""
+    height, width = depth.shape
     for f in range(faces.shape[0]):
         a, b, c = faces[f, 0], faces[f, 1], faces[f, 2]
         za, zb, zc = z[a], z[b], z[c]
@@ -111,6 +51,39 @@ def _depth_kernel(uv, z, faces, ox, oy, width, height, depth):  # pragma: no cov
                 d = w0 * za + w1 * zb + w2 * zc
                 if d < depth[py - oy, px - ox]:
                     depth[py - oy, px - ox] = d
+                    if with_ids:
+                        face_id[py - oy, px - ox] = f
+                        bary[py - oy, px - ox, 0] = w0
+                        bary[py - oy, px - ox, 1] = w1
+                        bary[py - oy, px - ox, 2] = w2
+
+
+@dataclass
+class Raster:
+    """Per-pixel result: ``face_id (H, W)`` int (-1 = background), ``depth (H, W)`` camera z in
+    metres (inf = background), ``bary (H, W, 3)`` barycentric weights of the face corners."""
+
+    face_id: np.ndarray
+    depth: np.ndarray
+    bary: np.ndarray
+
+    @property
+    def mask(self) -> np.ndarray:
+        return self.face_id >= 0
+
+
+def rasterize(camera, vertices: np.ndarray, faces: np.ndarray) -> Raster:
+    """Rasterise a mesh (``vertices (V, 3)`` world metres, ``faces (F, 3)``) into ``camera``
+    (an :class:`mhhi.camera.Camera`). Both windings are drawn (no culling)."""
+    v = np.asarray(vertices, dtype=np.float64)
+    uv = np.ascontiguousarray(camera.project(v), dtype=np.float64)
+    z = np.ascontiguousarray(camera.depth(v), dtype=np.float64)
+    H, W = camera.height, camera.width
+    depth = np.full((H, W), np.inf)
+    face_id = np.full((H, W), -1, dtype=np.int64)
+    bary = np.zeros((H, W, 3))
+    _raster_kernel(uv, z, np.ascontiguousarray(faces, dtype=np.int64), 0, 0, depth, face_id, bary, True)
+    return Raster(face_id, depth, bary)
 
 
 def depth_map(camera, vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
@@ -132,7 +105,8 @@ def depth_map(camera, vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     if x1 < x0 or y1 < y0:
         return out
     crop = np.full((y1 - y0 + 1, x1 - x0 + 1), np.inf)
-    _depth_kernel(uv, z, np.ascontiguousarray(faces, dtype=np.int64), x0, y0, x1 - x0 + 1, y1 - y0 + 1, crop)
+    _raster_kernel(uv, z, np.ascontiguousarray(faces, dtype=np.int64), x0, y0, crop,
+                   np.empty((0, 0), np.int64), np.empty((0, 0, 3)), False)
     out[y0:y1 + 1, x0:x1 + 1] = crop
     return out
 
