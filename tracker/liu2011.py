@@ -26,7 +26,12 @@ appearance models on that frame; then for every frame ``t``:
    interacting-simulated-annealing search over that person's pose
    (:func:`tracker.pose_global.global_search`), followed by local refinement. The stage
    ``consistency`` times the check, ``pose_global`` the search (0 on frames without one);
-5. **surface estimation** (:func:`tracker.surface.refine_surface`): the skinned mesh is refined
+5. **colour search over the head's twist** (an addition to the paper,
+   :mod:`tracker.texture_search`): the silhouettes do not constrain the rotation of a head
+   about its own axis, which drifts; a grid search over it minimises the difference between
+   the image colours and the per-vertex colours learned on the first frame (parameters
+   ``texture_search``, ``texture_dofs``; variant ``liu2011-no-texture-search``);
+6. **surface estimation** (:func:`tracker.surface.refine_surface`): the skinned mesh is refined
    towards that person's labelled contours with a Laplacian (detail-preserving) deformation.
 
 Variants (the paper's comparisons): ``liu2011-no-segmentation`` (both persons fitted to the
@@ -47,7 +52,7 @@ from dataclasses import fields, replace
 import numpy as np
 
 from mhhi.raster import depth_map
-from mhhi.skeleton import PARTS
+from mhhi.skeleton import PARTS, dof_index
 
 from .consistency import (DEFAULT_FLOOR_WINDOW, DEFAULT_STUCK_FRACTION, DEFAULT_THRESHOLD, ConsistencyEnergy,
                           error_floor, needs_global, part_outside_fractions, stuck_parts, visible_parts)
@@ -59,6 +64,7 @@ from .pose_local import LocalFitConfig, fit_pose
 from .registry import register
 from .segmentation import SegmentationConfig, Segmenter
 from .surface import refine_surface
+from .texture_search import learn_vertex_colours, search_rotation
 
 __all__ = ["Liu2011Tracker", "VARIANTS"]
 
@@ -79,6 +85,10 @@ TRACK_DEFAULTS = {
     # silhouettes barely constrain it (tests/test_pose_local.py); off by default because it
     # biases heads that really are turned (100-frame hug at 300: 18.3 -> 16.9 mm, A better, B worse)
     "neck_twist_prior": 0.0,
+    # colour search (tracker/texture_search.py, an addition to the paper) over these DOFs
+    # (comma-separated names) after the pose estimation; "" or texture_search=False: off
+    "texture_search": True,
+    "texture_dofs": "neck_twist",
     "outer_iterations": 4,
     "lm_iterations": 8,
 }
@@ -121,6 +131,18 @@ class Liu2011Tracker(Tracker):
         self.segmenter.learn(self.images_prev, sils, self.poses)
         self.labels_prev = None
         self.n_global = 0
+        self.texture_dofs = [d.strip() for d in str(p["texture_dofs"]).split(",") if d.strip()] \
+            if p["texture_search"] else []
+        for d in self.texture_dofs:
+            try:
+                dof_index(d)
+            except (KeyError, ValueError):
+                raise TrackerError(f"tracker {self.name!r}: texture_dofs: unknown DOF {d!r}") from None
+        self.colours = []
+        if self.texture_dofs:
+            depths0 = self._depths(self.verts)
+            self.colours = [learn_vertex_colours(v, a.faces, self.cams, self.images_prev, [d[1 - k] for d in depths0])
+                            for k, (a, v) in enumerate(zip(self.actors, self.verts))]
         if int(p["global_window"]) < 1:
             raise TrackerError(f"tracker {self.name!r}: global_window must be >= 1, got {p['global_window']}")
         #: per person the Eq. 11 errors of its accepted poses (the floor of the global trigger)
@@ -216,7 +238,7 @@ class Liu2011Tracker(Tracker):
         depths_prev = self._depths(self.verts)
         t["depth"] = time.perf_counter() - t1
         new_poses = self.poses.copy()
-        t["contours"] = t["pose_local"] = t["pose_global"] = t["consistency"] = 0.0
+        t["contours"] = t["pose_local"] = t["pose_global"] = t["consistency"] = t["texture"] = 0.0
         inputs = []
         # the sets J_v^k of Eq. 11: visible parts of both persons in the previous estimate
         vis_all = visible_parts(self.actors, self.poses, self.cams) if self.params["use_global"] else None
@@ -253,6 +275,11 @@ class Liu2011Tracker(Tracker):
                             pose, err = cand, info["energy"]  # the refinement must not undo the global search
                     t["pose_global"] += time.perf_counter() - tg
                 self.errors[k].append(err)
+            if self.texture_dofs:
+                tt = time.perf_counter()
+                for d in self.texture_dofs:
+                    pose, _ = search_rotation(actor, pose, d, self.colours[k], self.cams, images, occ)
+                t["texture"] += time.perf_counter() - tt
             new_poses[k] = pose
         t2 = time.perf_counter()
         verts = []
@@ -281,6 +308,7 @@ VARIANTS = {
     "liu2011-no-sift": {"use_sift": False},
     "liu2011-no-global": {"use_global": False},
     "liu2011-no-surface": {"use_surface": False},
+    "liu2011-no-texture-search": {"texture_search": False},
     "liu2011-whole-body": {"appearance": "whole-body"},
     "liu2011-diffusion": {"prior": "diffusion"},
     "liu2011-diffusion-occl": {"prior": "diffusion-occlusion"},
