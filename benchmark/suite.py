@@ -4,6 +4,7 @@ A suite is a small TOML (or JSON) file::
 
     name = "ci"
     description = "tiny sequences scored in make test"
+    rank_by = "marker_mean_mm"              # optional: the leaderboard's ranking metric (default)
 
     [[sequences]]
     name = "tiny-handshake"                 # unique; names the results rows
@@ -72,10 +73,12 @@ class Suite:
     trackers: tuple[TrackerSpec, ...]
     description: str = ""
     source: str | None = None
+    #: the metric (metrics.registry.METRICS) its leaderboard ranks by
+    rank_by: str = "marker_mean_mm"
 
     def to_dict(self) -> dict:
         return {
-            "name": self.name, "description": self.description, "source": self.source,
+            "name": self.name, "description": self.description, "source": self.source, "rank_by": self.rank_by,
             "sequences": [{k: v for k, v in vars(s).items() if v is not None} for s in self.sequences],
             "trackers": [{k: (list(v) if isinstance(v, tuple) else v) for k, v in vars(t).items() if v is not None}
                          for t in self.trackers],
@@ -96,8 +99,13 @@ def _check_keys(d: Any, allowed: set[str], required: set[str], where: str) -> di
 
 def parse_suite(d: Any, source: str = "<suite>") -> Suite:
     """Check and build a :class:`Suite` from a parsed TOML/JSON object."""
-    _check_keys(d, {"name", "description", "sequences", "trackers"}, {"name", "sequences", "trackers"}, source)
+    _check_keys(d, {"name", "description", "rank_by", "sequences", "trackers"}, {"name", "sequences", "trackers"}, source)
     name = d["name"]
+    rank_by = d.get("rank_by", "marker_mean_mm")
+    from metrics.registry import METRICS
+
+    if rank_by not in METRICS:
+        raise SuiteError(f"{source}: rank_by must be a metric name, one of {sorted(METRICS)}; got {rank_by!r}")
     if not isinstance(name, str) or not _NAME.match(name):
         raise SuiteError(f"{source}: name must be letters, digits, _ . + - (got {name!r})")
     base = Path(source).parent if source != "<suite>" else Path(".")
@@ -148,7 +156,7 @@ def parse_suite(d: Any, source: str = "<suite>") -> Suite:
         dup = sorted({n for n in names if names.count(n) > 1})
         if dup:
             raise SuiteError(f"{source}: duplicate {what} name(s) {dup}")
-    return Suite(name, tuple(seqs), tuple(trks), str(d.get("description", "")), source)
+    return Suite(name, tuple(seqs), tuple(trks), str(d.get("description", "")), source, rank_by)
 
 
 def load_suite(path: str | os.PathLike) -> Suite:

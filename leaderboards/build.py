@@ -17,13 +17,21 @@ __all__ = ["build_leaderboard"]
 
 
 def build_leaderboard(results_dir: str | os.PathLike, out_dir: str | os.PathLike, title: str | None = None,
-                      primary: str = "marker_mean_mm") -> dict:
-    """Write the leaderboard of ``results_dir`` into ``out_dir``.
+                      primary: str | None = None) -> dict:
+    """Write the leaderboard of ``results_dir`` into ``out_dir``, ranked by ``primary`` (a
+    metric name; default: the suite's ``rank_by``, else ``marker_mean_mm``).
 
     Returns ``{"markdown": Path, "html": Path, "plots": [Path, ...], "title": str,
     "sequences": [...], "trackers": [...], "failures": int}``. Raises ValueError naming the
     file when ``results.csv`` (or another table) is missing or malformed."""
+    from metrics.registry import metric_info
+
     folder = load_results_folder(results_dir)
+    primary = primary or folder.suite.get("rank_by") or "marker_mean_mm"
+    try:
+        metric_info(primary)
+    except (KeyError, ValueError) as e:
+        raise ValueError(f"leaderboard of {results_dir}: cannot rank by {primary!r}: {e}") from None
     title = title or folder.suite.get("name") or "Leaderboard"
     out = Path(out_dir)
     plot_dir = out / "plots"
@@ -53,6 +61,7 @@ def build_leaderboard(results_dir: str | os.PathLike, out_dir: str | os.PathLike
         "html": html,
         "plots": written,
         "title": title,
+        "rank_by": primary,
         "sequences": seqs,
         "trackers": trackers,
         "failures": int(len(folder.failures)),

@@ -19,9 +19,9 @@ def run_leaderboard(args: argparse.Namespace) -> int:
     try:
         if args.action == "build":
             out = Path(args.out) if args.out else Path(args.results) / "leaderboard"
-            info = build_leaderboard(args.results, out, title=args.title)
+            info = build_leaderboard(args.results, out, title=args.title, primary=getattr(args, "rank_by", None))
             print(f"mhhi leaderboard: {info['html']} (and {info['markdown']}): "
-                  f"{len(info['trackers'])} tracker(s) on {len(info['sequences'])} sequence(s)")
+                  f"{len(info['trackers'])} tracker(s) on {len(info['sequences'])} sequence(s), ranked by {info['rank_by']}")
             return 0
         if args.action == "check":
             from .gate import read_baseline

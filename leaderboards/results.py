@@ -194,7 +194,8 @@ def _finite(v: Any) -> bool:
 
 
 def format_value(metric_or_unit: str, value: Any, *, with_unit: bool = False) -> str:
-    """Format ``value`` for a leaderboard cell: mm with 1 decimal, fractions with 3,
+    """Format ``value`` for a leaderboard cell: mm with 1 decimal, fractions with 4 (the
+    segmentation ablations differ in the 4th decimal of the IoU),
     frames as integers (1 decimal when averaged), seconds with 3 significant digits;
     ``—`` when absent. ``metric_or_unit`` is a metric name or a unit."""
     unit = METRICS[metric_or_unit].unit if metric_or_unit in METRICS else metric_or_unit
@@ -204,7 +205,7 @@ def format_value(metric_or_unit: str, value: Any, *, with_unit: bool = False) ->
     if unit == "mm":
         s = f"{v:.1f}"
     elif unit == "fraction":
-        s = f"{v:.3f}"
+        s = f"{v:.4f}"
     elif unit == "frames":
         s = f"{v:.0f}" if abs(v - round(v)) < 1e-9 else f"{v:.1f}"
     elif unit == "s":

@@ -113,7 +113,8 @@ def _columns(cols: list[list[Cell]]) -> list[list[Cell]]:
 
 def overall_table(results: pd.DataFrame, primary: str = "marker_mean_mm") -> Table:
     ov = overall(results, primary)
-    metrics = [primary] + [m for m in KEY_METRICS if m != primary]
+    # columns no tracker has a value in (e.g. marker errors on a segmentation-only page) are left out
+    metrics = [primary] + [m for m in KEY_METRICS if m != primary and m in ov.columns and ov[m].notna().any()]
     headers = ["Rank", "Tracker", "Mean rank", "Sequences"] + [header(m) for m in metrics]
     cols = [
         [Cell(_rank_text(r)) for r in ov["rank"]],
@@ -127,12 +128,13 @@ def overall_table(results: pd.DataFrame, primary: str = "marker_mean_mm") -> Tab
 def sequence_table(ranked: pd.DataFrame, failed: dict[str, str] | None = None) -> Table:
     """``ranked``: the rows of :func:`rank` for one sequence; ``failed``: tracker -> error
     for trackers that failed on it without results (listed last, marked "failed")."""
-    headers = ["Rank", "Tracker", "Marker mean ± std (mm) ↓"] + [header(m) for m in SEQUENCE_METRICS]
+    has = [m for m in SEQUENCE_METRICS if m in ranked.columns and ranked[m].notna().any()]  # drop empty columns
+    with_markers = "marker_mean_mm" in ranked.columns and ranked["marker_mean_mm"].notna().any()
+    headers = ["Rank", "Tracker"] + (["Marker mean ± std (mm) ↓"] if with_markers else []) + [header(m) for m in has]
     cols = [
         [Cell(_rank_text(r)) for r in ranked["rank"]],
         [Cell(str(t), numeric=False) for t in ranked["tracker"]],
-        _mean_std_cells(ranked),
-    ] + [_metric_cells(ranked, m) for m in SEQUENCE_METRICS]
+    ] + ([_mean_std_cells(ranked)] if with_markers else []) + [_metric_cells(ranked, m) for m in has]
     rows = _columns(cols)
     for t in sorted(failed or {}):
         if t not in set(ranked["tracker"]):

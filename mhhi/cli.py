@@ -151,6 +151,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", default=None, help="build: output folder (default RESULTS/leaderboard)")
     s.add_argument("--baseline", default="leaderboards/baseline.json", help="check/baseline: baseline file (default leaderboards/baseline.json)")
     s.add_argument("--title", default=None, help="build: page title (default: the suite name)")
+    s.add_argument("--rank-by", default=None, metavar="METRIC",
+                   help="build: the metric to rank by (default: the suite's rank_by, else marker_mean_mm)")
     s.set_defaults(func=_leaderboard)
     return p
 

@@ -101,3 +101,12 @@ def test_suite_runs_on_a_dask_local_cluster(ci_bench, tmp_path):
 def test_committed_suites_parse(path):
     suite = load_suite(path)
     assert suite.sequences and suite.trackers
+
+
+def test_suite_rank_by_is_checked_and_kept():
+    base = {"name": "x", "sequences": [{"name": "a", "path": "p"}], "trackers": [{"name": "oracle"}]}
+    assert parse_suite(base).rank_by == "marker_mean_mm"
+    s = parse_suite({**base, "rank_by": "iou"})
+    assert s.rank_by == "iou" and s.to_dict()["rank_by"] == "iou"
+    with pytest.raises(SuiteError, match="rank_by"):
+        parse_suite({**base, "rank_by": "speed"})

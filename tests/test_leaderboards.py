@@ -129,7 +129,7 @@ def test_overall_counts_missing_sequence_as_last():
 def test_format_value():
     assert format_value("marker_mean_mm", 12.345) == "12.3"
     assert format_value("marker_mean_mm", 12.345, with_unit=True) == "12.3 mm"
-    assert format_value("pck100", 0.95) == "0.950"
+    assert format_value("pck100", 0.95) == "0.9500"
     assert format_value("identity_swaps", 3.0) == "3"
     assert format_value("iou", float("nan")) == "—"
 
@@ -150,8 +150,10 @@ def test_markdown_ranks_and_numbers(built):
     assert rows[1].startswith("| 2 | beta | 12.5 ± 3.0 |")
     assert rows[2].startswith("| 2 | gamma | 12.5 ± 4.0 |")
     assert "| 30.2 |" in rows[0] or "| 30.3 |" in rows[0]  # MPJPE, 1 decimal
-    assert "**0.970**" in rows[1]  # best PCK@100, 3 decimals
-    assert rows[2].count("—") >= 2  # gamma: no IoU, no boundary F, ...
+    assert "**0.9700**" in rows[1]  # best PCK@100, 4 decimals
+    assert rows[2].count("—") == 1  # gamma: no IoU
+    header = [line for line in md.split("## Sequence: seq1", 1)[1].splitlines() if line.startswith("| Rank")][0]
+    assert "Boundary F" not in header and "Median" not in header  # no tracker has them: no empty columns
     assert rows[0].endswith("| 0.5 |")  # equal s/frame everywhere: nothing in bold
     s2 = _table_rows(md, "## Sequence: seq2")
     assert s2[0].startswith("| 1 | beta |")
@@ -378,3 +380,20 @@ def test_html_renders_in_headless_chromium(built, tmp_path):
     dom = r.stdout.decode(errors="replace")
     assert dom.count("<table") == 6, r.stderr.decode(errors="replace")[-2000:]
     assert "Sequence: seq1" in dom and ">alpha<" in dom and "data:image/png;base64," in dom
+
+
+def test_build_ranks_by_the_suites_rank_by_metric(tmp_path):
+    """A suite's ``rank_by`` (here IoU, higher is better) orders the page; ``primary`` given
+    to the build overrides it; an unknown metric is one error naming it."""
+    d = write_folder(tmp_path / "r")
+    (d / "suite.json").write_text(json.dumps({"name": "Seg", "rank_by": "iou"}))
+    info = build_leaderboard(d, tmp_path / "o")
+    assert info["rank_by"] == "iou"
+    md = (tmp_path / "o" / "leaderboard.md").read_text()
+    overall_table = md.split("## Overall")[1].split("##")[0]
+    rows = [r for r in overall_table.splitlines() if r.startswith("| ") and r[2].isdigit()]
+    # iou: beta 0.85/0.88 beats alpha 0.81/0.80 on both sequences; gamma has none
+    assert "beta" in rows[0] and "alpha" in rows[1] and "gamma" in rows[2]
+    assert build_leaderboard(d, tmp_path / "o2", primary="marker_mean_mm")["rank_by"] == "marker_mean_mm"
+    with pytest.raises(ValueError, match="nope"):
+        build_leaderboard(d, tmp_path / "o3", primary="nope")
