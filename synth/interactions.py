@@ -42,10 +42,11 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
+from scipy.ndimage import maximum_filter1d, uniform_filter1d
 
 from mhhi.skeleton import JOINTS, LOWER, PARTS, UPPER, clamp_to_limits, dof_index
 
-from .contact import PENETRATION_TOLERANCE, measure, resolve_by_separation
+from .contact import PENETRATION_TOLERANCE, interpenetration, measure, resolve_by_separation
 
 __all__ = ["MotionClip", "Interaction", "INTERACTIONS", "generate_interaction", "PENETRATION_TOLERANCE"]
 
@@ -804,6 +805,12 @@ def _leapfrog(actors, t, rng, params):
         pa[:, D(f"shoulder_{s_}_swing")] += w_run * -deg(10) * np.sin(ph)
     pa[:, D("pelvis_pitch")] += deg(10) * w_run + deg(params["lean_deg"]) * w_air + deg(8) * w_land
     pa[:, D("spine_flex")] += deg(20) * w_air
+    # the plant: bent far forward over B's back from just before take-off into the first part
+    # of the flight, so that the shoulders stay within arm's reach of the hands on the back
+    t_rel = t_to + params["release"] * Tf
+    w_plant = _smoothstep((t - (t_to - 0.35)) / 0.3) * (1 - _smoothstep((t - (t_rel - 0.5)) / 0.5))
+    pa[:, D("pelvis_pitch")] += deg(0.6 * params["plant_lean_deg"]) * w_plant
+    pa[:, D("spine_flex")] += deg(0.4 * params["plant_lean_deg"]) * w_plant
     pa = clamp_to_limits(pa)
     z_ground = _ground(a, pa)[:, D("pelvis_tz")]
     k_to, k_land = np.searchsorted(t, t_to), np.searchsorted(t, t_land)
@@ -831,23 +838,51 @@ def _leapfrog(actors, t, rng, params):
             H += extra
     pa = with_flight(H)
     # hands planted on B's upper back from just before take-off to mid-flight
-    w_hand = _window(t, t_to - 0.65, t_to + params["release"] * Tf, 0.6)
+    # (reaching over 0.45 s, full weight from 0.15 s before take-off until 0.45 s before the release)
+    w_hand = _smoothstep((t - (t_to - 0.6)) / 0.45) * (1 - _smoothstep((t - (t_rel - 0.45)) / 0.45))
+    # after the push the arms swing out to the sides (clear of B's back) until the landing
+    w_out = _smoothstep((t - (t_rel - 0.45)) / 0.5) * (1 - _smoothstep((t - t_land) / 0.3))
+    for s_ in "lr":
+        pa[:, D(f"shoulder_{s_}_raise")] += w_out * (deg(-15.0) - pa[:, D(f"shoulder_{s_}_raise")])
     on_back = vb[:, np.isin(b.vertex_parts, [PARTS.index("torso")])]
-    for s_, sgn in (("r", -1.0), ("l", 1.0)):
-        xy = np.array([np.quantile(on_back[0, :, 0], params["hands_at"]), sgn * params["hands_apart"] / 2])
-        d = np.linalg.norm(on_back[..., :2] - xy, axis=-1)
-        near = np.argpartition(d, 20, axis=1)[:, :20]  # the back's surface under the hand
-        top = np.take_along_axis(on_back[..., 2], near, 1).max(axis=1)
-        target = np.stack([np.full(T, xy[0]), np.full(T, xy[1]), top + 0.035], 1)
-        rest = _wrist(a, pa, s_)
-        tgt = rest + w_hand[:, None] * (target - rest)
-        # within reach (stretching for an out-of-reach target flips the arm's IK branch)
-        sh = a.joints(pa)[:, JOINTS.index(f"shoulder_{s_}")]
-        r = np.linalg.norm(tgt - sh, axis=1, keepdims=True)
-        tgt = sh + (tgt - sh) * np.minimum(1.0, 0.93 * _arm_length(a, s_) / r)
-        ref = pa[:, _ARM[s_]] + w_hand[:, None] * (deg(np.array([-93.0, 50.0, 10.0, 0.0])) - pa[:, _ARM[s_]])
-        pa = _ik(a, pa, s_, tgt, ref=ref)
-    return np.stack([clamp_to_limits(pa), pb], 1)
+    arms = pa.copy()
+
+    def place_hands(lift):
+        p = arms.copy()
+        for s_, sgn in (("r", -1.0), ("l", 1.0)):
+            xy = np.array([np.quantile(on_back[0, :, 0], params["hands_at"]), sgn * params["hands_apart"] / 2])
+            d = np.linalg.norm(on_back[..., :2] - xy, axis=-1)
+            near = np.argpartition(d, 20, axis=1)[:, :20]  # the back's surface under the hand
+            top = np.take_along_axis(on_back[..., 2], near, 1).max(axis=1)
+            target = np.stack([np.full(T, xy[0]), np.full(T, xy[1]), top + 0.03 + lift], 1)  # the wrist above the palm
+            rest = _wrist(a, p, s_)
+            tgt = rest + w_hand[:, None] * (target - rest)
+            # within reach (stretching for an out-of-reach target flips the arm's IK branch)
+            sh = a.joints(p)[:, JOINTS.index(f"shoulder_{s_}")]
+            r = np.linalg.norm(tgt - sh, axis=1, keepdims=True)
+            tgt = sh + (tgt - sh) * np.minimum(1.0, 0.93 * _arm_length(a, s_) / r)
+            ref = p[:, _ARM[s_]] + w_hand[:, None] * (deg(np.array([-93.0, 50.0, 10.0, 0.0])) - p[:, _ARM[s_]])
+            p = _ik(a, p, s_, tgt, ref=ref)
+            # the palm flat on the back: the wrist bent back against the steep forearm
+            p[:, D(f"wrist_{s_}_flex")] += w_hand * deg(params["palm_deg"])
+        return clamp_to_limits(p)
+
+    # the fingers must not sink into the back (A straddles B, so pushing the two apart cannot
+    # undo it): lift the hands where they do, by the measured depth, four times at most
+    lift = np.zeros(T)
+    pa = place_hands(lift)
+    on = np.flatnonzero(w_hand > 1e-3)
+    for _ in range(4):
+        if not on.size:
+            break
+        depth, _d = interpenetration(a, a.skin(pa[on]), b, vb[on])
+        deep = depth > 0.5 * PENETRATION_TOLERANCE
+        if not deep.any():
+            break
+        lift[on[deep]] += depth[deep] - 0.3 * PENETRATION_TOLERANCE
+        lift = uniform_filter1d(maximum_filter1d(lift, 5), 5)  # smooth in time, never lower
+        pa = place_hands(lift)
+    return np.stack([pa, pb], 1)
 
 
 INTERACTIONS: dict[str, Interaction] = {
@@ -864,8 +899,8 @@ INTERACTIONS: dict[str, Interaction] = {
                                 "alternating punches (blocked with a raised forearm) and front kicks (partner steps back)"),
     "leapfrog": Interaction("leapfrog", _leapfrog,
                             {"flight": 1.1, "height": 0.25, "clearance": 0.05, "takeoff": 0.5, "landing": 0.35,
-                             "cadence": 1.6, "straddle_deg": 55.0, "straddle_flex": 25.0, "lean_deg": 30.0,
-                             "release": 0.5, "hands_apart": 0.40, "hands_at": 0.3}, True,
+                             "cadence": 1.6, "straddle_deg": 55.0, "straddle_flex": 25.0, "lean_deg": 30.0, "plant_lean_deg": 50.0,
+                             "release": 0.6, "hands_apart": 0.30, "hands_at": 0.3, "palm_deg": -55.0}, True,
                             "B crouches; A runs up, hands on B's back, vaults over legs astride, lands in front"),
 }
 

@@ -328,9 +328,6 @@ def test_leapfrog_vault_clears_the_back(long_clips, actors):
     assert over > 100  # A really passes over B
 
 
-@pytest.mark.xfail(strict=True, reason="known defect: the flight apex (set so the straddled legs clear B) lifts "
-                   "A's shoulders beyond arm's reach of B's back; the reach-clamped hands stay 14-30 cm from it "
-                   "(a forward bend during the plant brings them within 3-4 cm for only 1-2 frames)")
 def test_leapfrog_hands_on_the_back(long_clips, actors):
     c = long_clips["leapfrog"]
     a, b = actors

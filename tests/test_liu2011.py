@@ -17,6 +17,7 @@ FAST = {"n_samples": 60, "global_particles": 40, "global_iterations": 5}
 def test_variants_are_registered_with_their_switches():
     assert tracker_entry("liu2011-no-segmentation").fixed == {"segmentation": False}
     assert tracker_entry("liu2011-no-sift").fixed == {"use_sift": False}
+    assert tracker_entry("liu2011-no-texture-search").fixed == {"texture_search": False}
     assert tracker_entry("liu2011-diffusion").fixed == {"prior": "diffusion"}
     for name in VARIANTS:
         t = make_tracker(name)
@@ -61,7 +62,7 @@ def two_frame_runs(small_sequence, tmp_path_factory):
     out = tmp_path_factory.mktemp("liu_switches")
     runs = {}
     for name, extra in [("liu2011", {"global_margin": -10.0}), ("liu2011-no-global", {}),
-                        ("liu2011-no-sift", {}), ("liu2011-no-surface", {})]:
+                        ("liu2011-no-sift", {}), ("liu2011-no-surface", {}), ("liu2011-no-texture-search", {})]:
         runs[name] = track_sequence(small_sequence, name, out / name, params={**FAST, **extra}, frames=range(0, 2),
                                     progress=False, overlays="none")
     return runs
@@ -72,6 +73,8 @@ def test_each_switch_changes_what_it_says(small_sequence, two_frame_runs):
     t = {k: r.timings().pivot(index="frame", columns="stage", values="seconds") for k, r in two_frame_runs.items()}
     # global search: forced on every frame by a zero threshold, never run with the switch off
     assert t["liu2011"].loc[1, "pose_global"] > 0 and (t["liu2011-no-global"].loc[1, "pose_global"] == 0)
+    # colour search over the head's twist: timed on frame 1 normally, never run without it
+    assert t["liu2011"].loc[1, "texture"] > 0 and t["liu2011-no-texture-search"].loc[1, "texture"] == 0
     # SIFT: matched on frame 1 normally, never without it
     assert t["liu2011"].loc[1, "sift"] > 0 and t["liu2011-no-sift"].loc[1, "sift"] == 0
     # surface: the refined vertices differ from the skinned pose; without it they are the skinned pose

@@ -127,3 +127,13 @@ def test_a_hidden_head_keeps_its_pose(rendered):
     out, info = search_rotation(r["actors"][0], start, "neck_twist", r["models"][0], r["cams"], r["images"][3], wall)
     assert info["samples"] == 0 and info["chosen_deg"] == 0.0
     np.testing.assert_array_equal(out, start)
+
+
+def test_tracker_names_an_unknown_texture_dof(small_sequence):
+    from tracker.interface import TrackerError
+    from tracker.registry import make_tracker
+
+    seq = Sequence.open(small_sequence)
+    trk = make_tracker("liu2011", texture_dofs="neck_twist, nose_wiggle", n_samples=20)
+    with pytest.raises(TrackerError, match="nose_wiggle"):
+        trk.start(seq, 0, seq.gt.frame(0).poses)
