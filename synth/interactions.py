@@ -32,7 +32,10 @@ a knee chamber and extension towards the midsection, while the partner steps bac
 supporting foot grounded), ``leapfrog`` (B crouches, hands on the knees; A runs up,
 puts both hands on B's back, vaults with the legs astride and lands in front of B: A is
 grounded only before take-off and after landing, the pelvis follows a parabola in between
-whose apex is raised until A's body, arms aside, passes above B's with ``clearance``).
+whose apex is raised until A's body, arms aside, passes above B's with ``clearance``; from
+just before take-off into the flight A bends far forward (``plant_lean_deg``) with the palms
+flat on B's back (``palm_deg``), lifted where the fingers would sink into it, then swings
+the arms out to the sides).
 Recorded motion: ``bvh`` (not in :data:`INTERACTIONS`). Hands cannot pronate in this
 skeleton, so "holding hands" stacks the two palm-down hands, palms overlapping, A's on top.
 """
