@@ -92,11 +92,12 @@ def learn_vertex_colours(vertices: np.ndarray, faces: np.ndarray, cameras, image
     return VertexColours(acc / np.maximum(cnt, 1.0)[:, None], cnt > 0)
 
 
-def moved_vertices(actor, pose: np.ndarray, dof: str, *, delta: float = 0.05) -> np.ndarray:
+def moved_vertices(actor, pose: np.ndarray, dof: str, *, delta: float = 0.05, skinned: np.ndarray | None = None) -> np.ndarray:
     """(V,) bool: the vertices that a small change of ``dof`` moves (its joint's subtree, with
-    the blend region of the skinning weights)."""
+    the blend region of the skinning weights). ``skinned``: ``actor.skin(pose)`` if already
+    computed."""
     p = np.asarray(pose, np.float64).copy()
-    a = actor.skin(p)
+    a = actor.skin(p) if skinned is None else skinned
     p[dof_index(dof)] += delta
     return np.linalg.norm(actor.skin(p) - a, axis=1) > 1e-7
 
@@ -143,9 +144,9 @@ def search_rotation(actor, pose: np.ndarray, dof: str, model: VertexColours, cam
     ``chosen_deg`` (0 when kept)."""
     pose = np.asarray(pose, np.float64)
     j = dof_index(dof)
-    moved = moved_vertices(actor, pose, dof)
-    ids = np.where(moved)[0]
     base = actor.skin(pose)
+    moved = moved_vertices(actor, pose, dof, skinned=base)
+    ids = np.where(moved)[0]
     static_faces = actor.faces[~moved[actor.faces].any(1)]
     scene = []
     for v, cam in enumerate(cameras):
