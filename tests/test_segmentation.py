@@ -97,3 +97,43 @@ def test_segment_cli_writes_labels_and_overlays(small_sequence, tmp_path):
     r = subprocess.run([sys.executable, "-m", "mhhi", "segment", str(small_sequence), "--out", str(tmp_path / "x"),
                         "--variant", "nope"], capture_output=True, text=True, timeout=300)
     assert r.returncode == 2 and "unknown variant 'nope'" in r.stderr
+
+
+def test_previous_poses_are_exact_by_default_and_perturbed_as_asked(small_sequence):
+    """prev_sigma_* perturbs the ground-truth previous poses: seeded, the first frame exact, the
+    per-DOF spread the asked sigma, the joint limits kept."""
+    from mhhi.skeleton import DOFS, clamp_to_limits
+
+    seq = Sequence.open(small_sequence)
+    first = seq.gt.frame(0).poses
+    exact = make_tracker("liu2011-seg", n_samples=10)
+    exact.seq, exact.first, exact.first_poses = seq, 0, first
+    np.testing.assert_array_equal(exact.previous_poses(3), seq.gt.frame(2).poses)
+
+    def noisy(seed):
+        t = make_tracker("liu2011-seg", n_samples=10, prev_sigma_deg=2.0, prev_sigma_mm=20.0, prev_seed=seed)
+        t.seq, t.first, t.first_poses = seq, 0, first
+        return t
+
+    t = noisy(0)
+    np.testing.assert_array_equal(t.previous_poses(0), first)  # the initial poses stay exact
+    np.testing.assert_array_equal(t.previous_poses(3), noisy(0).previous_poses(3))  # seeded
+    assert not np.array_equal(t.previous_poses(3), noisy(1).previous_poses(3))
+    diffs = np.concatenate([t.previous_poses(f) - seq.gt.frame(f - 1).poses for f in range(1, seq.meta.n_frames)])
+    rot = np.array([d.kind != "t" for d in DOFS])
+    for f in range(1, seq.meta.n_frames):
+        p = t.previous_poses(f)
+        np.testing.assert_array_equal(p, clamp_to_limits(p))
+    # DOFs clamped at a limit move less, so the spread of the free ones is checked
+    free = np.abs(diffs) > 1e-12
+    assert np.std(np.rad2deg(diffs[:, rot][free[:, rot]])) == pytest.approx(2.0, rel=0.25)
+    assert np.std(diffs[:, ~rot][free[:, ~rot]] * 1e3) == pytest.approx(20.0, rel=0.6)
+
+
+def test_previous_pose_noise_is_checked():
+    from tracker.interface import TrackerError
+
+    with pytest.raises(TrackerError, match="prev_sigma_deg"):
+        make_tracker("liu2011-seg", prev_sigma_deg=-1)
+    with pytest.raises(TrackerError, match="prev_seed"):
+        make_tracker("liu2011-seg", prev_seed=0.5)

@@ -6,6 +6,17 @@ poses), so segmentation errors never come from tracking errors. The run's poses 
 previous-frame poses; the run is marked ``segmentation_only`` and ``mhhi score`` reports only
 its segmentation metrics. The per-view person labels are the result.
 
+A tracker's previous estimate is never exact, and section 4.2.2's intersections (a hand of the
+previous estimate inside the other person) and Fig. 5's lost small parts arise from its errors.
+``prev_sigma_deg`` and ``prev_sigma_mm`` (default 0: exact) perturb the ground-truth previous
+poses before segmenting, as a tracker's estimate would be off:
+
+    theta_prev = clamp(theta_gt(t-1) + sigma * n),   n ~ N(0, I), one draw per (prev_seed, t), apart from the prior's
+
+with ``sigma_deg`` on every rotation DOF and ``sigma_mm`` on the root's position (the
+``noisy-oracle`` baseline's noise model). The first frame keeps its exact initial poses, as the
+paper's evaluation initialises the tracker from them.
+
 Variants (the paper's comparisons, section 6 and Figs. 3-6):
 
 ==============================  ===============================================
@@ -23,6 +34,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from mhhi.skeleton import DOFS, clamp_to_limits
+
 from .interface import FrameEstimate, Tracker, TrackerError
 from .registry import register
 from .segmentation import SegmentationConfig, Segmenter
@@ -34,15 +47,23 @@ class SegmentationTracker(Tracker):
     """Liu et al. 2011 section 4 segmentation with ground-truth previous poses (segmentation only)."""
 
     name = "liu2011-seg"
-    defaults = SegmentationConfig().to_dict()
+    defaults = {**SegmentationConfig().to_dict(), "prev_sigma_deg": 0.0, "prev_sigma_mm": 0.0, "prev_seed": 0}
     segments = True
     uses_ground_truth = True
     segmentation_only = True
 
     def __init__(self, **params):
         super().__init__(**params)
+        config = dict(self.params)
+        self.prev_sigma = {k: config.pop(k) for k in ("prev_sigma_deg", "prev_sigma_mm")}
+        self.prev_seed = config.pop("prev_seed")
+        for k, v in self.prev_sigma.items():
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or v < 0:
+                raise TrackerError(f"tracker {self.name!r}: {k} must be a number >= 0, got {v!r}")
+        if isinstance(self.prev_seed, bool) or not isinstance(self.prev_seed, int):
+            raise TrackerError(f"tracker {self.name!r}: prev_seed must be an integer, got {self.prev_seed!r}")
         try:
-            self.config = SegmentationConfig(**self.params)
+            self.config = SegmentationConfig(**config)
         except (TypeError, ValueError) as e:
             raise TrackerError(f"tracker {self.name!r}: {e}") from None
 
@@ -57,8 +78,21 @@ class SegmentationTracker(Tracker):
         sils = [seq.silhouette(c, first_frame) for c in seq.camera_names]
         self.segmenter.learn(images, sils, self.first_poses)
 
+    def previous_poses(self, frame: int) -> np.ndarray:
+        """The previous frame's poses the segmentation starts from: the ground truth of
+        frame - 1, perturbed by ``prev_sigma_*`` (the first frame: its initial poses, exact)."""
+        if frame == self.first:
+            return self.first_poses
+        prev = self.seq.gt.frame(frame - 1).poses
+        if not (self.prev_sigma["prev_sigma_deg"] or self.prev_sigma["prev_sigma_mm"]):
+            return prev
+        rng = np.random.default_rng([int(self.prev_seed), int(frame), 7])  # a stream apart from the prior's samples
+        scale = np.array([self.prev_sigma["prev_sigma_mm"] * 1e-3 if d.kind == "t" else np.deg2rad(self.prev_sigma["prev_sigma_deg"])
+                          for d in DOFS])
+        return clamp_to_limits(prev + rng.standard_normal(prev.shape) * scale)
+
     def step(self, frame):
-        prev = self.first_poses if frame == self.first else self.seq.gt.frame(frame - 1).poses
+        prev = self.previous_poses(frame)
         images = [self.seq.image(c, frame) for c in self.seq.camera_names]
         sils = [self.seq.silhouette(c, frame) for c in self.seq.camera_names]
         seg = self.segmenter.segment(images, sils, prev, frame)
