@@ -3,6 +3,11 @@
 Initialised with the first frame's poses (as the paper's evaluation), it learns the per-part
 appearance models on that frame; then for every frame ``t``:
 
+0. **silhouette refinement** (opt-in, an addition to the paper,
+   :mod:`tracker.silhouette_refine`): where the sequence has background plates, the border
+   pixels of each input silhouette are relabelled by their matted coverage ``alpha`` of
+   ``I = alpha F + (1 - alpha) B`` (parameter ``refine_silhouettes``, default off; variant
+   ``liu2011-silhouette-refinement``). Everything below then uses the refined silhouettes;
 1. **segmentation** (section 4, :class:`tracker.segmentation.Segmenter`): the foreground of
    every view is split into the two persons with the MAP-MRF of Eq. (1), its data term from
    the 3D shape posterior of the previous frame's poses (Eqs. 6-10, intersection handling of
@@ -63,6 +68,7 @@ from .pose_global import GlobalSearchConfig, global_search, initial_sigma, limb_
 from .pose_local import LocalFitConfig, fit_pose
 from .registry import register
 from .segmentation import SegmentationConfig, Segmenter
+from .silhouette_refine import background_noise_sigma, refine_silhouette
 from .surface import refine_surface
 from .texture_search import learn_vertex_colours, search_rotation
 
@@ -91,6 +97,11 @@ TRACK_DEFAULTS = {
     "texture_dofs": "neck_twist",
     "outer_iterations": 4,
     "lm_iterations": 8,
+    # matting of the silhouettes' border pixels against the background plates
+    # (tracker/silhouette_refine.py, an addition to the paper; a sequence without plates: no-op).
+    # Off by default: it lowers the silhouette error on every sequence measured, but the tracking
+    # error only on some (40 frames, small: martial-arts 15.5 -> 12.0 mm, hug 12.1 -> 15.3)
+    "refine_silhouettes": False,
 }
 
 
@@ -127,7 +138,10 @@ class Liu2011Tracker(Tracker):
                                   neutral_weight=float(p["neck_twist_prior"]) * px * px)
         self.segmenter = Segmenter(self.cams, self.actors, self.seg_config)
         self.images_prev = [seq.image(c, first_frame) for c in self.names]
-        sils = [seq.silhouette(c, first_frame) for c in self.names]
+        self.plates = [seq.background(c) for c in self.names] \
+            if self.params["refine_silhouettes"] and seq.has_backgrounds else None
+        self.noise_sigma = None
+        sils = self._silhouettes(first_frame, self.images_prev)
         self.segmenter.learn(self.images_prev, sils, self.poses)
         self.labels_prev = None
         self.n_global = 0
@@ -152,6 +166,16 @@ class Liu2011Tracker(Tracker):
     def _depths(self, verts) -> list[np.ndarray]:
         """Per view (2, H, W) depth of each person's mesh (inf = absent)."""
         return [np.stack([depth_map(cam, v, a.faces) for a, v in zip(self.actors, verts)]) for cam in self.cams]
+
+    def _silhouettes(self, frame: int, images) -> list[np.ndarray]:
+        """The frame's input silhouettes, refined against the plates where there are plates
+        (the image noise of each camera is measured on the first frame)."""
+        sils = [self.seq.silhouette(c, frame) for c in self.names]
+        if self.plates is None:
+            return sils
+        if self.noise_sigma is None:
+            self.noise_sigma = [background_noise_sigma(i, p, s) for i, p, s in zip(images, self.plates, sils)]
+        return [refine_silhouette(i, p, s, sigma=g) for i, p, s, g in zip(images, self.plates, sils, self.noise_sigma)]
 
     def _features(self, images, sils):
         """Per view the SIFT features of the whole foreground, detected once per image: a frame's
@@ -214,7 +238,9 @@ class Liu2011Tracker(Tracker):
         seq = self.seq
         t = {}
         images = [seq.image(c, frame) for c in self.names]
-        sils = [seq.silhouette(c, frame) for c in self.names]
+        t0 = time.perf_counter()
+        sils = self._silhouettes(frame, images)
+        t["silhouettes"] = time.perf_counter() - t0
         t0 = time.perf_counter()
         seg = self.segmenter.segment(images, sils, self.poses, frame)
         for k2, v in seg.timings.items():
@@ -309,6 +335,7 @@ VARIANTS = {
     "liu2011-no-global": {"use_global": False},
     "liu2011-no-surface": {"use_surface": False},
     "liu2011-no-texture-search": {"texture_search": False},
+    "liu2011-silhouette-refinement": {"refine_silhouettes": True},
     "liu2011-whole-body": {"appearance": "whole-body"},
     "liu2011-diffusion": {"prior": "diffusion"},
     "liu2011-diffusion-occl": {"prior": "diffusion-occlusion"},

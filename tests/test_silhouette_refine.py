@@ -1,0 +1,96 @@
+"""Border matting of the input silhouettes (tracker/silhouette_refine.py)."""
+import cv2
+import numpy as np
+import pytest
+
+from tracker.silhouette_refine import background_noise_sigma, refine_silhouette
+
+H, W = 60, 80
+CENTRE, RADIUS = (39.3, 29.6), 14.2  # (x, y), px: off the pixel grid
+FG = np.array([200.0, 60.0, 40.0])
+
+
+def _scene(noise=2.0, fg=FG, seed=0, gradient=True):
+    """A disc of colour ``fg`` over a plate with a horizontal gradient, rendered with 8x8
+    supersamples per pixel (so a border pixel is the coverage-weighted mix), plus seeded
+    Gaussian noise; and the true mask: pixel centres inside the disc."""
+    rng = np.random.default_rng(seed)
+    plate = np.empty((H, W, 3))
+    g = float(gradient)
+    plate[..., 0] = 80 + 0.3 * g * np.arange(W)[None, :]
+    plate[..., 1] = 100.0
+    plate[..., 2] = 120 - 0.2 * g * np.arange(W)[None, :]
+    s = (np.arange(8) + 0.5) / 8 - 0.5
+    ys, xs = np.mgrid[0:H, 0:W].astype(float)
+    cover = np.zeros((H, W))
+    for dy in s:
+        for dx in s:
+            cover += ((xs + dx - CENTRE[0]) ** 2 + (ys + dy - CENTRE[1]) ** 2 <= RADIUS ** 2)
+    cover /= 64
+    image = cover[..., None] * fg + (1 - cover[..., None]) * plate
+    image = np.clip(image + rng.normal(0, noise, image.shape), 0, 255).astype(np.uint8)
+    plate_noisy = np.clip(plate + rng.normal(0, noise / 4, plate.shape), 0, 255).astype(np.uint8)
+    truth = (xs - CENTRE[0]) ** 2 + (ys - CENTRE[1]) ** 2 <= RADIUS ** 2
+    return image, plate_noisy, truth, cover
+
+
+def _grow(mask, px):
+    k = np.ones((2 * abs(px) + 1,) * 2, np.uint8)
+    op = cv2.dilate if px > 0 else cv2.erode
+    return op(mask.astype(np.uint8), k) > 0
+
+
+@pytest.mark.parametrize("shift", [1, -1])
+def test_a_biased_border_is_moved_back_to_the_coverage_edge(shift):
+    """Input one pixel too fat (a high-contrast threshold) or too thin: the refined border
+    lies where the coverage crosses the threshold, within the pixels of mixed coverage."""
+    image, plate, truth, cover = _scene()
+    sil = _grow(truth, shift)
+    out = refine_silhouette(image, plate, sil, threshold=0.5)
+    err_in, err_out = (sil ^ truth).sum(), (out ^ truth).sum()
+    assert err_out < 0.25 * err_in, (err_in, err_out)
+    wrong = out ^ (cover > 0.5)
+    assert not wrong[(cover < 0.2) | (cover > 0.8)].any()  # only mixed pixels can be wrong
+
+
+def test_threshold_is_the_coverage_at_which_a_pixel_turns_foreground():
+    image, plate, truth, cover = _scene(noise=0.5)
+    sil = _grow(truth, 1)
+    for th in (0.3, 0.7):
+        out = refine_silhouette(image, plate, sil, threshold=th)
+        decided = np.abs(cover - th) > 0.1
+        band = _grow(sil, 2) & ~_grow(sil, -1)
+        assert np.array_equal(out[decided & band], (cover > th)[decided & band])
+
+
+def test_only_the_border_band_changes():
+    image, plate, truth, _ = _scene()
+    sil = _grow(truth, 1)
+    out = refine_silhouette(image, plate, sil, radius=2)
+    inner = _grow(sil, -1)
+    assert out[inner].all()                    # the 3x3-eroded interior stays foreground
+    assert not out[~_grow(sil, 2)].any()       # nothing beyond the radius turns foreground
+
+
+def test_low_contrast_keeps_the_input():
+    """Where the foreground differs from the backdrop by less than min_contrast * sigma, alpha
+    would be noise: the input label stays; above it, the border is matted."""
+    image, plate, truth, _ = _scene(noise=0.0, fg=np.array([81.0, 101.0, 121.0]), gradient=False)
+    sil = _grow(truth, 1)
+    assert np.array_equal(refine_silhouette(image, plate, sil, sigma=1.0), sil)  # |F - B| = 1.7 < 3
+    assert not np.array_equal(refine_silhouette(image, plate, sil, sigma=0.5), sil)  # 1.7 > 1.5
+
+
+def test_noise_sigma_is_measured_away_from_the_person():
+    image, plate, truth, _ = _scene(noise=4.0)
+    sigma = background_noise_sigma(image, plate, truth)
+    # image noise 4 plus plate noise 1, rounded to 8 bits
+    assert sigma == pytest.approx(np.hypot(4.0, 1.0), rel=0.2)
+
+
+def test_bad_shapes_and_empty_silhouettes():
+    image, plate, truth, _ = _scene()
+    with pytest.raises(ValueError, match="refine_silhouette"):
+        refine_silhouette(image, plate[:-1], truth)
+    empty = np.zeros_like(truth)
+    assert not refine_silhouette(image, plate, empty).any()

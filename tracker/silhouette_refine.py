@@ -1,0 +1,100 @@
+"""Refinement of the input silhouettes' borders against the clean background plates (an addition
+to the paper, which takes the background subtraction's silhouettes as they are).
+
+Why: at 324x243 one pixel is 15-30 mm on a limb, and a thresholded background subtraction is
+biased along the border: where the clothing contrasts strongly with the backdrop, pixels that a
+person covers by a third already pass the threshold (the silhouette grows by up to a pixel);
+where it contrasts weakly, pixels covered by two thirds fail it. Tracked against the exact
+silhouettes the 100-frame leapfrog scores 7.4 mm instead of 20.7 mm, so these border errors
+are what limits the tracker.
+
+The method (a closed-form matting of the border pixels). A pixel's colour is the compositing
+equation
+
+    I = alpha * F + (1 - alpha) * B,
+
+with ``B`` the background plate's colour there and ``F`` a foreground colour. For every pixel
+within ``radius`` of the silhouette's border, each interior pixel ``q`` of the silhouette (the
+silhouette eroded by a 3x3 square) within ``radius`` (a square window) is a candidate ``F = I_q``;
+its coverage is the least-squares
+
+    alpha_q = clip(<I - B, F - B> / |F - B|^2, 0, 1),
+
+and the candidate with the smallest compositing residual ``|I - B - alpha_q (F - B)|^2``
+explains the pixel. The pixel is foreground iff its ``alpha > threshold``. Candidates whose
+contrast ``|F - B|`` is under ``min_contrast`` times the image noise ``sigma`` are not used
+(there alpha is noise); a pixel with no usable candidate keeps the input label. ``sigma`` is the
+robust (MAD) standard deviation of ``I - B`` on the pixels far (> 7 px) from the silhouette.
+
+``threshold`` 0.4 rather than 0.5: the plates and images are path traced with a reconstruction
+filter, so a border pixel's colour mixes its neighbours' too; 0.4 balances the missed and the
+extra foreground pixels against the ground truth on the synthetic sequences (leapfrog frame 12:
+missing 2.75 -> 2.94 %, extra 5.71 -> 4.67 % of the true foreground).
+"""
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+__all__ = ["refine_silhouette", "background_noise_sigma"]
+
+
+def background_noise_sigma(image: np.ndarray, plate: np.ndarray, silhouette: np.ndarray, margin: int = 7,
+                           stride: int = 3) -> float:
+    """Robust standard deviation (1.4826 MAD, mean over the channels) of ``image - plate`` on the
+    pixels more than ``margin`` pixels from the silhouette, every ``stride``-th row and column;
+    1.0 if there are fewer than 16 of them."""
+    far = cv2.dilate(silhouette.astype(np.uint8), np.ones((2 * margin + 1, 2 * margin + 1), np.uint8)) == 0
+    sub = np.zeros_like(far)
+    sub[::stride, ::stride] = True
+    far &= sub
+    if far.sum() < 16:
+        return 1.0
+    d = image[far].astype(np.float32) - plate[far].astype(np.float32)
+    mad = np.median(np.abs(d - np.median(d, axis=0)), axis=0)
+    return float(1.4826 * mad.mean()) + 1e-3
+
+
+def refine_silhouette(image: np.ndarray, plate: np.ndarray, silhouette: np.ndarray, *, radius: int = 2,
+                      threshold: float = 0.4, min_contrast: float = 3.0, sigma: float | None = None) -> np.ndarray:
+    """(H, W) bool: ``silhouette`` with the pixels within ``radius`` of its border relabelled by
+    their matted coverage (module docstring). ``image`` and ``plate`` are (H, W, 3) of the same
+    type; ``silhouette`` (H, W) bool; ``sigma``: the image noise (None: measured by
+    :func:`background_noise_sigma`; a tracker measures it once per camera)."""
+    sil = np.asarray(silhouette, bool)
+    if image.shape != plate.shape or image.ndim != 3 or image.shape[:2] != sil.shape:
+        raise ValueError(f"refine_silhouette: image {image.shape}, plate {plate.shape} and silhouette {sil.shape} "
+                         "must be (H, W, 3), (H, W, 3) and (H, W)")
+    if radius < 1 or not sil.any():
+        return sil.copy()
+    I = image.astype(np.float32)
+    d = I - plate.astype(np.float32)
+    s8 = sil.astype(np.uint8)
+    inner = cv2.erode(s8, np.ones((3, 3), np.uint8)) > 0
+    band = (cv2.dilate(s8, np.ones((2 * radius + 1, 2 * radius + 1), np.uint8)) > 0) & ~inner
+    ys, xs = np.nonzero(band)
+    if sigma is None:
+        sigma = background_noise_sigma(image, plate, sil)
+    h, w = sil.shape
+    dp = d[ys, xs]                                            # (N, 3) I - B at the band pixels
+    bp = plate[ys, xs].astype(np.float32)
+    best_res = np.full(len(ys), np.inf, np.float32)
+    best_a = np.zeros(len(ys), np.float32)
+    for dy in range(-radius, radius + 1):
+        for dx in range(-radius, radius + 1):
+            qy, qx = ys + dy, xs + dx
+            ok = (qy >= 0) & (qy < h) & (qx >= 0) & (qx < w)
+            qy, qx = np.clip(qy, 0, h - 1), np.clip(qx, 0, w - 1)
+            ok &= inner[qy, qx]
+            fb = I[qy, qx] - bp                               # F - B
+            n2 = np.einsum("nc,nc->n", fb, fb)
+            ok &= n2 > (min_contrast * sigma) ** 2
+            a = np.clip(np.einsum("nc,nc->n", dp, fb) / np.maximum(n2, 1e-6), 0.0, 1.0)
+            r = dp - a[:, None] * fb
+            res = np.einsum("nc,nc->n", r, r)
+            better = ok & (res < best_res)
+            best_res[better], best_a[better] = res[better], a[better]
+    out = sil.copy()
+    usable = np.isfinite(best_res)
+    out[ys[usable], xs[usable]] = best_a[usable] > threshold
+    return out
