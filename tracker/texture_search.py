@@ -121,8 +121,8 @@ def colour_cost(vertex_batch: np.ndarray, normal_batch: np.ndarray, ids: np.ndar
         iu, iv, ok = _pixels(cam, X)
         z = cam.depth(X.reshape(-1, 3)).reshape(X.shape[:2])
         ok &= known[None, :] & _facing(cam, X, Nn) & (z <= scene_depths[v][iv, iu] + VISIBLE_TOL_M)
-        img = np.asarray(images[v], np.float64)[..., :3]
-        e = np.minimum(np.abs(img[iv, iu] - target[None]).sum(-1), truncation)
+        seen = np.asarray(images[v])[iv, iu, :3].astype(np.float64)  # index first: no full-size float copy
+        e = np.minimum(np.abs(seen - target[None]).sum(-1), truncation)
         total += np.where(ok, e, 0.0).sum(1)
         count += ok.sum(1)
     with np.errstate(invalid="ignore", divide="ignore"):
