@@ -1,7 +1,8 @@
 """Benchmark (``make bench``): one frame of the full reference tracker ``liu2011`` (paper
 sections 4-5) on the ``paper`` preset (12 cameras at 1296x972) and on ``small`` (12 x
-324x243), split by stage (the tracker's own timings: ``seg_*`` segmentation stages,
-``contours``, ``sift``, ``pose_local``, ``pose_global``, ``surface``).
+324x243), split by stage (the tracker's own timings: ``silhouettes`` (reading, and the opt-in refinement),
+``seg_*`` segmentation stages, ``contours``, ``sift``, ``pose_local``, ``pose_global``,
+``consistency``, ``texture``, ``surface``).
 
 Input: a synthesized 2-frame handshake (4 spp; the timing does not depend on image noise).
 Each round starts the tracker on frame 0 (learning the appearance) and times ``step(1)``.
