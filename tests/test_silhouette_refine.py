@@ -46,7 +46,7 @@ def test_a_biased_border_is_moved_back_to_the_coverage_edge(shift):
     lies where the coverage crosses the threshold, within the pixels of mixed coverage."""
     image, plate, truth, cover = _scene()
     sil = _grow(truth, shift)
-    out = refine_silhouette(image, plate, sil, threshold=0.5)
+    out = refine_silhouette(image, plate, sil, threshold=0.5, grow=True)
     err_in, err_out = (sil ^ truth).sum(), (out ^ truth).sum()
     assert err_out < 0.25 * err_in, (err_in, err_out)
     wrong = out ^ (cover > 0.5)
@@ -57,7 +57,7 @@ def test_threshold_is_the_coverage_at_which_a_pixel_turns_foreground():
     image, plate, truth, cover = _scene(noise=0.5)
     sil = _grow(truth, 1)
     for th in (0.3, 0.7):
-        out = refine_silhouette(image, plate, sil, threshold=th)
+        out = refine_silhouette(image, plate, sil, threshold=th, grow=True)
         decided = np.abs(cover - th) > 0.1
         band = _grow(sil, 2) & ~_grow(sil, -1)
         assert np.array_equal(out[decided & band], (cover > th)[decided & band])
@@ -66,10 +66,19 @@ def test_threshold_is_the_coverage_at_which_a_pixel_turns_foreground():
 def test_only_the_border_band_changes():
     image, plate, truth, _ = _scene()
     sil = _grow(truth, 1)
-    out = refine_silhouette(image, plate, sil, radius=2)
+    out = refine_silhouette(image, plate, sil, radius=2, grow=True)
     inner = _grow(sil, -1)
     assert out[inner].all()                    # the 3x3-eroded interior stays foreground
     assert not out[~_grow(sil, 2)].any()       # nothing beyond the radius turns foreground
+
+
+def test_without_grow_the_border_only_shrinks():
+    image, plate, truth, _ = _scene()
+    fat, thin = _grow(truth, 1), _grow(truth, -1)
+    out = refine_silhouette(image, plate, fat)
+    assert not (out & ~fat).any()
+    assert (out ^ truth).sum() < 0.25 * (fat ^ truth).sum()  # the extra rim is removed
+    assert np.array_equal(refine_silhouette(image, plate, thin) | thin, thin)  # nothing added
 
 
 def test_low_contrast_keeps_the_input():
@@ -79,6 +88,7 @@ def test_low_contrast_keeps_the_input():
     sil = _grow(truth, 1)
     assert np.array_equal(refine_silhouette(image, plate, sil, sigma=1.0), sil)  # |F - B| = 1.7 < 3
     assert not np.array_equal(refine_silhouette(image, plate, sil, sigma=0.5), sil)  # 1.7 > 1.5
+    assert np.array_equal(refine_silhouette(image, plate, sil, sigma=1.0, grow=True), sil)
 
 
 def test_noise_sigma_is_measured_away_from_the_person():

@@ -99,8 +99,9 @@ TRACK_DEFAULTS = {
     "lm_iterations": 8,
     # matting of the silhouettes' border pixels against the background plates
     # (tracker/silhouette_refine.py, an addition to the paper; a sequence without plates: no-op).
-    # Off by default: it lowers the silhouette error on every sequence measured, but the tracking
-    # error only on some (40 frames, small: martial-arts 15.5 -> 12.0 mm, hug 12.1 -> 15.3)
+    # The border only shrinks (silhouette_refine's grow=False). Off by default until it is
+    # measured beyond 40 frames (small, 40 frames: hug 12.1 -> 11.8 mm, martial-arts 15.5 ->
+    # 14.3, dance 22.4 -> 14.5, leapfrog 19.5 -> 16.4)
     "refine_silhouettes": False,
 }
 

@@ -26,6 +26,13 @@ contrast ``|F - B|`` is under ``min_contrast`` times the image noise ``sigma`` a
 (there alpha is noise); a pixel with no usable candidate keeps the input label. ``sigma`` is the
 robust (MAD) standard deviation of ``I - B`` on the pixels far (> 7 px) from the silhouette.
 
+``grow`` (default False): whether pixels outside the input silhouette may turn foreground.
+Growing also matts the dark contact shadows beside dark shoes as foreground (the shoe is a
+candidate F, and a shadow lies between it and the plate), so by default the refinement only
+removes pixels. On the first 40 frames of 100-frame `small` sequences, marker mean without /
+with growing / shrinking only: hug 12.1 / 15.3 / 11.8 mm, martial-arts 15.5 / 12.0 / 14.3,
+dance 22.4 / 24.4 / 14.5, leapfrog 19.5 / 14.3 / 16.4.
+
 ``threshold`` 0.4 rather than 0.5: the plates and images are path traced with a reconstruction
 filter, so a border pixel's colour mixes its neighbours' too; 0.4 balances the missed and the
 extra foreground pixels against the ground truth on the synthetic sequences (leapfrog frame 12:
@@ -56,11 +63,13 @@ def background_noise_sigma(image: np.ndarray, plate: np.ndarray, silhouette: np.
 
 
 def refine_silhouette(image: np.ndarray, plate: np.ndarray, silhouette: np.ndarray, *, radius: int = 2,
-                      threshold: float = 0.4, min_contrast: float = 3.0, sigma: float | None = None) -> np.ndarray:
+                      threshold: float = 0.4, min_contrast: float = 3.0, sigma: float | None = None,
+                      grow: bool = False) -> np.ndarray:
     """(H, W) bool: ``silhouette`` with the pixels within ``radius`` of its border relabelled by
     their matted coverage (module docstring). ``image`` and ``plate`` are (H, W, 3) of the same
     type; ``silhouette`` (H, W) bool; ``sigma``: the image noise (None: measured by
-    :func:`background_noise_sigma`; a tracker measures it once per camera)."""
+    :func:`background_noise_sigma`; a tracker measures it once per camera); ``grow``: pixels
+    outside the silhouette may turn foreground too (False: the border only shrinks)."""
     sil = np.asarray(silhouette, bool)
     if image.shape != plate.shape or image.ndim != 3 or image.shape[:2] != sil.shape:
         raise ValueError(f"refine_silhouette: image {image.shape}, plate {plate.shape} and silhouette {sil.shape} "
@@ -72,6 +81,8 @@ def refine_silhouette(image: np.ndarray, plate: np.ndarray, silhouette: np.ndarr
     s8 = sil.astype(np.uint8)
     inner = cv2.erode(s8, np.ones((3, 3), np.uint8)) > 0
     band = (cv2.dilate(s8, np.ones((2 * radius + 1, 2 * radius + 1), np.uint8)) > 0) & ~inner
+    if not grow:
+        band &= sil
     ys, xs = np.nonzero(band)
     if sigma is None:
         sigma = background_noise_sigma(image, plate, sil)
