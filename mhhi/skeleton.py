@@ -243,6 +243,19 @@ def clamp_to_limits(poses: np.ndarray) -> np.ndarray:
     return np.clip(poses, LOWER, UPPER)
 
 
+def dof_sigma(sigma_deg: float, sigma_mm: float) -> np.ndarray:
+    """(39,) per-DOF standard deviations of a pose perturbation: ``sigma_mm`` (as metres) on the
+    translation DOFs, ``sigma_deg`` (as radians) on every rotation DOF."""
+    return np.array([sigma_mm * 1e-3 if d.kind == "t" else np.deg2rad(sigma_deg) for d in DOFS])
+
+
+def perturb_poses(poses: np.ndarray, sigma_deg: float, sigma_mm: float, rng: np.random.Generator) -> np.ndarray:
+    """``clamp(poses + dof_sigma(sigma_deg, sigma_mm) * n)``, ``n ~ N(0, I)`` drawn from ``rng``
+    with the shape of ``poses (..., 39)``."""
+    p = np.asarray(poses, np.float64)
+    return clamp_to_limits(p + rng.standard_normal(p.shape) * dof_sigma(sigma_deg, sigma_mm))
+
+
 def within_limits(poses: np.ndarray, tol: float = 1e-9) -> np.ndarray:
     """(...,) bool: every DOF of the pose is inside its limits (up to ``tol``)."""
     p = np.asarray(poses)

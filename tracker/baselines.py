@@ -22,9 +22,9 @@ from __future__ import annotations
 import numpy as np
 
 from mhhi.raster import rasterize
-from mhhi.skeleton import DOFS, clamp_to_limits
+from mhhi.skeleton import perturb_poses
 
-from .interface import FrameEstimate, Tracker, TrackerError
+from .interface import FrameEstimate, Tracker, TrackerError, check_non_negative
 from .registry import register
 
 __all__ = ["OracleTracker", "FrozenTracker", "NoisyOracleTracker", "projected_labels"]
@@ -95,17 +95,12 @@ class NoisyOracleTracker(_GroundTruthTracker):
 
     def __init__(self, **params):
         super().__init__(**params)
-        for k in ("sigma_deg", "sigma_mm"):
-            v = self.params[k]
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or v < 0:
-                raise TrackerError(f"tracker 'noisy-oracle': {k} must be a number >= 0, got {v!r}")
+        check_non_negative(self.name, self.params, ("sigma_deg", "sigma_mm"))
 
     def step(self, frame):
         gt = self.seq.gt.frame(frame).poses
         rng = np.random.default_rng([int(self.params["seed"]), int(frame)])
-        scale = np.array([self.params["sigma_mm"] / 1000.0 if d.kind == "t" else np.deg2rad(self.params["sigma_deg"])
-                          for d in DOFS])
-        poses = clamp_to_limits(gt + rng.normal(0.0, 1.0, gt.shape) * scale)
+        poses = perturb_poses(gt, self.params["sigma_deg"], self.params["sigma_mm"], rng)
         verts = [a.skin(p) for a, p in zip(self.seq.actors, poses)]
         labels = projected_labels(self.seq, frame, verts, use_silhouette=self.params["mask_silhouette"]) if self.params["labels"] else None
         return FrameEstimate(poses, {a.name: v for a, v in zip(self.seq.actors, verts)}, labels)

@@ -23,7 +23,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-__all__ = ["FrameEstimate", "Tracker", "TrackerError"]
+__all__ = ["FrameEstimate", "Tracker", "TrackerError", "check_non_negative"]
 
 
 class TrackerError(ValueError):
@@ -69,3 +69,12 @@ class Tracker:
 
     def step(self, frame: int) -> FrameEstimate:  # pragma: no cover - interface
         raise NotImplementedError
+
+
+def check_non_negative(tracker: str, params: dict[str, Any], keys) -> None:
+    """One :class:`TrackerError` naming the tracker and the parameter unless each of ``keys``
+    in ``params`` is a finite number >= 0 (booleans are not numbers here)."""
+    for k in keys:
+        v = params[k]
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or v < 0:
+            raise TrackerError(f"tracker {tracker!r}: {k} must be a number >= 0, got {v!r}")

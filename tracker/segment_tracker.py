@@ -34,9 +34,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from mhhi.skeleton import DOFS, clamp_to_limits
+from mhhi.skeleton import perturb_poses
 
-from .interface import FrameEstimate, Tracker, TrackerError
+from .interface import FrameEstimate, Tracker, TrackerError, check_non_negative
 from .registry import register
 from .segmentation import SegmentationConfig, Segmenter
 
@@ -57,9 +57,7 @@ class SegmentationTracker(Tracker):
         config = dict(self.params)
         self.prev_sigma = {k: config.pop(k) for k in ("prev_sigma_deg", "prev_sigma_mm")}
         self.prev_seed = config.pop("prev_seed")
-        for k, v in self.prev_sigma.items():
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or v < 0:
-                raise TrackerError(f"tracker {self.name!r}: {k} must be a number >= 0, got {v!r}")
+        check_non_negative(self.name, self.prev_sigma, self.prev_sigma)
         if isinstance(self.prev_seed, bool) or not isinstance(self.prev_seed, int):
             raise TrackerError(f"tracker {self.name!r}: prev_seed must be an integer, got {self.prev_seed!r}")
         try:
@@ -87,9 +85,7 @@ class SegmentationTracker(Tracker):
         if not (self.prev_sigma["prev_sigma_deg"] or self.prev_sigma["prev_sigma_mm"]):
             return prev
         rng = np.random.default_rng([int(self.prev_seed), int(frame), 7])  # a stream apart from the prior's samples
-        scale = np.array([self.prev_sigma["prev_sigma_mm"] * 1e-3 if d.kind == "t" else np.deg2rad(self.prev_sigma["prev_sigma_deg"])
-                          for d in DOFS])
-        return clamp_to_limits(prev + rng.standard_normal(prev.shape) * scale)
+        return perturb_poses(prev, self.prev_sigma["prev_sigma_deg"], self.prev_sigma["prev_sigma_mm"], rng)
 
     def step(self, frame):
         prev = self.previous_poses(frame)

@@ -48,7 +48,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from mhhi.skeleton import DOFS, N_DOFS, N_PARTS, clamp_to_limits
+from mhhi.skeleton import N_DOFS, N_PARTS, clamp_to_limits, dof_sigma
 
 from . import label_raster as lr
 
@@ -117,7 +117,7 @@ class ShapePrior:
 
 def proposal_sigma(config: ShapePriorConfig) -> np.ndarray:
     """(39,) std of the Gaussian proposal: metres for translations, radians for rotations."""
-    return np.array([config.sigma_mm * 1e-3 if d.kind == "t" else np.deg2rad(config.sigma_deg) for d in DOFS])
+    return dof_sigma(config.sigma_deg, config.sigma_mm)
 
 
 def sample_poses(prev_poses: np.ndarray, config: ShapePriorConfig, frame: int = 0) -> np.ndarray:

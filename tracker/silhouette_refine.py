@@ -51,13 +51,11 @@ def background_noise_sigma(image: np.ndarray, plate: np.ndarray, silhouette: np.
     """Robust standard deviation (1.4826 MAD, mean over the channels) of ``image - plate`` on the
     pixels more than ``margin`` pixels from the silhouette, every ``stride``-th row and column;
     1.0 if there are fewer than 16 of them."""
-    far = cv2.dilate(silhouette.astype(np.uint8), np.ones((2 * margin + 1, 2 * margin + 1), np.uint8)) == 0
-    sub = np.zeros_like(far)
-    sub[::stride, ::stride] = True
-    far &= sub
+    s = np.s_[::stride, ::stride]
+    far = (cv2.dilate(silhouette.astype(np.uint8), np.ones((2 * margin + 1, 2 * margin + 1), np.uint8)) == 0)[s]
     if far.sum() < 16:
         return 1.0
-    d = image[far].astype(np.float32) - plate[far].astype(np.float32)
+    d = image[s][far].astype(np.float32) - plate[s][far].astype(np.float32)
     mad = np.median(np.abs(d - np.median(d, axis=0)), axis=0)
     return float(1.4826 * mad.mean()) + 1e-3
 

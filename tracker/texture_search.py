@@ -86,8 +86,7 @@ def learn_vertex_colours(vertices: np.ndarray, faces: np.ndarray, cameras, image
         iu, iv, ok = _pixels(cam, V)
         z = cam.depth(V)
         ok &= _facing(cam, V, normals) & (z <= d[iv, iu] + VISIBLE_TOL_M)
-        img = np.asarray(images[v], np.float64)[..., :3]
-        acc[ok] += img[iv[ok], iu[ok]]
+        acc[ok] += np.asarray(images[v])[iv[ok], iu[ok], :3]  # index first: no full-size float copy
         cnt[ok] += 1
     return VertexColours(acc / np.maximum(cnt, 1.0)[:, None], cnt > 0)
 
