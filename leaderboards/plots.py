@@ -20,12 +20,16 @@ __all__ = ["tracker_colors", "plot_frames", "plot_markers", "plot_views", "seque
 
 DPI = 100
 _WIDTH = 10.0
-_PALETTE = ["#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf", "#7f7f7f", "#bcbd22"]
+# tab10, then the light tab20 shades and four dark hues: 24 distinct colours before they repeat
+_PALETTE = ["#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf", "#7f7f7f", "#bcbd22",
+            "#aec7e8", "#ff9896", "#98df8a", "#ffbb78", "#c5b0d5", "#c49c94", "#f7b6d2", "#9edae5", "#c7c7c7", "#dbdb8d",
+            "#525252", "#393b79", "#637939", "#843c39"]
 _STYLES = ["-", "--", ":", "-."]
 
 
 def tracker_colors(trackers) -> dict[str, str]:
-    """A fixed colour per tracker (by sorted name), the same in every plot."""
+    """A fixed colour per tracker (by sorted name), the same in every plot; distinct for up to
+    24 trackers."""
     return {t: _PALETTE[i % len(_PALETTE)] for i, t in enumerate(sorted(set(map(str, trackers))))}
 
 

@@ -397,3 +397,12 @@ def test_build_ranks_by_the_suites_rank_by_metric(tmp_path):
     assert build_leaderboard(d, tmp_path / "o2", primary="marker_mean_mm")["rank_by"] == "marker_mean_mm"
     with pytest.raises(ValueError, match="nope"):
         build_leaderboard(d, tmp_path / "o3", primary="nope")
+
+
+def test_tracker_colours_stay_distinct_beyond_ten_trackers():
+    from leaderboards.plots import tracker_colors
+
+    names = [f"t{i:02d}" for i in range(24)]
+    c = tracker_colors(names)
+    assert len(set(c.values())) == 24
+    assert tracker_colors(names[:3]) == {n: c[n] for n in names[:3]}  # by sorted name, stable
