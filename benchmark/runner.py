@@ -71,12 +71,19 @@ def prepare_sequence(entry: SequenceEntry, seq_root: Path, *, workers=None, sche
 
             seq = Sequence.open(out)
             gen = seq.meta.generator.config if seq.meta.generator else {}
-            if {k: v for k, v in gen.items() if k != "motion"} == cfg.to_dict():
+            if _same_sequence(SynthConfig.from_dict({k: v for k, v in gen.items() if k != "motion"}), cfg):
                 return out
         except ValueError:
             pass  # unfinished or different: synthesize resumes or refuses with a clear error
     synthesize(cfg, out, workers=workers, scheduler=scheduler, progress=progress)
     return out
+
+
+def _same_sequence(a, b) -> bool:
+    """Whether two synth configs make the same sequence: equal in every field, with ``name``
+    compared as the sequence name it resolves to (``None`` means ``<interaction>-<preset>-s<seed>``),
+    so a sequence made by ``mhhi synth`` without ``--name`` is reused by a suite entry of that name."""
+    return a.sequence_name == b.sequence_name and {**a.to_dict(), "name": None} == {**b.to_dict(), "name": None}
 
 
 def _job_spec(seq_name: str, seq_path: str, spec: TrackerSpec) -> dict:

@@ -5,6 +5,7 @@ Batch dimensions on ``vertices`` are allowed everywhere (many posed copies of on
 from __future__ import annotations
 
 import numpy as np
+from numba import njit, prange
 
 
 def face_normals(vertices: np.ndarray, faces: np.ndarray, *, normalize: bool = True) -> np.ndarray:
@@ -71,17 +72,35 @@ def connected_components(faces: np.ndarray, n_vertices: int) -> tuple[int, np.nd
 def winding_numbers(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray) -> np.ndarray:
     """Generalised winding number of a closed mesh at ``points (N, 3)`` -> (N,): 1 inside, 0
     outside, the sum of the triangles' solid angles over 4π, each from Van Oosterom & Strackee
-    (1983): ``tan(Ω/2) = a·(b×c) / (|a||b||c| + (a·b)|c| + (b·c)|a| + (c·a)|b|)``."""
-    pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-    tri = np.asarray(vertices, dtype=np.float64)[faces]  # (F, 3, 3)
+    (1983): ``tan(Ω/2) = a·(b×c) / (|a||b||c| + (a·b)|c| + (b·c)|a| + (c·a)|b|)``.
+    A numba kernel, parallel over the points (the N x F loop is the cost of contact tests)."""
+    pts = np.ascontiguousarray(np.asarray(points, dtype=np.float64).reshape(-1, 3))
+    v = np.ascontiguousarray(vertices, dtype=np.float64)
+    f = np.ascontiguousarray(faces, dtype=np.int64)
+    if v.ndim != 2 or v.shape[1] != 3 or f.ndim != 2 or f.shape[1] != 3:
+        raise ValueError(f"winding_numbers: vertices must be (V, 3) and faces (F, 3), got {v.shape}, {f.shape}")
+    return _winding_kernel(v, f, pts)
+
+
+@njit(cache=True, parallel=True)
+def _winding_kernel(v, f, pts):
     out = np.empty(len(pts))
-    for i, p in enumerate(pts):
-        a, b, c = (tri[:, k] - p for k in range(3))
-        la, lb, lc = (np.linalg.norm(v, axis=1) for v in (a, b, c))
-        det = np.einsum("ij,ij->i", a, np.cross(b, c))
-        den = la * lb * lc + np.einsum("ij,ij->i", a, b) * lc + np.einsum("ij,ij->i", b, c) * la \
-            + np.einsum("ij,ij->i", c, a) * lb
-        out[i] = np.arctan2(det, den).sum() / (2.0 * np.pi)
+    for i in prange(len(pts)):
+        px, py, pz = pts[i, 0], pts[i, 1], pts[i, 2]
+        s = 0.0
+        for k in range(len(f)):
+            i0, i1, i2 = f[k, 0], f[k, 1], f[k, 2]
+            ax, ay, az = v[i0, 0] - px, v[i0, 1] - py, v[i0, 2] - pz
+            bx, by, bz = v[i1, 0] - px, v[i1, 1] - py, v[i1, 2] - pz
+            cx, cy, cz = v[i2, 0] - px, v[i2, 1] - py, v[i2, 2] - pz
+            la = np.sqrt(ax * ax + ay * ay + az * az)
+            lb = np.sqrt(bx * bx + by * by + bz * bz)
+            lc = np.sqrt(cx * cx + cy * cy + cz * cz)
+            det = ax * (by * cz - bz * cy) + ay * (bz * cx - bx * cz) + az * (bx * cy - by * cx)
+            den = (la * lb * lc + (ax * bx + ay * by + az * bz) * lc + (bx * cx + by * cy + bz * cz) * la
+                   + (cx * ax + cy * ay + cz * az) * lb)
+            s += np.arctan2(det, den)
+        out[i] = s / (2.0 * np.pi)
     return out
 
 

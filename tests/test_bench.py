@@ -110,3 +110,17 @@ def test_suite_rank_by_is_checked_and_kept():
     assert s.rank_by == "iou" and s.to_dict()["rank_by"] == "iou"
     with pytest.raises(SuiteError, match="rank_by"):
         parse_suite({**base, "rank_by": "speed"})
+
+
+def test_a_synthesized_sequence_is_reused_by_the_entry_named_as_its_default_name():
+    """`mhhi synth` without --name records name=None; a suite entry named like the default
+    sequence name (<interaction>-<preset>-s<seed>) makes the same sequence, any other name or
+    field does not."""
+    from benchmark.runner import _same_sequence
+    from synth.pipeline import SynthConfig
+
+    made = SynthConfig(preset="tiny", interaction="hug", seed=1, n_frames=12)
+    assert _same_sequence(made, SynthConfig(preset="tiny", interaction="hug", seed=1, n_frames=12, name="hug-tiny-s1"))
+    assert not _same_sequence(made, SynthConfig(preset="tiny", interaction="hug", seed=1, n_frames=12, name="other"))
+    assert not _same_sequence(made, SynthConfig(preset="tiny", interaction="hug", seed=2, n_frames=12, name="hug-tiny-s1"))
+    assert not _same_sequence(made, SynthConfig(preset="tiny", interaction="hug", seed=1, n_frames=13, name="hug-tiny-s1"))
