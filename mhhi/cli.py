@@ -115,6 +115,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--frames", type=int, default=None, help="number of frames to track (default: to the end)")
     s.add_argument("--init", default=None, help=".npy of first-frame poses (n_actors, 39) (default: the ground truth)")
     s.add_argument("--overwrite", action="store_true", help="replace a finished run in --out")
+    s.add_argument("--overlays", choices=("last", "all", "none"), default="last",
+                   help="inspection pictures: the last frame (default), also every frame and view, or none")
     s.add_argument("--list", action="store_true", help="list the registered trackers and exit")
     s.set_defaults(func=_track)
 

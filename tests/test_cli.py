@@ -91,3 +91,14 @@ def test_actor_command_writes_loadable_actors_and_never_overwrites(tmp_path):
     r = mhhi("actor", "--out", str(out), "--names", "A", "--seeds", "4")
     assert r.returncode == 2 and "already holds an actor" in r.stderr
     assert (out / "A" / "actor.json").read_bytes() == before
+
+
+def test_track_overlays_all_writes_a_picture_per_frame(tiny_sequence, tmp_path):
+    r = mhhi("track", str(tiny_sequence), "--tracker", "oracle", "--frames", "2", "--overlays", "all",
+             "--out", str(tmp_path / "run"))
+    assert r.returncode == 0, r.stderr
+    ov = tmp_path / "run" / "overlays"
+    assert sorted(p.name for p in (ov / "frames").iterdir()) == ["000000.png", "000001.png"]
+    assert (ov / "last_frame.png").is_file()
+    r = mhhi("track", str(tiny_sequence), "--tracker", "oracle", "--overlays", "some", "--out", str(tmp_path / "r2"))
+    assert r.returncode == 2 and "--overlays" in r.stderr

@@ -45,7 +45,7 @@ def run_track(args: argparse.Namespace) -> int:
 
             frames = range(args.first, Sequence.open(args.sequence).n_frames)
         run = track_sequence(args.sequence, args.tracker, args.out, params=parse_params(args.param), frames=frames,
-                             init=args.init, overwrite=args.overwrite)
+                             init=args.init, overwrite=args.overwrite, overlays=args.overlays)
     except (TrackerError, RunError, SequenceError, ValueError) as exc:
         print(f"mhhi track: {exc}", file=sys.stderr)
         return 2

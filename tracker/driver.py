@@ -3,9 +3,10 @@
 ``mhhi track SEQ --tracker NAME --out RUN`` calls this. Per frame the driver calls
 ``tracker.step(frame)``, measures its wall time (``time.perf_counter``), writes the labels,
 and at the end writes poses, surfaces and timings (:class:`mhhi.run.RunWriter`) plus an
-overlay picture of the last frame (``overlays/last_frame.png``: the images of up to four
-cameras tinted with the estimated person labels, or with the projected estimated meshes
-for trackers that do not segment).
+overlay picture of the last frame (``overlays/last_frame.png``, :mod:`tracker.overlay`: the
+images of up to four cameras tinted with the estimated person labels (or the projected
+estimated meshes' for trackers that do not segment), with each person's estimated mesh
+outline and skeleton).
 """
 from __future__ import annotations
 
@@ -20,39 +21,26 @@ from mhhi.run import Run, RunWriter
 from mhhi.sequence import Sequence
 
 from .interface import FrameEstimate, Tracker, TrackerError
+from .overlay import draw_estimate, tile
 from .registry import make_tracker
 
-__all__ = ["track_sequence", "label_tint"]
-
-#: RGB tint of person labels 1, 2, ... in overlays.
-PERSON_TINT = np.array([[230, 60, 50], [40, 120, 230], [60, 190, 80], [220, 180, 40]], dtype=np.float64)
-
-
-def label_tint(rgb: np.ndarray, labels: np.ndarray, alpha: float = 0.45) -> np.ndarray:
-    """``rgb`` (H, W, 3) uint8 blended with the person colour of ``labels`` where nonzero."""
-    out = rgb.astype(np.float64).copy()
-    for k in range(1, int(labels.max(initial=0)) + 1):
-        m = labels == k
-        out[m] = (1 - alpha) * out[m] + alpha * PERSON_TINT[(k - 1) % len(PERSON_TINT)]
-    return np.clip(np.rint(out), 0, 255).astype(np.uint8)
-
+__all__ = ["track_sequence"]
 
 def _overlay(seq, frame: int, est: FrameEstimate, all_views: bool = False) -> np.ndarray:
+    """Up to four views (all with ``all_views``) of the estimate (:func:`tracker.overlay.draw_estimate`):
+    the images tinted with the estimated labels (or, for trackers that do not segment, the
+    labels of the projected estimated meshes), each person's mesh outline and skeleton."""
     from .baselines import projected_labels
 
     cams = list(seq.camera_names) if all_views else list(seq.camera_names)[:: max(1, seq.n_cameras // 4)][:4]
+    verts = [est.vertices.get(a.name) if est.vertices else None for a in seq.actors]
     if est.labels is not None:
         labels = est.labels
     else:
-        verts = [est.vertices[a.name] if est.vertices and a.name in est.vertices else a.skin(p)
-                 for a, p in zip(seq.actors, est.poses)]
-        labels = projected_labels(seq, frame, verts, use_silhouette=False)
-    tiles = [label_tint(seq.image(c, frame), labels[c]) for c in cams]
-    cols = 4 if len(tiles) > 4 else 2
-    while len(tiles) % cols and len(tiles) > 1:
-        tiles.append(np.zeros_like(tiles[0]))
-    rows = [np.concatenate(tiles[i:i + cols], axis=1) for i in range(0, len(tiles), cols)]
-    return np.concatenate(rows, axis=0)
+        labels = projected_labels(seq, frame, [v if v is not None else a.skin(p) for a, p, v in
+                                               zip(seq.actors, est.poses, verts)], use_silhouette=False)
+    return tile([draw_estimate(seq.image(c, frame), seq.camera(c), seq.actors, est.poses, verts, labels[c])
+                 for c in cams])
 
 
 def _first_poses(seq, first: int, init: str | os.PathLike | np.ndarray | None) -> np.ndarray:
