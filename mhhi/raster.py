@@ -86,28 +86,37 @@ def rasterize(camera, vertices: np.ndarray, faces: np.ndarray) -> Raster:
     return Raster(face_id, depth, bary)
 
 
-def depth_map(camera, vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    """``(H, W)`` camera depth of the nearest surface (inf = background): exactly
-    :func:`rasterize`'s ``depth``, computed in the bounding box of the projected vertices only
-    and without face ids or barycentrics (at 1296x972 those are 40 MB per call)."""
+def depth_crop(camera, vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, int, int]:
+    """``(crop (h, w), x0, y0)``: :func:`depth_map` in the bounding box (within the image) of the
+    projected vertices, whose top-left pixel is ``(x0, y0)``; the map is inf everywhere outside
+    it. ``(0, 0)`` crop when the mesh projects nowhere. For callers that only read near the mesh:
+    at 1296x972 a full map is 10 MB to fill per call."""
     v = np.asarray(vertices, dtype=np.float64)
     uv = np.ascontiguousarray(camera.project(v), dtype=np.float64)
     z = np.ascontiguousarray(camera.depth(v), dtype=np.float64)
     H, W = camera.height, camera.width
-    out = np.full((H, W), np.inf)
     front = (z > 0.0) & np.isfinite(uv).all(1)
     if not front.any():
-        return out
+        return np.full((0, 0), np.inf), 0, 0
     lo = np.floor(uv[front].min(0)).astype(np.int64)
     hi = np.ceil(uv[front].max(0)).astype(np.int64)
     x0, y0 = max(int(lo[0]), 0), max(int(lo[1]), 0)
     x1, y1 = min(int(hi[0]), W - 1), min(int(hi[1]), H - 1)
     if x1 < x0 or y1 < y0:
-        return out
+        return np.full((0, 0), np.inf), 0, 0
     crop = np.full((y1 - y0 + 1, x1 - x0 + 1), np.inf)
     _raster_kernel(uv, z, np.ascontiguousarray(faces, dtype=np.int64), x0, y0, crop,
                    np.empty((0, 0), np.int64), np.empty((0, 0, 3)), False)
-    out[y0:y1 + 1, x0:x1 + 1] = crop
+    return crop, x0, y0
+
+
+def depth_map(camera, vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """``(H, W)`` camera depth of the nearest surface (inf = background): exactly
+    :func:`rasterize`'s ``depth``, computed in the bounding box of the projected vertices only
+    (:func:`depth_crop`) and without face ids or barycentrics (at 1296x972 those are 40 MB per call)."""
+    out = np.full((camera.height, camera.width), np.inf)
+    crop, x0, y0 = depth_crop(camera, vertices, faces)
+    out[y0:y0 + crop.shape[0], x0:x0 + crop.shape[1]] = crop
     return out
 
 

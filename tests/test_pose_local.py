@@ -85,6 +85,20 @@ def test_rim_vertices_lie_on_mask_boundary(scene):
             assert (dc <= 4.0).mean() >= 0.8
 
 
+def test_rim_vertices_from_a_depth_window_equal_those_from_the_whole_map(scene):
+    from mhhi.raster import depth_crop
+
+    for k, actor in enumerate(scene["actors"]):
+        for ci, cam in enumerate(scene["cams"]):
+            V = scene["Vgt"][k]
+            full = rim_vertices(cam, V, actor.faces, depth=scene["ras"][ci][k].depth, occluder_depth=scene["occ"][k][ci])
+            crop, x0, y0 = depth_crop(cam, V, actor.faces)
+            assert crop.size < scene["ras"][ci][k].depth.size
+            win = rim_vertices(cam, V, actor.faces, depth=crop, depth_origin=(x0, y0), occluder_depth=scene["occ"][k][ci])
+            np.testing.assert_array_equal(win, full)
+            np.testing.assert_array_equal(rim_vertices(cam, V, actor.faces, occluder_depth=scene["occ"][k][ci]), full)
+
+
 def test_rim_vertices_drop_vertices_behind_the_other_person(scene):
     # camera with the largest overlap: some rim vertices of the back person get dropped
     dropped = 0

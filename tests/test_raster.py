@@ -57,3 +57,23 @@ def test_depth_map_equals_the_full_rasteriser():
         np.testing.assert_array_equal(got, ref)
     assert np.isfinite(depth_map(cam, sphere.vertices + [0.45, -0.3, 1.5], sphere.faces)).any()
     assert not np.isfinite(depth_map(cam, sphere.vertices + [5.0, 0.0, 2.0], sphere.faces)).any()
+
+
+def test_depth_crop_is_the_map_inside_it_and_inf_outside():
+    import trimesh
+
+    from mhhi.raster import depth_crop
+
+    cam = _cam()
+    sphere = trimesh.creation.icosphere(subdivisions=3, radius=0.4)
+    for centre in ([0.0, 0.0, 2.0], [0.45, -0.3, 1.5]):
+        v = sphere.vertices + centre
+        full = rasterize(cam, v, sphere.faces).depth
+        crop, x0, y0 = depth_crop(cam, v, sphere.faces)
+        assert 0 < crop.size < full.size
+        np.testing.assert_array_equal(crop, full[y0:y0 + crop.shape[0], x0:x0 + crop.shape[1]])
+        rest = full.copy()
+        rest[y0:y0 + crop.shape[0], x0:x0 + crop.shape[1]] = np.inf
+        assert not np.isfinite(rest).any()
+    crop, _, _ = depth_crop(cam, sphere.vertices + [5.0, 0.0, 2.0], sphere.faces)
+    assert crop.size == 0

@@ -27,7 +27,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from mhhi.geometry import vertex_normals
-from mhhi.raster import Raster, depth_map, rasterize
+from mhhi.raster import Raster, depth_crop, depth_map, rasterize
 
 # ----------------------------------------------------------------------------- helpers
 
@@ -38,6 +38,8 @@ def _window_min_at(depth: np.ndarray, uv: np.ndarray, radius: int = 1) -> np.nda
     H, W = depth.shape
     if len(uv) == 0:
         return np.zeros(0)
+    if depth.size == 0:
+        return np.full(len(uv), np.inf)
     ok = np.isfinite(uv).all(1)
     c = np.where(ok, np.rint(np.where(ok[:, None], uv, 0.0)[:, 0]), -10 * (radius + 1)).astype(np.int64)
     r = np.where(ok, np.rint(np.where(ok[:, None], uv, 0.0)[:, 1]), -10 * (radius + 1)).astype(np.int64)
@@ -129,6 +131,7 @@ def rim_vertices(
     depth_tol: float = 0.03,
     occluder_tol: float = 0.02,
     occluder_radius: int = 2,
+    depth_origin: tuple[int, int] = (0, 0),
 ) -> np.ndarray:
     """Ids of the vertices of one person's posed mesh that lie on its projected silhouette
     contour in ``camera`` (sorted int array).
@@ -153,16 +156,21 @@ def rim_vertices(
        to the front person, see :mod:`tracker.contour`).
 
     ``normals`` (V, 3) defaults to :func:`mhhi.geometry.vertex_normals`; ``depth`` defaults to a
-    fresh :func:`mhhi.raster.depth_map` of the mesh.
+    fresh :func:`mhhi.raster.depth_crop` of the mesh. ``depth`` may be a window of the image's
+    map whose top-left pixel is ``depth_origin`` (x0, y0) (the map being inf outside it, as
+    :func:`mhhi.raster.depth_crop` returns it): the result is the same as with the whole map.
     """
     V = np.asarray(vertices, np.float64)
     if depth is None:
-        depth = depth_map(camera, V, faces)
+        depth, x0, y0 = depth_crop(camera, V, faces)
+        org = np.array([x0, y0], np.float64)
+    else:
+        org = np.asarray(depth_origin, np.float64).reshape(2)
     depth = np.asarray(depth)
     mask = np.isfinite(depth)
     z = camera.depth(V)
     uv = camera.project(V)
-    H, W = depth.shape
+    H, W = camera.height, camera.width
     cand = (z > 1e-6) & np.isfinite(uv).all(1)
     cand &= (uv[:, 0] > -rim_px) & (uv[:, 0] < W - 1 + rim_px) & (uv[:, 1] > -rim_px) & (uv[:, 1] < H - 1 + rim_px)
     if max_cos < 1.0:
@@ -173,15 +181,15 @@ def rim_vertices(
     ids = np.nonzero(cand)[0]
     if len(ids) == 0:
         return ids
-    # 3. own visibility
-    zmin = _window_min_at(depth, uv[ids], 1)
+    # 3. own visibility (outside the window the map is inf, as _window_min_at reads outside it)
+    zmin = _window_min_at(depth, uv[ids] - org, 1)
     ids = ids[z[ids] <= zmin + depth_tol]
     # 5. other person in front
     if occluder_depth is not None and len(ids):
         omin = _window_min_at(np.asarray(occluder_depth), uv[ids], occluder_radius)
         ids = ids[~(omin < z[ids] - occluder_tol)]
-    # 2. on the boundary of the projected mask
-    bnd = boundary_pixels(mask)
+    # 2. on the boundary of the projected mask (outside the window is outside the mask)
+    bnd = boundary_pixels(mask) + org
     if len(bnd) == 0 or len(ids) == 0:
         return ids[:0]
     d, _ = cKDTree(bnd).query(uv[ids], distance_upper_bound=rim_px + 1e-9)

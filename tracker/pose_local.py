@@ -48,7 +48,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from mhhi.geometry import vertex_face_incidence, vertex_normals
-from mhhi.raster import depth_map
+from mhhi.raster import depth_crop
 from mhhi.skeleton import DOFS, LOWER, UPPER, clamp_to_limits, dof_index
 from mhhi.skinning import skin_vertices
 
@@ -216,9 +216,9 @@ def _build_terms(actor, pose, cameras, conts, sift_terms, occluder_depths, cfg, 
         px, cn, signed, tree = conts[v]
         if len(px) == 0:
             continue
-        depth = depth_map(cam, V, actor.faces)
+        depth, x0, y0 = depth_crop(cam, V, actor.faces)
         occ = None if occluder_depths is None else occluder_depths[v]
-        rim = rim_vertices(cam, V, actor.faces, N, depth, occluder_depth=occ, **cfg.rim_kwargs)
+        rim = rim_vertices(cam, V, actor.faces, N, depth, occluder_depth=occ, depth_origin=(x0, y0), **cfg.rim_kwargs)
         ids, tg, n = contour_matches(cam, V, rim, px, max_dist, normals=N, contour_normals=cn, signed=signed,
                                      max_angle_deg=cfg.max_angle_deg, tree=tree)
         if len(ids) == 0:

@@ -6,7 +6,7 @@ body shape) while keeping the mesh's details.
 Per frame and person (:func:`refine_surface`):
 
 1. skin the mesh with the pose (``V``, world metres) and compute area-weighted vertex normals;
-2. per view, rasterise the person's mesh alone (:func:`mhhi.raster.depth_map`, the cameras'
+2. per view, rasterise the person's mesh alone (:func:`mhhi.raster.depth_crop`, the cameras'
    resolution) and take its silhouette *boundary pixels* (foreground pixels with a background
    8-neighbour, the same discretisation as :func:`tracker.contour.boundary_masks`);
 3. rim vertices of a view: in the image, visible (camera depth within ``visible_tol_m`` of the
@@ -56,7 +56,7 @@ from scipy.sparse.linalg import splu
 from scipy.spatial import cKDTree
 
 from mhhi.geometry import face_normals, vertex_normals
-from mhhi.raster import depth_map
+from mhhi.raster import depth_crop
 
 from .correspondences import boundary_pixels
 
@@ -123,16 +123,16 @@ def rim_targets(camera, vertices: np.ndarray, faces: np.ndarray, normals: np.nda
     contour = np.asarray(contour, np.float64).reshape(-1, 2)
     if len(contour) == 0:
         return empty
-    depth = depth_map(camera, vertices, faces)
-    bnd = boundary_pixels(np.isfinite(depth))
+    depth, x0, y0 = depth_crop(camera, vertices, faces)  # inf outside the crop
+    bnd = boundary_pixels(np.isfinite(depth)) + [x0, y0]
     if len(bnd) == 0:
         return empty
     uv = camera.project(vertices)
     z = camera.depth(vertices)
-    H, W = camera.height, camera.width
-    ui, vi = np.rint(uv[:, 0]).astype(np.int64), np.rint(uv[:, 1]).astype(np.int64)
-    inside = (z > 0) & (ui >= 0) & (ui < W) & (vi >= 0) & (vi < H)
-    zmin = _window_min(depth)
+    h, w = depth.shape
+    ui, vi = np.rint(uv[:, 0]).astype(np.int64) - x0, np.rint(uv[:, 1]).astype(np.int64) - y0
+    inside = (z > 0) & (ui >= 0) & (ui < w) & (vi >= 0) & (vi < h)
+    zmin = _window_min(depth)  # the 3x3 minimum; the crop's edges replicate, as the map is inf beyond them
     vis = np.zeros(len(vertices), bool)
     vis[inside] = z[inside] <= zmin[vi[inside], ui[inside]] + cfg.visible_tol_m
     ray = vertices - camera.center
