@@ -88,12 +88,17 @@ def _same_sequence(a, b) -> bool:
 
 def _job_spec(seq_name: str, seq_path: str, spec: TrackerSpec) -> dict:
     """What identifies a job's result: a rerun skips a job only when all of it is unchanged,
-    including the sequence's meta.json (re-synthesizing a sequence gives it a new one)."""
+    including the sequence's meta.json (re-synthesizing a sequence gives it a new one) and the
+    tracker's parameters with its defaults resolved (a changed default reruns the jobs that
+    relied on it). Changes of the code itself are not seen: remove ``OUT/jobs`` after them."""
     import hashlib
 
+    from tracker.registry import tracker_entry
+
     meta_sha = hashlib.sha256((Path(seq_path) / "meta.json").read_bytes()).hexdigest()[:16]
+    resolved = json.loads(json.dumps({**tracker_entry(spec.tracker).defaults, **spec.params}, default=str))
     return {"sequence": seq_name, "sequence_path": str(seq_path), "sequence_meta_sha256": meta_sha, "label": spec.name,
-            "tracker": spec.tracker, "params": spec.params, "frames": spec.frames}
+            "tracker": spec.tracker, "params": spec.params, "resolved_params": resolved, "frames": spec.frames}
 
 
 def run_job(job: dict) -> dict:
@@ -112,7 +117,9 @@ def run_job(job: dict) -> dict:
     try:
         run = Run.open(d / "run")
         want = list(frames) if frames is not None else list(range(seq.n_frames))
-        if run.meta.tracker != job["tracker"] or run.meta.params != {**run.meta.params, **job["params"]} or run.frames != want:
+        ran = json.loads(json.dumps(run.meta.params, default=str))
+        if run.meta.tracker != job["tracker"] or any(ran.get(k, v) != v for k, v in job["resolved_params"].items()) \
+                or run.frames != want:
             raise RunError("different job")
     except RunError:
         run = track_sequence(seq, job["tracker"], d / "run", params=job["params"], frames=frames, overwrite=True, progress=False)

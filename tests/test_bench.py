@@ -124,3 +124,20 @@ def test_a_synthesized_sequence_is_reused_by_the_entry_named_as_its_default_name
     assert not _same_sequence(made, SynthConfig(preset="tiny", interaction="hug", seed=1, n_frames=12, name="other"))
     assert not _same_sequence(made, SynthConfig(preset="tiny", interaction="hug", seed=2, n_frames=12, name="hug-tiny-s1"))
     assert not _same_sequence(made, SynthConfig(preset="tiny", interaction="hug", seed=1, n_frames=13, name="hug-tiny-s1"))
+
+
+def test_a_changed_tracker_default_makes_a_new_job(tiny_sequence, monkeypatch):
+    """The job identity holds the tracker's parameters with its defaults resolved: changing a
+    default (not only a suite's explicit parameter) reruns the jobs that relied on it."""
+    from benchmark.runner import _job_spec
+    from benchmark.suite import TrackerSpec
+    from tracker.registry import tracker_entry
+
+    spec = TrackerSpec("noisy", "noisy-oracle", {"seed": 1})
+    before = _job_spec("tiny", str(tiny_sequence), spec)
+    assert before["resolved_params"]["seed"] == 1
+    assert before == _job_spec("tiny", str(tiny_sequence), spec)  # deterministic
+    cls = tracker_entry("noisy-oracle").cls
+    monkeypatch.setattr(cls, "defaults", {**cls.defaults, "sigma_deg": cls.defaults["sigma_deg"] + 1.0})
+    after = _job_spec("tiny", str(tiny_sequence), spec)
+    assert after != before and after["params"] == before["params"]
