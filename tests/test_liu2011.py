@@ -63,7 +63,7 @@ def two_frame_runs(small_sequence, tmp_path_factory):
     runs = {}
     for name, extra in [("liu2011", {"global_margin": -10.0}), ("liu2011-no-global", {}),
                         ("liu2011-no-sift", {}), ("liu2011-no-surface", {}), ("liu2011-no-texture-search", {}),
-                        ("liu2011-silhouette-refinement", {})]:
+                        ("liu2011-no-silhouette-refinement", {})]:
         runs[name] = track_sequence(small_sequence, name, out / name, params={**FAST, **extra}, frames=range(0, 2),
                                     progress=False, overlays="none")
     return runs
@@ -84,14 +84,15 @@ def test_each_switch_changes_what_it_says(small_sequence, two_frame_runs):
         skinned = seq.actors[0].skin(r.poses[1, 0])
         dev = np.abs(r.vertices("A")[1] - skinned).max()
         assert (dev > 1e-4) if refined else (dev < 1e-5), (name, dev)
-    # silhouette refinement (opt-in): the labelled foreground is the matted silhouette; without it, the input
+    # silhouette refinement (on by default): the labelled foreground is the matted silhouette;
+    # without it, the input
     from tracker.silhouette_refine import refine_silhouette
 
     changed = 0
     for c in seq.camera_names:
         sil, img = seq.silhouette(c, 1), seq.image(c, 1)
-        fg_off = two_frame_runs["liu2011"].labels(c, 1) > 0
-        fg_on = two_frame_runs["liu2011-silhouette-refinement"].labels(c, 1) > 0
+        fg_on = two_frame_runs["liu2011"].labels(c, 1) > 0
+        fg_off = two_frame_runs["liu2011-no-silhouette-refinement"].labels(c, 1) > 0
         assert np.array_equal(fg_off, sil)
         refined = refine_silhouette(img, seq.background(c), sil)
         assert (fg_on != refined).mean() < 1e-3  # (the noise sigma is measured on frame 0)

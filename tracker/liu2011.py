@@ -3,11 +3,11 @@
 Initialised with the first frame's poses (as the paper's evaluation), it learns the per-part
 appearance models on that frame; then for every frame ``t``:
 
-0. **silhouette refinement** (opt-in, an addition to the paper,
-   :mod:`tracker.silhouette_refine`): where the sequence has background plates, the border
-   pixels of each input silhouette are relabelled by their matted coverage ``alpha`` of
-   ``I = alpha F + (1 - alpha) B`` (parameter ``refine_silhouettes``, default off; variant
-   ``liu2011-silhouette-refinement``). Everything below then uses the refined silhouettes;
+0. **silhouette refinement** (an addition to the paper, :mod:`tracker.silhouette_refine`):
+   where the sequence has background plates, the border pixels of each input silhouette are
+   relabelled by their matted coverage ``alpha`` of ``I = alpha F + (1 - alpha) B`` (parameter
+   ``refine_silhouettes``, on by default; ``liu2011-no-silhouette-refinement`` tracks the input
+   silhouettes as the paper does). Everything below then uses the refined silhouettes;
 1. **segmentation** (section 4, :class:`tracker.segmentation.Segmenter`): the foreground of
    every view is split into the two persons with the MAP-MRF of Eq. (1), its data term from
    the 3D shape posterior of the previous frame's poses (Eqs. 6-10, intersection handling of
@@ -99,10 +99,11 @@ TRACK_DEFAULTS = {
     "lm_iterations": 8,
     # matting of the silhouettes' border pixels against the background plates
     # (tracker/silhouette_refine.py, an addition to the paper; a sequence without plates: no-op).
-    # The border only shrinks (silhouette_refine's grow=False). Off by default until it is
-    # measured beyond 40 frames (small, 40 frames: hug 12.1 -> 11.8 mm, martial-arts 15.5 ->
-    # 14.3, dance 22.4 -> 14.5, leapfrog 19.5 -> 16.4)
-    "refine_silhouettes": False,
+    # The border only shrinks (silhouette_refine's grow=False). 100 frames of every interaction
+    # (small, benchmark/suites/tracking100.toml), marker mean without -> with: walk-around
+    # 10.4 -> 11.2 mm, handshake 13.5 -> 12.0, hug 13.2 -> 12.6, martial-arts 15.8 -> 14.2,
+    # dance 31.5 -> 13.2, leapfrog 19.9 -> 17.3 (mean 17.4 -> 13.4)
+    "refine_silhouettes": True,
 }
 
 
@@ -336,7 +337,7 @@ VARIANTS = {
     "liu2011-no-global": {"use_global": False},
     "liu2011-no-surface": {"use_surface": False},
     "liu2011-no-texture-search": {"texture_search": False},
-    "liu2011-silhouette-refinement": {"refine_silhouettes": True},
+    "liu2011-no-silhouette-refinement": {"refine_silhouettes": False},
     "liu2011-whole-body": {"appearance": "whole-body"},
     "liu2011-diffusion": {"prior": "diffusion"},
     "liu2011-diffusion-occl": {"prior": "diffusion-occlusion"},
