@@ -118,8 +118,8 @@ def run_job(job: dict) -> dict:
         run = Run.open(d / "run")
         want = list(frames) if frames is not None else list(range(seq.n_frames))
         ran = json.loads(json.dumps(run.meta.params, default=str))
-        if run.meta.tracker != job["tracker"] or any(ran.get(k, v) != v for k, v in job["resolved_params"].items()) \
-                or run.frames != want:
+        # a tracker's run records all its parameters (tracker.interface.Tracker.params)
+        if run.meta.tracker != job["tracker"] or ran != job["resolved_params"] or run.frames != want:
             raise RunError("different job")
     except RunError:
         run = track_sequence(seq, job["tracker"], d / "run", params=job["params"], frames=frames, overwrite=True, progress=False)
