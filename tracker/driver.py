@@ -26,6 +26,7 @@ from .registry import make_tracker
 
 __all__ = ["track_sequence"]
 
+
 def _overlay(seq, frame: int, est: FrameEstimate, all_views: bool = False) -> np.ndarray:
     """Up to four views (all with ``all_views``) of the estimate (:func:`tracker.overlay.draw_estimate`):
     the images tinted with the estimated labels (or, for trackers that do not segment, the
@@ -39,8 +40,10 @@ def _overlay(seq, frame: int, est: FrameEstimate, all_views: bool = False) -> np
     else:
         labels = projected_labels(seq, frame, [v if v is not None else a.skin(p) for a, p, v in
                                                zip(seq.actors, est.poses, verts)], use_silhouette=False)
-    return tile([draw_estimate(seq.image(c, frame), seq.camera(c), seq.actors, est.poses, verts, labels[c])
-                 for c in cams])
+    # the per-frame pictures of every view stay at the views' size (12 tiles are wide enough)
+    min_width = 1 if all_views else 600
+    return tile([draw_estimate(seq.image(c, frame), seq.camera(c), seq.actors, est.poses, verts, labels[c],
+                               min_width=min_width) for c in cams])
 
 
 def _first_poses(seq, first: int, init: str | os.PathLike | np.ndarray | None) -> np.ndarray:
