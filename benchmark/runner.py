@@ -86,6 +86,11 @@ def _same_sequence(a, b) -> bool:
     return a.sequence_name == b.sequence_name and {**a.to_dict(), "name": None} == {**b.to_dict(), "name": None}
 
 
+def _as_json(params: dict) -> dict:
+    """``params`` as it reads back from JSON (tuples as lists), so kept and new specs compare."""
+    return json.loads(json.dumps(params, default=str))
+
+
 def _job_spec(seq_name: str, seq_path: str, spec: TrackerSpec) -> dict:
     """What identifies a job's result: a rerun skips a job only when all of it is unchanged,
     including the sequence's meta.json (re-synthesizing a sequence gives it a new one) and the
@@ -96,7 +101,7 @@ def _job_spec(seq_name: str, seq_path: str, spec: TrackerSpec) -> dict:
     from tracker.registry import tracker_entry
 
     meta_sha = hashlib.sha256((Path(seq_path) / "meta.json").read_bytes()).hexdigest()[:16]
-    resolved = json.loads(json.dumps({**tracker_entry(spec.tracker).defaults, **spec.params}, default=str))
+    resolved = _as_json({**tracker_entry(spec.tracker).defaults, **spec.params})
     return {"sequence": seq_name, "sequence_path": str(seq_path), "sequence_meta_sha256": meta_sha, "label": spec.name,
             "tracker": spec.tracker, "params": spec.params, "resolved_params": resolved, "frames": spec.frames}
 
@@ -117,9 +122,8 @@ def run_job(job: dict) -> dict:
     try:
         run = Run.open(d / "run")
         want = list(frames) if frames is not None else list(range(seq.n_frames))
-        ran = json.loads(json.dumps(run.meta.params, default=str))
         # a tracker's run records all its parameters (tracker.interface.Tracker.params)
-        if run.meta.tracker != job["tracker"] or ran != job["resolved_params"] or run.frames != want:
+        if run.meta.tracker != job["tracker"] or _as_json(run.meta.params) != job["resolved_params"] or run.frames != want:
             raise RunError("different job")
     except RunError:
         run = track_sequence(seq, job["tracker"], d / "run", params=job["params"], frames=frames, overwrite=True, progress=False)

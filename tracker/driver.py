@@ -34,12 +34,9 @@ def _overlay(seq, frame: int, est: FrameEstimate, all_views: bool = False) -> np
     from .baselines import projected_labels
 
     cams = list(seq.camera_names) if all_views else list(seq.camera_names)[:: max(1, seq.n_cameras // 4)][:4]
-    verts = [est.vertices.get(a.name) if est.vertices else None for a in seq.actors]
-    if est.labels is not None:
-        labels = est.labels
-    else:
-        labels = projected_labels(seq, frame, [v if v is not None else a.skin(p) for a, p, v in
-                                               zip(seq.actors, est.poses, verts)], use_silhouette=False)
+    verts = [est.vertices[a.name] if est.vertices and a.name in est.vertices else a.skin(p)
+             for a, p in zip(seq.actors, est.poses)]
+    labels = est.labels if est.labels is not None else projected_labels(seq, frame, verts, use_silhouette=False)
     # the per-frame pictures of every view stay at the views' size (12 tiles are wide enough)
     min_width = 1 if all_views else 600
     return tile([draw_estimate(seq.image(c, frame), seq.camera(c), seq.actors, est.poses, verts, labels[c],

@@ -2,7 +2,8 @@
 
 Per view (:func:`draw_estimate`): the image, tinted with the estimated person labels (alpha
 ``tint_alpha``), then for each person the outline of its estimated mesh projected into the view
-(the boundary of the z-buffered mask, :func:`mhhi.raster.depth_map`) and its skeleton (the 17
+(the boundary of the z-buffered mask, :func:`mhhi.raster.depth_crop` and
+:func:`tracker.correspondences.mask_boundary`) and its skeleton (the 17
 joints of :meth:`mhhi.actor.Actor.joints` projected, bones to their parents,
 :data:`mhhi.skeleton.PARENTS`), all in the person's colour (:data:`PERSON_TINT`). The outline is
 the whole projected mesh, hidden parts included, so a limb estimated behind the partner is
@@ -13,8 +14,10 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from mhhi.raster import depth_map
+from mhhi.raster import depth_crop
 from mhhi.skeleton import PARENTS
+
+from .correspondences import mask_boundary
 
 __all__ = ["PERSON_TINT", "label_tint", "draw_estimate", "tile"]
 
@@ -61,8 +64,9 @@ def draw_estimate(rgb: np.ndarray, camera, actors, poses, vertices=None, labels:
         col = tuple(int(c) for c in _colour(k))
         bright = tuple(int(min(255, c + 80)) for c in _colour(k))
         V = actor.skin(np.asarray(pose)) if vertices is None or vertices[k] is None else np.asarray(vertices[k])
-        mask = np.isfinite(depth_map(cam, V, actor.faces)).astype(np.uint8)
-        edge = mask - cv2.erode(mask, np.ones((3, 3), np.uint8), borderType=cv2.BORDER_CONSTANT, borderValue=0)
+        depth, x0, y0 = depth_crop(cam, V, actor.faces)  # the mask is empty outside the crop
+        edge = np.zeros(img.shape[:2], np.uint8)
+        edge[y0:y0 + depth.shape[0], x0:x0 + depth.shape[1]] = mask_boundary(np.isfinite(depth))
         if thick > 1:
             edge = cv2.dilate(edge, np.ones((thick, thick), np.uint8))
         img[edge > 0] = bright
