@@ -1,4 +1,5 @@
 """The full reference tracker liu2011 (tracker/liu2011.py) and its variants, end to end."""
+import cv2
 import numpy as np
 import pytest
 
@@ -63,7 +64,7 @@ def two_frame_runs(small_sequence, tmp_path_factory):
     runs = {}
     for name, extra in [("liu2011", {"global_margin": -10.0}), ("liu2011-no-global", {}),
                         ("liu2011-no-sift", {}), ("liu2011-no-surface", {}), ("liu2011-no-texture-search", {}),
-                        ("liu2011-no-silhouette-refinement", {})]:
+                        ("liu2011-no-silhouette-refinement", {}), ("liu2011-no-silhouette-completion", {})]:
         runs[name] = track_sequence(small_sequence, name, out / name, params={**FAST, **extra}, frames=range(0, 2),
                                     progress=False, overlays="none")
     return runs
@@ -84,20 +85,30 @@ def test_each_switch_changes_what_it_says(small_sequence, two_frame_runs):
         skinned = seq.actors[0].skin(r.poses[1, 0])
         dev = np.abs(r.vertices("A")[1] - skinned).max()
         assert (dev > 1e-4) if refined else (dev < 1e-5), (name, dev)
-    # silhouette refinement (on by default): the labelled foreground is the matted silhouette;
-    # without it, the input
+    # silhouette refinement (on by default): the labelled foreground is the input silhouette
+    # completed inside the previous estimate's projection (frame 0: the truth), then matted;
+    # without completion, the matted input; without refinement, the input
+    from mhhi.raster import depth_map
     from tracker.silhouette_refine import refine_silhouette
 
-    changed = 0
-    for c in seq.camera_names:
+    matted = added = 0
+    for c, cam in zip(seq.camera_names, seq.cameras):
         sil, img = seq.silhouette(c, 1), seq.image(c, 1)
         fg_on = two_frame_runs["liu2011"].labels(c, 1) > 0
+        fg_nocomp = two_frame_runs["liu2011-no-silhouette-completion"].labels(c, 1) > 0
         fg_off = two_frame_runs["liu2011-no-silhouette-refinement"].labels(c, 1) > 0
         assert np.array_equal(fg_off, sil)
         refined = refine_silhouette(img, seq.background(c), sil)
-        assert (fg_on != refined).mean() < 1e-3  # (the noise sigma is measured on frame 0)
-        changed += (fg_on != sil).sum()
-    assert changed > 0
+        assert (fg_nocomp != refined).mean() < 1e-3  # (the noise sigma is measured on frame 0)
+        matted += (fg_nocomp != sil).sum()
+        model = np.zeros(sil.shape, bool)
+        for a, p in zip(seq.actors, seq.gt.frame(0).poses):
+            model |= np.isfinite(depth_map(cam, a.skin(p), a.faces))
+        new = fg_on & ~fg_nocomp
+        near = cv2.dilate(model.astype(np.uint8), np.ones((5, 5), np.uint8)) > 0  # the matting's radius 2
+        assert not (new & ~near).any()
+        added += new.sum()
+    assert matted > 0 and added > 0
 
 
 def test_no_segmentation_fits_both_persons_to_the_same_silhouette(small_sequence):

@@ -3,7 +3,7 @@ import cv2
 import numpy as np
 import pytest
 
-from tracker.silhouette_refine import background_noise_sigma, refine_silhouette
+from tracker.silhouette_refine import background_noise_sigma, complete_silhouette, refine_silhouette
 
 H, W = 60, 80
 CENTRE, RADIUS = (39.3, 29.6), 14.2  # (x, y), px: off the pixel grid
@@ -104,3 +104,68 @@ def test_bad_shapes_and_empty_silhouettes():
         refine_silhouette(image, plate[:-1], truth)
     empty = np.zeros_like(truth)
     assert not refine_silhouette(image, plate, empty).any()
+
+
+def _lost_shoe(noise=2.0, gradient=True):
+    """The disc scene with its lower third removed from the silhouette (as a shadow test removes
+    a grey shoe): (image, plate, silhouette, truth, lost)."""
+    image, plate, truth, _ = _scene(noise=noise, gradient=gradient)
+    ys = np.mgrid[0:H, 0:W][0]
+    lost = truth & (ys > CENTRE[1] + RADIUS / 3)
+    return image, plate, truth & ~lost, truth, lost
+
+
+def test_completion_restores_what_differs_from_the_plate_inside_the_model():
+    image, plate, sil, truth, lost = _lost_shoe()
+    sigma = background_noise_sigma(image, plate, truth)
+    model = _grow(truth, 3)  # a model 3 px too fat: its rim shows the plate
+    out = complete_silhouette(image, plate, sil, model, sigma=sigma)
+    assert out[lost].all()                      # the lost third is back
+    assert not (out & ~_grow(truth, 1)).any()   # the plate inside the fat model stays background
+    assert (out & sil).sum() == sil.sum()       # nothing is removed
+
+
+def test_completion_adds_nothing_outside_the_model_or_the_eroded_model():
+    image, plate, sil, truth, lost = _lost_shoe()
+    sigma = background_noise_sigma(image, plate, truth)
+    nothing = complete_silhouette(image, plate, sil, np.zeros_like(sil), sigma=sigma)
+    assert np.array_equal(nothing, sil)
+    half = np.zeros_like(sil)
+    half[:, : W // 2] = True
+    out = complete_silhouette(image, plate, sil, half, sigma=sigma)
+    assert out[lost & half].all() and not out[lost & ~half].any()
+    eroded = complete_silhouette(image, plate, sil, truth, sigma=sigma, erode_px=2)
+    assert not (eroded & ~_grow(truth, -2) & ~sil).any()   # only the 2-px-eroded model is completed
+    assert eroded[lost & _grow(truth, -2)].all()
+
+
+def test_completion_contrast_threshold():
+    """A pixel is added iff its (smoothed) distance to the plate exceeds min_contrast * sqrt(3)
+    * sigma: with a noise-free, uniform scene, just below and just above the disc's |F - B|."""
+    image, plate, sil, truth, lost = _lost_shoe(noise=0.0, gradient=False)
+    core = lost & _grow(lost, -2)  # away from the border, where the smoothing mixes in the plate
+    fb = np.linalg.norm(image[core].astype(float) - plate[core].astype(float), axis=1)
+    assert np.ptp(fb) == 0
+    c = fb[0] / np.sqrt(3.0)
+    assert complete_silhouette(image, plate, sil, truth, sigma=1.0, min_contrast=c - 0.5)[core].all()
+    assert not complete_silhouette(image, plate, sil, truth, sigma=1.0, min_contrast=c + 0.5)[core].any()
+
+
+def test_completion_ignores_the_plate_noise():
+    """Inside a model that covers only the plate, noise of sigma per channel adds nothing: the
+    threshold is min_contrast (3) times the noise's expected norm over three channels."""
+    image, plate, truth, _ = _scene(noise=4.0)
+    sigma = background_noise_sigma(image, plate, truth)
+    ring = _grow(truth, 12) & ~_grow(truth, 2)
+    out = complete_silhouette(image, plate, np.zeros_like(truth), ring, sigma=sigma)
+    assert out.sum() <= 0.001 * ring.sum()
+
+
+def test_completion_refuses_bad_input():
+    image, plate, sil, truth, _ = _lost_shoe()
+    with pytest.raises(ValueError, match="complete_silhouette"):
+        complete_silhouette(image, plate, sil, truth[:-1], sigma=1.0)
+    with pytest.raises(ValueError, match="sigma"):
+        complete_silhouette(image, plate, sil, truth, sigma=0.0)
+    with pytest.raises(ValueError, match="erode_px"):
+        complete_silhouette(image, plate, sil, truth, sigma=1.0, erode_px=-1)

@@ -4,10 +4,14 @@ Initialised with the first frame's poses (as the paper's evaluation), it learns 
 appearance models on that frame; then for every frame ``t``:
 
 0. **silhouette refinement** (an addition to the paper, :mod:`tracker.silhouette_refine`):
-   where the sequence has background plates, the border pixels of each input silhouette are
-   relabelled by their matted coverage ``alpha`` of ``I = alpha F + (1 - alpha) B`` (parameter
-   ``refine_silhouettes``, on by default; ``liu2011-no-silhouette-refinement`` tracks the input
-   silhouettes as the paper does). Everything below then uses the refined silhouettes;
+   where the sequence has background plates, each input silhouette is first *completed* inside
+   the previous estimate's projection where the image differs from the plate (what a shadow
+   test removed with the shadows: grey shoes; parameter ``complete_silhouettes``), then the
+   border pixels are relabelled by their matted coverage ``alpha`` of
+   ``I = alpha F + (1 - alpha) B`` (``refine_silhouettes``). Both are on by default;
+   ``liu2011-no-silhouette-refinement`` tracks the input silhouettes as the paper does, and
+   ``liu2011-no-silhouette-completion`` only matts the borders. Everything below then uses the
+   refined silhouettes;
 1. **segmentation** (section 4, :class:`tracker.segmentation.Segmenter`): the foreground of
    every view is split into the two persons with the MAP-MRF of Eq. (1), its data term from
    the 3D shape posterior of the previous frame's poses (Eqs. 6-10, intersection handling of
@@ -56,7 +60,7 @@ from dataclasses import fields, replace
 
 import numpy as np
 
-from mhhi.raster import depth_map
+from mhhi.raster import depth_crop, depth_map
 from mhhi.skeleton import PARTS, dof_index
 
 from .consistency import (DEFAULT_FLOOR_WINDOW, DEFAULT_STUCK_FRACTION, DEFAULT_THRESHOLD, ConsistencyEnergy,
@@ -68,7 +72,7 @@ from .pose_global import GlobalSearchConfig, global_search, initial_sigma, limb_
 from .pose_local import LocalFitConfig, fit_pose
 from .registry import register
 from .segmentation import SegmentationConfig, Segmenter
-from .silhouette_refine import background_noise_sigma, refine_silhouette
+from .silhouette_refine import background_noise_sigma, complete_silhouette, refine_silhouette
 from .surface import refine_surface
 from .texture_search import learn_vertex_colours, search_rotation
 
@@ -104,6 +108,16 @@ TRACK_DEFAULTS = {
     # 10.4 -> 11.2 mm, handshake 13.5 -> 12.0, hug 13.2 -> 12.6, martial-arts 15.8 -> 14.2,
     # dance 31.5 -> 13.2, leapfrog 19.9 -> 17.3 (mean 17.4 -> 13.4)
     "refine_silhouettes": True,
+    # completion of the input silhouettes inside the previous estimate's projection, where the
+    # image differs from the plate (tracker/silhouette_refine.py, an addition to the paper: a
+    # background subtraction's shadow test removes grey clothing with the shadows); faces lower
+    # than complete_clearance metres above the floor (the plane z = floor_height) do not count,
+    # so a person's contact shadow cannot be added; the projection is eroded by
+    # complete_erode_px (at 324 px wide); needs plates, like the refinement
+    "complete_silhouettes": True,
+    "complete_clearance": 0.03,
+    "complete_erode_px": 0,
+    "floor_height": 0.0,
 }
 
 
@@ -141,8 +155,13 @@ class Liu2011Tracker(Tracker):
         self.segmenter = Segmenter(self.cams, self.actors, self.seg_config)
         self.images_prev = [seq.image(c, first_frame) for c in self.names]
         self.plates = [seq.background(c) for c in self.names] \
-            if self.params["refine_silhouettes"] and seq.has_backgrounds else None
+            if (p["refine_silhouettes"] or p["complete_silhouettes"]) and seq.has_backgrounds else None
         self.noise_sigma = None
+        for key in ("complete_clearance", "floor_height"):
+            if not np.isfinite(float(p[key])):
+                raise TrackerError(f"tracker {self.name!r}: {key} must be finite, got {p[key]}")
+        if int(p["complete_erode_px"]) < 0:
+            raise TrackerError(f"tracker {self.name!r}: complete_erode_px must be >= 0, got {p['complete_erode_px']}")
         sils = self._silhouettes(first_frame, self.images_prev)
         self.segmenter.learn(self.images_prev, sils, self.poses)
         self.labels_prev = None
@@ -169,15 +188,38 @@ class Liu2011Tracker(Tracker):
         """Per view (2, H, W) depth of each person's mesh (inf = absent)."""
         return [np.stack([depth_map(cam, v, a.faces) for a, v in zip(self.actors, verts)]) for cam in self.cams]
 
+    def _model_masks(self) -> list[np.ndarray]:
+        """Per view the (H, W) union of the persons' projections at the current estimate
+        ``self.verts``, without the faces that reach lower than ``complete_clearance`` above the
+        floor (the masks :func:`complete_silhouette` may add pixels in)."""
+        low = float(self.params["floor_height"]) + float(self.params["complete_clearance"])
+        faces = [a.faces[v[a.faces][:, :, 2].min(axis=1) > low] for a, v in zip(self.actors, self.verts)]
+        masks = []
+        for cam in self.cams:
+            m = np.zeros((cam.height, cam.width), bool)
+            for v, f in zip(self.verts, faces):
+                d, x0, y0 = depth_crop(cam, v, f)
+                m[y0:y0 + d.shape[0], x0:x0 + d.shape[1]] |= np.isfinite(d)
+            masks.append(m)
+        return masks
+
     def _silhouettes(self, frame: int, images) -> list[np.ndarray]:
-        """The frame's input silhouettes, refined against the plates where there are plates
-        (the image noise of each camera is measured on the first frame)."""
+        """The frame's input silhouettes; where the sequence has plates, completed inside the
+        current estimate's projection (``complete_silhouettes``; for the current frame the
+        estimate is the previous frame's) and then refined by border matting
+        (``refine_silhouettes``); the image noise of each camera is measured on the first frame."""
         sils = [self.seq.silhouette(c, frame) for c in self.names]
         if self.plates is None:
             return sils
         if self.noise_sigma is None:
             self.noise_sigma = [background_noise_sigma(i, p, s) for i, p, s in zip(images, self.plates, sils)]
-        return [refine_silhouette(i, p, s, sigma=g) for i, p, s, g in zip(images, self.plates, sils, self.noise_sigma)]
+        if self.params["complete_silhouettes"]:
+            er = int(round(int(self.params["complete_erode_px"]) * self.cams[0].width / 324.0))
+            sils = [complete_silhouette(i, p, s, m, sigma=g, erode_px=er)
+                    for i, p, s, m, g in zip(images, self.plates, sils, self._model_masks(), self.noise_sigma)]
+        if self.params["refine_silhouettes"]:
+            sils = [refine_silhouette(i, p, s, sigma=g) for i, p, s, g in zip(images, self.plates, sils, self.noise_sigma)]
+        return sils
 
     def _features(self, images, sils):
         """Per view the SIFT features of the whole foreground, detected once per image: a frame's
@@ -337,7 +379,8 @@ VARIANTS = {
     "liu2011-no-global": {"use_global": False},
     "liu2011-no-surface": {"use_surface": False},
     "liu2011-no-texture-search": {"texture_search": False},
-    "liu2011-no-silhouette-refinement": {"refine_silhouettes": False},
+    "liu2011-no-silhouette-refinement": {"refine_silhouettes": False, "complete_silhouettes": False},
+    "liu2011-no-silhouette-completion": {"complete_silhouettes": False},
     "liu2011-whole-body": {"appearance": "whole-body"},
     "liu2011-diffusion": {"prior": "diffusion"},
     "liu2011-diffusion-occl": {"prior": "diffusion-occlusion"},

@@ -37,13 +37,32 @@ dance 22.4 / 24.4 / 14.5, leapfrog 19.5 / 14.3 / 16.4.
 filter, so a border pixel's colour mixes its neighbours' too; 0.4 balances the missed and the
 extra foreground pixels against the ground truth on the synthetic sequences (leapfrog frame 12:
 missing 2.75 -> 2.94 %, extra 5.71 -> 4.67 % of the true foreground).
+
+Completion inside the predicted persons (:func:`complete_silhouette`)
+--------------------------------------------------------------------
+A background subtraction with a shadow test cannot tell a cast shadow from clothing that is
+darker than the backdrop by a uniform factor (grey shoes, trousers in shade): both are removed.
+The tracker knows more: where the previous frame's estimate projects, the persons stand in front
+of the floor, so no cast shadow can be seen there, and a pixel whose colour differs from the
+plate shows a person. The completion adds the pixels
+
+    model(x) and |G_s * (I - B)|(x) > min_contrast * sqrt(3) * sigma
+
+to the silhouette (``sqrt(3) sigma`` is about the norm of the noise alone over three channels), ``model`` the union of the persons' projected masks at the previous estimate,
+eroded by ``erode_px``, and ``G_s`` a Gaussian of ``blur_sigma`` px (as the synthesizer's
+subtraction). Pixels the persons left since the previous frame show the floor again and match
+the plate (unless a shadow falls there), so they stay background. It runs before the border
+matting, which then places the completed border by coverage. 100-frame leapfrog (small), where
+the subtraction loses B's grey shoes: a frame-1 fit of B from its true pose is 16.8 mm (mean
+vertex error) off the truth on the input silhouettes, 7.8 mm on the completed ones and 6.0 mm on
+the exact ones.
 """
 from __future__ import annotations
 
 import cv2
 import numpy as np
 
-__all__ = ["refine_silhouette", "background_noise_sigma"]
+__all__ = ["refine_silhouette", "complete_silhouette", "background_noise_sigma"]
 
 
 def background_noise_sigma(image: np.ndarray, plate: np.ndarray, silhouette: np.ndarray, margin: int = 7,
@@ -58,6 +77,34 @@ def background_noise_sigma(image: np.ndarray, plate: np.ndarray, silhouette: np.
     d = image[s][far].astype(np.float32) - plate[s][far].astype(np.float32)
     mad = np.median(np.abs(d - np.median(d, axis=0)), axis=0)
     return float(1.4826 * mad.mean()) + 1e-3
+
+
+def complete_silhouette(image: np.ndarray, plate: np.ndarray, silhouette: np.ndarray, model: np.ndarray, *,
+                        sigma: float, min_contrast: float = 3.0, erode_px: int = 0,
+                        blur_sigma: float = 0.5) -> np.ndarray:
+    """(H, W) bool: ``silhouette`` or the pixels of ``model`` (eroded by ``erode_px``) whose
+    smoothed colour difference to the plate exceeds ``min_contrast * sqrt(3) * sigma`` (module
+    docstring).
+    ``image`` and ``plate`` (H, W, 3) of the same type; ``silhouette`` and ``model`` (H, W)
+    bool; ``sigma`` the image noise (:func:`background_noise_sigma`)."""
+    sil = np.asarray(silhouette, bool)
+    model = np.asarray(model, bool)
+    if image.shape != plate.shape or image.ndim != 3 or image.shape[:2] != sil.shape or model.shape != sil.shape:
+        raise ValueError(f"complete_silhouette: image {image.shape}, plate {plate.shape}, silhouette {sil.shape} and "
+                         f"model {model.shape} must be (H, W, 3), (H, W, 3), (H, W) and (H, W)")
+    if erode_px < 0 or min_contrast < 0 or blur_sigma < 0 or not np.isfinite(sigma) or sigma <= 0:
+        raise ValueError(f"complete_silhouette: erode_px {erode_px}, min_contrast {min_contrast} and blur_sigma "
+                         f"{blur_sigma} must be >= 0 and sigma {sigma} > 0")
+    if erode_px:
+        model = cv2.erode(model.astype(np.uint8), np.ones((2 * erode_px + 1,) * 2, np.uint8)) > 0
+    cand = model & ~sil
+    if not cand.any():
+        return sil.copy()
+    d = image.astype(np.float32) - plate.astype(np.float32)
+    if blur_sigma > 0:
+        d = cv2.GaussianBlur(d, (0, 0), blur_sigma)
+    n2 = np.einsum("hwc,hwc->hw", d, d)
+    return sil | (cand & (n2 > 3.0 * (min_contrast * sigma) ** 2))
 
 
 def refine_silhouette(image: np.ndarray, plate: np.ndarray, silhouette: np.ndarray, *, radius: int = 2,
