@@ -169,3 +169,19 @@ def test_completion_refuses_bad_input():
         complete_silhouette(image, plate, sil, truth, sigma=0.0)
     with pytest.raises(ValueError, match="erode_px"):
         complete_silhouette(image, plate, sil, truth, sigma=1.0, erode_px=-1)
+
+
+def test_completion_equals_the_rule_on_the_whole_image():
+    """The completion blurs only the candidates' bounding box: the result equals the module's
+    rule evaluated with a whole-image blur, wherever the model lies (image borders included)."""
+    rng = np.random.default_rng(1)
+    for _ in range(20):
+        img = rng.integers(0, 255, (H, W, 3), dtype=np.uint8)
+        plate = np.clip(img + rng.normal(0, 8, img.shape), 0, 255).astype(np.uint8)
+        sil = rng.random((H, W)) < 0.3
+        model = np.zeros((H, W), bool)
+        y, x = rng.integers(0, 50), rng.integers(0, 70)
+        model[y:y + rng.integers(1, 20), x:x + rng.integers(1, 30)] = True
+        d = cv2.GaussianBlur(img.astype(np.float32) - plate.astype(np.float32), (0, 0), 0.5)
+        rule = sil | (model & (np.einsum("hwc,hwc->hw", d, d) > 3 * (3 * 2.0) ** 2))
+        assert np.array_equal(complete_silhouette(img, plate, sil, model, sigma=2.0), rule)

@@ -100,11 +100,20 @@ def complete_silhouette(image: np.ndarray, plate: np.ndarray, silhouette: np.nda
     cand = model & ~sil
     if not cand.any():
         return sil.copy()
-    d = image.astype(np.float32) - plate.astype(np.float32)
+    # only the candidates' bounding box, with a margin wider than the blur's kernel radius
+    # (OpenCV's 2 ceil(4 sigma) + 1 taps), so the values equal those of a whole-image blur
+    ys, xs = np.nonzero(cand)
+    m = int(np.ceil(4.0 * blur_sigma)) + 1
+    y0, y1 = max(ys.min() - m, 0), min(ys.max() + m + 1, sil.shape[0])
+    x0, x1 = max(xs.min() - m, 0), min(xs.max() + m + 1, sil.shape[1])
+    d = image[y0:y1, x0:x1].astype(np.float32) - plate[y0:y1, x0:x1].astype(np.float32)
     if blur_sigma > 0:
         d = cv2.GaussianBlur(d, (0, 0), blur_sigma)
-    n2 = np.einsum("hwc,hwc->hw", d, d)
-    return sil | (cand & (n2 > 3.0 * (min_contrast * sigma) ** 2))
+    out = sil.copy()
+    dc = d[ys - y0, xs - x0]
+    add = np.einsum("nc,nc->n", dc, dc) > 3.0 * (min_contrast * sigma) ** 2
+    out[ys[add], xs[add]] = True
+    return out
 
 
 def refine_silhouette(image: np.ndarray, plate: np.ndarray, silhouette: np.ndarray, *, radius: int = 2,
