@@ -48,14 +48,22 @@ plate shows a person. The completion adds the pixels
 
     model(x) and |G_s * (I - B)|(x) > min_contrast * sqrt(3) * sigma
 
-to the silhouette (``sqrt(3) sigma`` is about the norm of the noise alone over three channels), ``model`` the union of the persons' projected masks at the previous estimate,
-eroded by ``erode_px``, and ``G_s`` a Gaussian of ``blur_sigma`` px (as the synthesizer's
+to the silhouette (``sqrt(3) sigma`` is about the norm of the noise alone over three channels),
+``model`` the union of the persons' projected masks at the previous estimate, eroded by
+``erode_px``, and ``G_s`` a Gaussian of ``blur_sigma`` px (as the synthesizer's
 subtraction). Pixels the persons left since the previous frame show the floor again and match
 the plate (unless a shadow falls there), so they stay background. It runs before the border
-matting, which then places the completed border by coverage. 100-frame leapfrog (small), where
-the subtraction loses B's grey shoes: a frame-1 fit of B from its true pose is 16.8 mm (mean
-vertex error) off the truth on the input silhouettes, 7.8 mm on the completed ones and 6.0 mm on
-the exact ones.
+matting, which then places the completed border by coverage. Faces lower than a clearance above
+the floor are left out of ``model`` by the tracker (:mod:`tracker.liu2011`): without that, a
+person's contact shadow, inside the projection of its soles, was added and the person sank into
+it over the frames (a prototype without the clearance, 100-frame leapfrog: B 24.0 mm, against
+19.5 without completion).
+
+Measured on the 100-frame ``small`` leapfrog, where the subtraction loses B's grey shoes (frame 30,
+view 8: 263 of B's pixels missing, 93 after completion, 41 wrongly added): the local fit of B
+started at its true pose (frame 1 / frame 20) ends 16.8 / 14.2 mm (mean vertex error) off the
+truth on the matted input silhouettes, 8.2 / 7.0 mm on the completed and matted ones, and 6.0 mm
+on the exact silhouettes (frame 1).
 """
 from __future__ import annotations
 
