@@ -64,7 +64,7 @@ def two_frame_runs(small_sequence, tmp_path_factory):
     runs = {}
     for name, extra in [("liu2011", {"global_margin": -10.0}), ("liu2011-no-global", {}),
                         ("liu2011-no-sift", {}), ("liu2011-no-surface", {}), ("liu2011-no-texture-search", {}),
-                        ("liu2011-no-silhouette-refinement", {}), ("liu2011-no-silhouette-completion", {})]:
+                        ("liu2011-no-silhouette-refinement", {}), ("liu2011-silhouette-completion", {})]:
         runs[name] = track_sequence(small_sequence, name, out / name, params={**FAST, **extra}, frames=range(0, 2),
                                     progress=False, overlays="none")
     return runs
@@ -85,17 +85,17 @@ def test_each_switch_changes_what_it_says(small_sequence, two_frame_runs):
         skinned = seq.actors[0].skin(r.poses[1, 0])
         dev = np.abs(r.vertices("A")[1] - skinned).max()
         assert (dev > 1e-4) if refined else (dev < 1e-5), (name, dev)
-    # silhouette refinement (on by default): the labelled foreground is the input silhouette
-    # completed inside the previous estimate's projection (frame 0: the truth), then matted;
-    # without completion, the matted input; without refinement, the input
+    # silhouette refinement (on by default): the labelled foreground is the matted input
+    # silhouette; with the completion (opt-in), the input completed inside the previous
+    # estimate's projection (frame 0: the truth), then matted; without refinement, the input
     from mhhi.raster import depth_map
     from tracker.silhouette_refine import refine_silhouette
 
     matted = added = 0
     for c, cam in zip(seq.camera_names, seq.cameras):
         sil, img = seq.silhouette(c, 1), seq.image(c, 1)
-        fg_on = two_frame_runs["liu2011"].labels(c, 1) > 0
-        fg_nocomp = two_frame_runs["liu2011-no-silhouette-completion"].labels(c, 1) > 0
+        fg_on = two_frame_runs["liu2011-silhouette-completion"].labels(c, 1) > 0
+        fg_nocomp = two_frame_runs["liu2011"].labels(c, 1) > 0
         fg_off = two_frame_runs["liu2011-no-silhouette-refinement"].labels(c, 1) > 0
         assert np.array_equal(fg_off, sil)
         refined = refine_silhouette(img, seq.background(c), sil)

@@ -4,14 +4,13 @@ Initialised with the first frame's poses (as the paper's evaluation), it learns 
 appearance models on that frame; then for every frame ``t``:
 
 0. **silhouette refinement** (an addition to the paper, :mod:`tracker.silhouette_refine`):
-   where the sequence has background plates, each input silhouette is first *completed* inside
-   the previous estimate's projection where the image differs from the plate (what a shadow
-   test removed with the shadows: grey shoes; parameter ``complete_silhouettes``), then the
-   border pixels are relabelled by their matted coverage ``alpha`` of
-   ``I = alpha F + (1 - alpha) B`` (``refine_silhouettes``). Both are on by default;
-   ``liu2011-no-silhouette-refinement`` tracks the input silhouettes as the paper does, and
-   ``liu2011-no-silhouette-completion`` only matts the borders. Everything below then uses the
-   refined silhouettes;
+   where the sequence has background plates, the border pixels of each input silhouette are
+   relabelled by their matted coverage ``alpha`` of ``I = alpha F + (1 - alpha) B``
+   (``refine_silhouettes``, on by default; ``liu2011-no-silhouette-refinement`` tracks the
+   input silhouettes as the paper does). Optionally (``complete_silhouettes``, variant
+   ``liu2011-silhouette-completion``) the silhouette is first *completed* inside the previous
+   estimate's projection where the image differs from the plate (what a shadow test removed
+   with the shadows: grey shoes). Everything below then uses the refined silhouettes;
 1. **segmentation** (section 4, :class:`tracker.segmentation.Segmenter`): the foreground of
    every view is split into the two persons with the MAP-MRF of Eq. (1), its data term from
    the 3D shape posterior of the previous frame's poses (Eqs. 6-10, intersection handling of
@@ -113,8 +112,11 @@ TRACK_DEFAULTS = {
     # background subtraction's shadow test removes grey clothing with the shadows); faces lower
     # than complete_clearance metres above the floor (the plane z = floor_height) do not count,
     # so a person's contact shadow cannot be added; the projection is eroded by
-    # complete_erode_px (at 324 px wide); needs plates, like the refinement
-    "complete_silhouettes": True,
+    # complete_erode_px (at 324 px wide); needs plates, like the refinement. Off by default
+    # (variant liu2011-silhouette-completion): 100 frames (small), marker mean without -> with:
+    # leapfrog 17.3 -> 15.3 mm (B's lost grey shoes come back), walk-around 11.2 -> 11.6,
+    # hug 12.6 -> 13.4, dance 13.2 -> 31.6 (B's forearm lost at the raised joined hands, frame 27)
+    "complete_silhouettes": False,
     "complete_clearance": 0.03,
     "complete_erode_px": 0,
     "floor_height": 0.0,
@@ -380,7 +382,7 @@ VARIANTS = {
     "liu2011-no-surface": {"use_surface": False},
     "liu2011-no-texture-search": {"texture_search": False},
     "liu2011-no-silhouette-refinement": {"refine_silhouettes": False, "complete_silhouettes": False},
-    "liu2011-no-silhouette-completion": {"complete_silhouettes": False},
+    "liu2011-silhouette-completion": {"complete_silhouettes": True},
     "liu2011-whole-body": {"appearance": "whole-body"},
     "liu2011-diffusion": {"prior": "diffusion"},
     "liu2011-diffusion-occl": {"prior": "diffusion-occlusion"},
