@@ -154,3 +154,14 @@ def test_a_lost_arm_triggers_the_global_search_and_is_recovered(small_sequence):
           f"global searches {trk.n_global}")
     assert est.timings["pose_global"] > 0 and trk.n_global >= 1
     assert start_mm > 200 and err_mm < 60
+
+
+@pytest.mark.parametrize("param, value", [("complete_erode_px", -1), ("complete_clearance", float("nan")),
+                                          ("floor_height", float("inf"))])
+def test_bad_completion_parameters_are_one_error_naming_them(small_sequence, param, value):
+    from tracker.interface import TrackerError
+
+    seq = Sequence.open(small_sequence)
+    trk = make_tracker("liu2011-silhouette-completion", **{param: value})
+    with pytest.raises(TrackerError, match=param):
+        trk.start(seq, 0, seq.gt.frame(0).poses)
