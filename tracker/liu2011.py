@@ -116,8 +116,8 @@ TRACK_DEFAULTS = {
     # (variant liu2011-silhouette-completion): 100 frames (small), marker mean without -> with:
     # leapfrog 17.3 -> 15.3 mm (B's lost grey shoes come back), walk-around 11.2 -> 11.6,
     # hug 12.6 -> 13.4, dance 13.2 -> 31.6 (B's forearm lost at the raised joined hands, frame 27)
-    # (all at complete_erode_px=0; with 1: leapfrog 15.9, hug 12.7 (B no longer sinks), dance 13.4;
-    # the other three interactions not yet measured)
+    # (all at complete_erode_px=0; with 1: leapfrog 15.9, walk-around 10.2, handshake 11.7, hug 12.7
+    # (B no longer sinks), dance 13.4; martial-arts not yet measured: the candidate default)
     "complete_silhouettes": False,
     "complete_clearance": 0.03,
     "complete_erode_px": 0,

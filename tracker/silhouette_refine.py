@@ -67,8 +67,8 @@ on the exact silhouettes (frame 1). Over 100 frames the completion is not a net 
 :mod:`tracker.liu2011` leaves it off by default (variant ``liu2011-silhouette-completion``):
 marker mean without -> with, leapfrog 17.3 -> 15.3 mm, walk-around 11.2 -> 11.6, hug 12.6 ->
 13.4 (B sinks by about 1 cm), dance 13.2 -> 31.6 (B's forearm is lost at the raised joined hands,
-as without the matting). With ``erode_px=1``: leapfrog 15.9, hug 12.7 (B does not sink), dance
-13.4 mm (the walk-around, handshake and martial-arts not yet measured).
+as without the matting). With ``erode_px=1``: leapfrog 15.9, walk-around 10.2, handshake 11.7,
+hug 12.7 (B does not sink), dance 13.4 mm (martial-arts not yet measured).
 """
 from __future__ import annotations
 
