@@ -11,7 +11,7 @@ from tracker.registry import make_tracker, tracker_entry
 
 from mhhi.skeleton import JOINTS
 
-JOINT_WRIST_R = JOINTS.index("wrist_l")
+JOINT_WRIST_L = JOINTS.index("wrist_l")
 FAST = {"n_samples": 60, "global_particles": 40, "global_iterations": 5}
 
 
@@ -64,7 +64,7 @@ def two_frame_runs(small_sequence, tmp_path_factory):
     runs = {}
     for name, extra in [("liu2011", {"global_margin": -10.0}), ("liu2011-no-global", {}),
                         ("liu2011-no-sift", {}), ("liu2011-no-surface", {}), ("liu2011-no-texture-search", {}),
-                        ("liu2011-no-silhouette-refinement", {}), ("liu2011-silhouette-completion", {})]:
+                        ("liu2011-no-silhouette-refinement", {}), ("liu2011-no-silhouette-completion", {})]:
         runs[name] = track_sequence(small_sequence, name, out / name, params={**FAST, **extra}, frames=range(0, 2),
                                     progress=False, overlays="none")
     return runs
@@ -85,17 +85,17 @@ def test_each_switch_changes_what_it_says(small_sequence, two_frame_runs):
         skinned = seq.actors[0].skin(r.poses[1, 0])
         dev = np.abs(r.vertices("A")[1] - skinned).max()
         assert (dev > 1e-4) if refined else (dev < 1e-5), (name, dev)
-    # silhouette refinement (on by default): the labelled foreground is the matted input
-    # silhouette; with the completion (opt-in), the input completed inside the previous
-    # estimate's projection (frame 0: the truth), then matted; without refinement, the input
+    # silhouette completion and refinement (on by default): the labelled foreground is the input
+    # completed inside the previous estimate's projection (frame 0: the truth), then matted;
+    # without the completion, the matted input silhouette; without refinement, the input
     from mhhi.raster import depth_map
     from tracker.silhouette_refine import refine_silhouette
 
     matted = added = 0
     for c, cam in zip(seq.camera_names, seq.cameras):
         sil, img = seq.silhouette(c, 1), seq.image(c, 1)
-        fg_on = two_frame_runs["liu2011-silhouette-completion"].labels(c, 1) > 0
-        fg_nocomp = two_frame_runs["liu2011"].labels(c, 1) > 0
+        fg_on = two_frame_runs["liu2011"].labels(c, 1) > 0
+        fg_nocomp = two_frame_runs["liu2011-no-silhouette-completion"].labels(c, 1) > 0
         fg_off = two_frame_runs["liu2011-no-silhouette-refinement"].labels(c, 1) > 0
         assert np.array_equal(fg_off, sil)
         refined = refine_silhouette(img, seq.background(c), sil)
@@ -129,15 +129,17 @@ def test_no_segmentation_fits_both_persons_to_the_same_silhouette(small_sequence
         assert len(sa & sb) < 0.1 * min(len(sa), len(sb))  # labelled contours: each person its own
 
 
-def test_a_lost_arm_triggers_the_global_search_and_is_recovered(small_sequence):
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_a_lost_arm_triggers_the_global_search_and_is_recovered(small_sequence, seed):
     """The adaptive trigger (error above the person's floor by ``global_margin``) stays quiet
     while the fit is good and fires when the previous pose has lost an arm: the first frame
     seeds the floor with the ground-truth pose's error; frame 1 starts person A from a pose with
-    the right arm 60 degrees off, which the local fit cannot pull back from contours alone."""
+    the left arm 50 degrees off at the shoulder, which the local fit cannot pull back from
+    contours alone. The search is stochastic: it must recover the arm for every seed tried."""
     from mhhi.skeleton import dof_index
 
     seq = Sequence.open(small_sequence)
-    trk = make_tracker("liu2011", n_samples=60, use_sift=False, use_surface=False)
+    trk = make_tracker("liu2011", n_samples=60, use_sift=False, use_surface=False, seed=seed)
     trk.start(seq, 0, seq.gt.frame(0).poses)
     trk.step(0)
     floor = trk.errors[0][0]
@@ -147,9 +149,9 @@ def test_a_lost_arm_triggers_the_global_search_and_is_recovered(small_sequence):
     trk.poses, trk.verts = bad, [a.skin(p) for a, p in zip(seq.actors, bad)]
     est = trk.step(1)
     gt = seq.gt.frame(1).poses
-    wrist = seq.actors[0].joints(est.poses[0])[JOINT_WRIST_R]
-    err_mm = 1000 * np.linalg.norm(wrist - seq.actors[0].joints(gt[0])[JOINT_WRIST_R])
-    start_mm = 1000 * np.linalg.norm(seq.actors[0].joints(bad[0])[JOINT_WRIST_R] - seq.actors[0].joints(gt[0])[JOINT_WRIST_R])
+    wrist = seq.actors[0].joints(est.poses[0])[JOINT_WRIST_L]
+    err_mm = 1000 * np.linalg.norm(wrist - seq.actors[0].joints(gt[0])[JOINT_WRIST_L])
+    start_mm = 1000 * np.linalg.norm(seq.actors[0].joints(bad[0])[JOINT_WRIST_L] - seq.actors[0].joints(gt[0])[JOINT_WRIST_L])
     print(f"wrist error {start_mm:.0f} -> {err_mm:.0f} mm; Eq.11 floor {floor:.3f}, after {trk.errors[0][-1]:.3f}; "
           f"global searches {trk.n_global}")
     assert est.timings["pose_global"] > 0 and trk.n_global >= 1
@@ -162,6 +164,6 @@ def test_bad_completion_parameters_are_one_error_naming_them(small_sequence, par
     from tracker.interface import TrackerError
 
     seq = Sequence.open(small_sequence)
-    trk = make_tracker("liu2011-silhouette-completion", **{param: value})
+    trk = make_tracker("liu2011", **{param: value})
     with pytest.raises(TrackerError, match=param):
         trk.start(seq, 0, seq.gt.frame(0).poses)

@@ -7,8 +7,8 @@ appearance models on that frame; then for every frame ``t``:
    where the sequence has background plates, the border pixels of each input silhouette are
    relabelled by their matted coverage ``alpha`` of ``I = alpha F + (1 - alpha) B``
    (``refine_silhouettes``, on by default; ``liu2011-no-silhouette-refinement`` tracks the
-   input silhouettes as the paper does). Optionally (``complete_silhouettes``, variant
-   ``liu2011-silhouette-completion``) the silhouette is first *completed* inside the previous
+   input silhouettes as the paper does). Before that (``complete_silhouettes``, on by default;
+   off: ``liu2011-no-silhouette-completion``) the silhouette is *completed* inside the previous
    estimate's projection where the image differs from the plate (what a shadow test removed
    with the shadows: grey shoes). Everything below then uses the refined silhouettes;
 1. **segmentation** (section 4, :class:`tracker.segmentation.Segmenter`): the foreground of
@@ -88,8 +88,12 @@ TRACK_DEFAULTS = {
     "global_margin": DEFAULT_THRESHOLD,
     "global_window": DEFAULT_FLOOR_WINDOW,
     "stuck_fraction": DEFAULT_STUCK_FRACTION,
-    "global_particles": 100,
-    "global_iterations": 10,
+    # ISA particles and iterations (tracker/pose_global.py). A left arm 50 degrees off at the
+    # shoulder (tests/test_liu2011.py), wrist error after the search over six seeds: 100 x 10:
+    # 125, 20, 314, 124, 72, 63 mm; 200 x 20: 33, 34, 28, 31, 21, 17 mm (2.6x the time, 1.8 s
+    # with 4 small views; the search runs on few frames: 25 of the 100-frame leapfrog's)
+    "global_particles": 200,
+    "global_iterations": 20,
     # prior (px^2 per rad^2 at 324 px wide) pulling the head's twist towards the rest pose: the
     # silhouettes barely constrain it (tests/test_pose_local.py); off by default because it
     # biases heads that really are turned (100-frame hug at 300: 18.3 -> 16.9 mm, A better, B worse)
@@ -112,15 +116,16 @@ TRACK_DEFAULTS = {
     # background subtraction's shadow test removes grey clothing with the shadows); faces lower
     # than complete_clearance metres above the floor (the plane z = floor_height) do not count,
     # so a person's contact shadow cannot be added; the projection is eroded by
-    # complete_erode_px (at 324 px wide); needs plates, like the refinement. Off by default
-    # (variant liu2011-silhouette-completion): 100 frames (small), marker mean without -> with:
-    # leapfrog 17.3 -> 15.3 mm (B's lost grey shoes come back), walk-around 11.2 -> 11.6,
-    # hug 12.6 -> 13.4, dance 13.2 -> 31.6 (B's forearm lost at the raised joined hands, frame 27)
-    # (all at complete_erode_px=0; with 1: leapfrog 15.9, walk-around 10.2, handshake 11.7, hug 12.7
-    # (B no longer sinks), dance 13.4; martial-arts not yet measured: the candidate default)
-    "complete_silhouettes": False,
+    # complete_erode_px (at 324 px wide); needs plates, like the refinement. On by default
+    # (off: variant liu2011-no-silhouette-completion): 100 frames of every interaction (small),
+    # marker mean without -> with: leapfrog 17.3 -> 15.9 mm (B's lost grey shoes come back),
+    # walk-around 11.2 -> 10.2, handshake 12.0 -> 11.7, hug 12.6 -> 12.7, martial-arts 14.2 ->
+    # 13.9, dance 13.2 -> 13.4 (mean 13.4 -> 13.0). Without the erosion (complete_erode_px=0):
+    # leapfrog 15.3, walk-around 11.6, hug 13.4 (B sinks by about 1 cm), dance 31.6 (B's forearm
+    # lost at the raised joined hands, frame 27)
+    "complete_silhouettes": True,
     "complete_clearance": 0.03,
-    "complete_erode_px": 0,
+    "complete_erode_px": 1,
     "floor_height": 0.0,
 }
 
@@ -384,7 +389,7 @@ VARIANTS = {
     "liu2011-no-surface": {"use_surface": False},
     "liu2011-no-texture-search": {"texture_search": False},
     "liu2011-no-silhouette-refinement": {"refine_silhouettes": False, "complete_silhouettes": False},
-    "liu2011-silhouette-completion": {"complete_silhouettes": True},
+    "liu2011-no-silhouette-completion": {"complete_silhouettes": False},
     "liu2011-whole-body": {"appearance": "whole-body"},
     "liu2011-diffusion": {"prior": "diffusion"},
     "liu2011-diffusion-occl": {"prior": "diffusion-occlusion"},

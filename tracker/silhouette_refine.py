@@ -63,12 +63,13 @@ Measured on the 100-frame ``small`` leapfrog, where the subtraction loses B's gr
 view 8: 263 of B's pixels missing, 93 after completion, 41 wrongly added): the local fit of B
 started at its true pose (frame 1 / frame 20) ends 16.8 / 14.2 mm (mean vertex error) off the
 truth on the matted input silhouettes, 8.2 / 7.0 mm on the completed and matted ones, and 6.0 mm
-on the exact silhouettes (frame 1). Over 100 frames the completion is not a net gain, so
-:mod:`tracker.liu2011` leaves it off by default (variant ``liu2011-silhouette-completion``):
-marker mean without -> with, leapfrog 17.3 -> 15.3 mm, walk-around 11.2 -> 11.6, hug 12.6 ->
-13.4 (B sinks by about 1 cm), dance 13.2 -> 31.6 (B's forearm is lost at the raised joined hands,
-as without the matting). With ``erode_px=1``: leapfrog 15.9, walk-around 10.2, handshake 11.7,
-hug 12.7 (B does not sink), dance 13.4 mm (martial-arts not yet measured).
+on the exact silhouettes (frame 1). Over 100 frames of every interaction the tracker
+(:mod:`tracker.liu2011`, on by default with ``erode_px=1``; off: variant
+``liu2011-no-silhouette-completion``) scores, marker mean without -> with: leapfrog 17.3 -> 15.9
+mm, walk-around 11.2 -> 10.2, handshake 12.0 -> 11.7, hug 12.6 -> 12.7, martial-arts 14.2 ->
+13.9, dance 13.2 -> 13.4. Without the erosion the model's rim, one pixel wide, may hold the
+other person or a shadow: leapfrog 15.3, walk-around 11.6, hug 13.4 (B sinks by about 1 cm),
+dance 31.6 mm (B's forearm is lost at the raised joined hands, as without the matting).
 """
 from __future__ import annotations
 
