@@ -135,11 +135,14 @@ def test_a_lost_arm_triggers_the_global_search_and_is_recovered(small_sequence, 
     while the fit is good and fires when the previous pose has lost an arm: the first frame
     seeds the floor with the ground-truth pose's error; frame 1 starts person A from a pose with
     the left arm 50 degrees off at the shoulder, which the local fit cannot pull back from
-    contours alone. The search is stochastic: it must recover the arm for every seed tried."""
+    contours alone. The search is stochastic: with 200 particles x 20 iterations it must recover
+    the arm for every seed tried (the tracker's default, 100 x 10, does for some seeds only: a
+    bigger search lost a person on the 100-frame dance, see tracker/liu2011.py)."""
     from mhhi.skeleton import dof_index
 
     seq = Sequence.open(small_sequence)
-    trk = make_tracker("liu2011", n_samples=60, use_sift=False, use_surface=False, seed=seed)
+    trk = make_tracker("liu2011", n_samples=60, use_sift=False, use_surface=False, seed=seed,
+                       global_particles=200, global_iterations=20)
     trk.start(seq, 0, seq.gt.frame(0).poses)
     trk.step(0)
     floor = trk.errors[0][0]

@@ -88,12 +88,14 @@ TRACK_DEFAULTS = {
     "global_margin": DEFAULT_THRESHOLD,
     "global_window": DEFAULT_FLOOR_WINDOW,
     "stuck_fraction": DEFAULT_STUCK_FRACTION,
-    # ISA particles and iterations (tracker/pose_global.py). A left arm 50 degrees off at the
-    # shoulder (tests/test_liu2011.py), wrist error after the search over six seeds: 100 x 10:
-    # 125, 20, 314, 124, 72, 63 mm; 200 x 20: 33, 34, 28, 31, 21, 17 mm (2.6x the time, 1.8 s
-    # with 4 small views; the search runs on few frames: 25 of the 100-frame leapfrog's)
-    "global_particles": 200,
-    "global_iterations": 20,
+    # ISA particles and iterations (tracker/pose_global.py). A bigger search is not better over
+    # 100 frames: 200 x 20 recovers the left arm of tests/test_liu2011.py (50 degrees off at the
+    # shoulder) for each of six seeds (wrist error 17-34 mm, against 20-314 mm at 100 x 10), but
+    # on the 100-frame dance (small) it fired on 60 frames instead of 5 and lost B (marker mean
+    # 32.5 mm, against 13.4): it finds Eq. 11 minima that are not the pose. Leapfrog 15.6 (15.9),
+    # hug 12.7 (12.7), walk-around 10.1 (10.2) mm, both with the silhouette completion
+    "global_particles": 100,
+    "global_iterations": 10,
     # prior (px^2 per rad^2 at 324 px wide) pulling the head's twist towards the rest pose: the
     # silhouettes barely constrain it (tests/test_pose_local.py); off by default because it
     # biases heads that really are turned (100-frame hug at 300: 18.3 -> 16.9 mm, A better, B worse)

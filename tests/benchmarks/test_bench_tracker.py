@@ -1,6 +1,6 @@
 """Benchmark (``make bench``): one frame of the full reference tracker ``liu2011`` (paper
 sections 4-5) on the ``paper`` preset (12 cameras at 1296x972) and on ``small`` (12 x
-324x243), split by stage (the tracker's own timings: ``silhouettes`` (reading, and the opt-in refinement),
+324x243), split by stage (the tracker's own timings: ``silhouettes`` (reading, completion and refinement),
 ``seg_*`` segmentation stages, ``contours``, ``sift``, ``pose_local``, ``pose_global``,
 ``consistency``, ``texture``, ``surface``).
 
