@@ -16,7 +16,7 @@ from matplotlib.figure import Figure
 
 from metrics.registry import PAIR
 
-__all__ = ["tracker_colors", "plot_frames", "plot_markers", "plot_views", "sequence_plots", "plot_filename", "DPI"]
+__all__ = ["tracker_colors", "frames_yscale", "plot_frames", "plot_markers", "plot_views", "sequence_plots", "plot_filename", "DPI"]
 
 DPI = 100
 _WIDTH = 10.0
@@ -58,6 +58,16 @@ def _new_figure(height: float) -> Figure:
     return fig
 
 
+def frames_yscale(values) -> str:
+    """``"symlog"`` when the largest per-frame error is over 20 times the median of the positive
+    ones (a baseline that drifts by metres next to trackers within centimetres: on a linear axis
+    the trackers' lines lie flat on zero), else ``"linear"``."""
+    v = np.asarray(values, np.float64)
+    v = v[np.isfinite(v)]
+    pos = v[v > 0]
+    return "symlog" if len(pos) and v.max() > 20.0 * np.median(pos) else "linear"
+
+
 def plot_frames(per_frame: pd.DataFrame, sequence: str, colors: dict[str, str] | None = None,
                 metric: str = "marker_mm", ylabel: str = "mean marker error (mm)") -> bytes | None:
     """Per-frame error over frames, one line per tracker (per actor when not pooled)."""
@@ -76,9 +86,12 @@ def plot_frames(per_frame: pd.DataFrame, sequence: str, colors: dict[str, str] |
             label = t if a == PAIR else f"{t} ({a})"
             ax.plot(g["frame"].to_numpy(float), g["value"].to_numpy(float), _STYLES[j % len(_STYLES)],
                     color=colors.get(t, "#000000"), lw=1.4, label=label)
-    ax.set_title(f"{sequence}: {ylabel.split(' (')[0]} over frames")
+    scale = frames_yscale(d["value"])
+    ax.set_title(f"{sequence}: {ylabel.split(' (')[0]} over frames" + (" (log scale above 1)" if scale == "symlog" else ""))
     ax.set_xlabel("frame")
     ax.set_ylabel(ylabel)
+    if scale == "symlog":
+        ax.set_yscale("symlog", linthresh=1.0)
     ax.set_ylim(bottom=0)
     ax.grid(True, alpha=0.3)
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, borderaxespad=0.0)

@@ -12,7 +12,7 @@ import pytest
 
 from leaderboards import build_leaderboard, check, overall, rank, write_baseline
 from leaderboards.gate import read_baseline
-from leaderboards.plots import plot_frames
+from leaderboards.plots import frames_yscale, plot_frames
 from leaderboards.results import format_value
 from metrics.registry import METRICS
 
@@ -406,3 +406,11 @@ def test_tracker_colours_stay_distinct_beyond_ten_trackers():
     c = tracker_colors(names)
     assert len(set(c.values())) == 24
     assert tracker_colors(names[:3]) == {n: c[n] for n in names[:3]}  # by sorted name, stable
+
+
+def test_frames_plot_goes_logarithmic_only_when_a_baseline_dwarfs_the_trackers():
+    trackers = [10.0, 12.0, 15.0, 9.0]       # mm: a linear axis shows them
+    assert frames_yscale(trackers) == "linear"
+    assert frames_yscale(trackers + [0.0, 0.0, 150.0]) == "linear"  # an oracle's zeros, one outlier under 20x
+    assert frames_yscale(trackers + [3000.0]) == "symlog"          # a frozen baseline metres off
+    assert frames_yscale([0.0, 0.0, np.nan]) == "linear"
