@@ -92,8 +92,8 @@ TRACK_DEFAULTS = {
     # 100 frames: 200 x 20 recovers the left arm of tests/test_liu2011.py (50 degrees off at the
     # shoulder) for each of six seeds (wrist error 17-34 mm, against 20-314 mm at 100 x 10), but
     # on the 100-frame dance (small) it fired on 60 frames instead of 5 and lost B (marker mean
-    # 32.5 mm, against 13.4): it finds Eq. 11 minima that are not the pose. Leapfrog 15.6 (15.9),
-    # hug 12.7 (12.7), walk-around 10.1 (10.2) mm, both with the silhouette completion
+    # 32.5 mm, against 13.4): it finds Eq. 11 minima that are not the pose. Elsewhere 200 x 20
+    # vs 100 x 10: leapfrog 15.6 vs 15.9, hug 12.7 vs 12.7, walk-around 10.1 vs 10.2 mm
     "global_particles": 100,
     "global_iterations": 10,
     # prior (px^2 per rad^2 at 324 px wide) pulling the head's twist towards the rest pose: the
@@ -119,12 +119,8 @@ TRACK_DEFAULTS = {
     # than complete_clearance metres above the floor (the plane z = floor_height) do not count,
     # so a person's contact shadow cannot be added; the projection is eroded by
     # complete_erode_px (at 324 px wide); needs plates, like the refinement. On by default
-    # (off: variant liu2011-no-silhouette-completion): 100 frames of every interaction (small),
-    # marker mean without -> with: leapfrog 17.3 -> 15.9 mm (B's lost grey shoes come back),
-    # walk-around 11.2 -> 10.2, handshake 12.0 -> 11.7, hug 12.6 -> 12.7, martial-arts 14.2 ->
-    # 13.9, dance 13.2 -> 13.4 (mean 13.4 -> 13.0). Without the erosion (complete_erode_px=0):
-    # leapfrog 15.3, walk-around 11.6, hug 13.4 (B sinks by about 1 cm), dance 31.6 (B's forearm
-    # lost at the raised joined hands, frame 27)
+    # (off: variant liu2011-no-silhouette-completion); its 100-frame numbers, with and without
+    # the erosion, are in tracker/silhouette_refine.py's docstring
     "complete_silhouettes": True,
     "complete_clearance": 0.03,
     "complete_erode_px": 1,
