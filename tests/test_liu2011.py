@@ -129,6 +129,32 @@ def test_no_segmentation_fits_both_persons_to_the_same_silhouette(small_sequence
         assert len(sa & sb) < 0.1 * min(len(sa), len(sb))  # labelled contours: each person its own
 
 
+def test_keyframe_switch_adds_the_first_frames_matches(small_sequence):
+    """``liu2011`` matches the current features to the previous frame's and to the first
+    frame's (lifted once onto its known pose); ``liu2011-no-sift-keyframe`` to the previous
+    frame's only: in every view its correspondences are a prefix of liu2011's, and liu2011 has
+    more of them in all."""
+    seq = Sequence.open(small_sequence)
+    out = {}
+    for name in ("liu2011", "liu2011-no-sift-keyframe"):
+        trk = make_tracker(name, **FAST)
+        trk.start(seq, 0, seq.gt.frame(0).poses)
+        trk.step(0)
+        assert (trk.keyframe is not None) == (name == "liu2011")
+        images = [seq.image(c, 1) for c in seq.camera_names]
+        sils = [seq.silhouette(c, 1) for c in seq.camera_names]
+        seg = trk.segmenter.segment(images, sils, trk.poses, 1)
+        depths = trk._depths(trk.verts)
+        out[name] = trk._person_inputs(0, seg.labels, seg.contours, depths, images, sils, trk._features(images, sils))[1]
+    n_on = n_off = 0
+    for on, off in zip(out["liu2011"], out["liu2011-no-sift-keyframe"]):
+        m = len(off[0])
+        for a, b in zip(on, off):
+            np.testing.assert_array_equal(a[:m], b)
+        n_on, n_off = n_on + len(on[0]), n_off + m
+    assert n_on > n_off > 0
+
+
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_a_lost_arm_triggers_the_global_search_and_is_recovered(small_sequence, seed):
     """The adaptive trigger (error above the person's floor by ``global_margin``) stays quiet

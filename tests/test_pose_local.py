@@ -10,6 +10,8 @@ from mhhi.skeleton import DOFS, clamp_to_limits, dof_index, within_limits
 from tracker.contour import contour_pixels, label_contours
 from tracker.correspondences import (
     contour_normals_from_mask,
+    keyframe_correspondences,
+    keyframe_features,
     lift_to_mesh,
     mask_boundary,
     match_features,
@@ -200,6 +202,82 @@ def test_sift_does_not_hurt_the_fit(scene, k):
     assert info["n_sift"][0] > 0
     assert vs <= vc + 2.0 and js <= jc + 2.0
     assert within_limits(ps)
+
+
+def _keyframe(scene, k):
+    """Person k's features of frame 0 (its ground-truth pose) lifted, per view."""
+    seq, actor = scene["seq"], scene["actors"][k]
+    P0 = seq.gt.frame(0).poses
+    V0, V0_other = actor.skin(P0[k]), scene["actors"][1 - k].skin(P0[1 - k])
+    out = []
+    for ci, cam in enumerate(scene["cams"]):
+        lab = seq.gt.person_labels(ci, 0)
+        occ = rasterize(cam, V0_other, scene["actors"][1 - k].faces).depth
+        out.append(keyframe_features(cam, V0, actor.faces, sift_features(seq.image(ci, 0), lab == k + 1),
+                                     occluder_depth=occ))
+    return out
+
+
+@pytest.mark.parametrize("k", [0, 1])
+def test_keyframe_correspondences_do_not_inherit_the_previous_error(scene, k):
+    """Invariant: a key-frame correspondence names a mesh point of the key frame's known pose,
+    so a wrong previous estimate (4 degrees on every joint, 3 cm off) only moves the prediction
+    that gates the match, not the matched mesh point. Frame-to-frame correspondences lifted onto
+    that wrong estimate name the wrong mesh points: against the true current mesh they are
+    farther off."""
+    seq, actor, cams = scene["seq"], scene["actors"][k], scene["cams"]
+    cur = 3
+    Vgt = actor.skin(seq.gt.frame(cur).poses[k])
+    Vwrong = actor.skin(perturbed(seq.gt.frame(cur - 1).poses[k], seed=20 + k))
+    key = _keyframe(scene, k)
+    ek, ec = [], []
+    for ci, cam in enumerate(cams):
+        lab_prev, lab = seq.gt.person_labels(ci, cur - 1), seq.gt.person_labels(ci, cur)
+        feats = sift_features(seq.image(ci, cur), lab == k + 1)
+        for corr, out in ((keyframe_correspondences(cam, key[ci], Vwrong, actor.faces, feats, max_px=30.0), ek),
+                          (sift_correspondences(cam, Vwrong, actor.faces, seq.image(ci, cur - 1), lab_prev == k + 1,
+                                                seq.image(ci, cur), lab == k + 1, max_px=30.0), ec)):
+            fid, bary, tg = corr
+            out.append(np.linalg.norm(cam.project(np.einsum("mk,mki->mi", bary, Vgt[actor.faces[fid]])) - tg, axis=1))
+    ek, ec = np.concatenate(ek), np.concatenate(ec)
+    print(f"person {k}: key frame {len(ek)} matches, median {np.median(ek):.2f} px, {np.mean(ek <= 3):.0%} within 3 px; "
+          f"frame to frame {len(ec)}, median {np.median(ec):.2f} px")
+    assert len(ek) >= 20
+    assert np.mean(ek <= 3.0) >= 0.7
+    assert np.median(ek) < np.median(ec)
+
+
+def test_keyframe_points_far_from_their_prediction_or_hidden_are_not_matched(scene):
+    """The gates: the previous estimate 1 m to the camera's right puts every prediction beyond ``max_px``; the
+    previous estimate turned by 180 degrees about the vertical hides the key frame's points
+    (they face away), so almost none is matched; at the key pose itself every key point matches
+    its own feature. The foreshortening gate: see below."""
+    seq, actor, cam = scene["seq"], scene["actors"][0], scene["cams"][0]
+    P0 = seq.gt.frame(0).poses[0]
+    V0 = actor.skin(P0)
+    lab = seq.gt.person_labels(0, 0)
+    feats = sift_features(seq.image(0, 0), lab == 1)
+    key = keyframe_features(cam, V0, actor.faces, feats)
+    assert len(key[0]) >= 20
+    fid, bary, tg = keyframe_correspondences(cam, key, V0, actor.faces, feats, max_px=10.0)
+    assert len(fid) >= 0.9 * len(key[0])
+    X = np.einsum("mk,mki->mi", bary, V0[actor.faces[fid]])
+    assert np.median(np.linalg.norm(cam.project(X) - tg, axis=1)) < 1.0
+    far = keyframe_correspondences(cam, key, V0 + cam.R[0], actor.faces, feats, max_px=10.0)  # 1 m to the right
+    assert len(far[0]) == 0
+    c = V0.mean(0)
+    R = np.diag([-1.0, -1.0, 1.0])  # 180 degrees about z
+    turned = keyframe_correspondences(cam, key, (V0 - c) @ R.T + c, actor.faces, feats, max_px=10.0)
+    assert len(turned[0]) <= 0.1 * len(key[0])
+    # turned by 45 degrees: the normals of a standing body's sides turn by about that much, so
+    # the 30-degree gate drops nearly all key points that a 90-degree gate keeps
+    a = np.deg2rad(45.0)
+    R45 = np.array([[np.cos(a), -np.sin(a), 0.0], [np.sin(a), np.cos(a), 0.0], [0.0, 0.0, 1.0]])
+    V45 = (V0 - c) @ R45.T + c
+    n30 = len(keyframe_correspondences(cam, key, V45, actor.faces, feats, max_px=1e4)[0])
+    n90 = len(keyframe_correspondences(cam, key, V45, actor.faces, feats, max_px=1e4, max_turn_deg=90.0)[0])
+    print(f"turned 45 degrees: {n30} matches with the 30-degree gate, {n90} with a 90-degree one, of {len(key[0])}")
+    assert n90 >= 10 and n30 <= 0.2 * n90
 
 
 def test_sift_at_reduced_scale_reports_full_size_pixels(scene):

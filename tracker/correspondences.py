@@ -15,6 +15,11 @@ Two kinds of correspondences are established for *one* person at a time:
   (:func:`match_features`, Lowe ratio test, mutual). A correspondence then says: the mesh point
   (face, bary) should project onto the matched current keypoint.
   :func:`sift_correspondences` chains the three steps.
+* **Texture correspondences with the key frame** (an addition to the paper). The first frame's
+  features are lifted once onto the mesh of its known pose (:func:`keyframe_features`); in a
+  later frame each is predicted on the previous estimate, and matched near that prediction
+  (:func:`keyframe_correspondences`). Their mesh points do not inherit the previous estimate's
+  error, so they pull a drifted pose back.
 
 Conventions: pixels are ``(u, v)`` = (column, row) as :meth:`mhhi.camera.Camera.project` returns
 them, integer coordinates at pixel centres; depth maps are camera z in metres with ``inf`` where
@@ -26,7 +31,7 @@ import cv2
 import numpy as np
 from scipy.spatial import cKDTree
 
-from mhhi.geometry import vertex_normals
+from mhhi.geometry import face_normals, vertex_normals
 from mhhi.raster import Raster, depth_crop, depth_map, rasterize
 
 # ----------------------------------------------------------------------------- helpers
@@ -499,3 +504,69 @@ def sift_correspondences(
     kp0, d0, fid, bary = kp0[on], d0[on], fid[on], bary[on]
     pairs = match_features(d0, d1, ratio, kp_prev=kp0, kp_curr=kp1, max_px=max_px)
     return fid[pairs[:, 0]], bary[pairs[:, 0]], kp1[pairs[:, 1]].copy()
+
+
+def keyframe_features(camera, vertices: np.ndarray, faces: np.ndarray, features: tuple[np.ndarray, np.ndarray], *,
+                      occluder_depth: np.ndarray | None = None
+                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The key frame's features of one person in one view lifted onto its mesh there:
+    ``(face_ids (K,), bary (K, 3), descriptors (K, 128), normals (K, 3))`` of the features
+    that lift (:func:`lift_to_mesh`), with the unit normals of their faces in the key pose.
+    The tracker takes the first frame, whose poses it is given."""
+    kp, desc = features
+    fid, bary = lift_to_mesh(camera, vertices, faces, kp, occluder_depth=occluder_depth)
+    on = fid >= 0
+    fid = fid[on]
+    return fid, bary[on], np.asarray(desc)[on], face_normals(np.asarray(vertices, np.float64), np.asarray(faces)[fid])
+
+
+def keyframe_correspondences(
+    camera,
+    key: tuple[np.ndarray, np.ndarray, np.ndarray],
+    prev_vertices: np.ndarray,
+    faces: np.ndarray,
+    features_curr: tuple[np.ndarray, np.ndarray],
+    *,
+    raster_prev: Raster | None = None,
+    max_px: float,
+    ratio: float = 0.8,
+    visible_tol: float = 0.02,
+    max_turn_deg: float = 30.0,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Texture correspondences of one person in one view against the key frame (an addition to
+    the paper): ``(face_ids (M,), bary (M, 3), targets (M, 2))`` as
+    :func:`sift_correspondences` returns them.
+
+    Frame-to-frame correspondences only say "move as the texture moved since the previous
+    frame": an error of the previous estimate is kept, and errors add up over the frames. The
+    key frame's features (:func:`keyframe_features`) sit on mesh points (face, bary) of a known
+    pose, so a match to one of them constrains the current pose absolutely. Each key point is
+    predicted where it projects on the previous estimate ``prev_vertices``; a key point that is
+    hidden there (its camera depth more than ``visible_tol`` metres behind the previous mesh's
+    z-buffer, ``raster_prev``) is not used, and a match must lie within ``max_px`` of the
+    prediction (:func:`match_features` with the predicted key points).
+
+    SIFT descriptors are invariant to the image rotation and scale of a patch, not to its
+    foreshortening: where the surface has turned since the key frame, the patch looks different
+    and repetitive clothing texture yields wrong matches (100-frame dance: a raised upper arm's
+    matches pulled its forearm off). A key point is used only where its face's normal on the
+    previous estimate is within ``max_turn_deg`` of its normal in the key frame."""
+    fid, bary, desc, n_key = key
+    kp1, d1 = features_curr
+    if len(fid) == 0 or len(kp1) == 0:
+        return np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros((0, 2))
+    V = np.asarray(prev_vertices, np.float64)
+    F = np.asarray(faces)[fid]
+    same_facing = np.einsum("kd,kd->k", face_normals(V, F), n_key) >= np.cos(np.deg2rad(max_turn_deg))
+    fid, bary, desc, F = fid[same_facing], bary[same_facing], desc[same_facing], F[same_facing]
+    X = np.einsum("kj,kjd->kd", bary, V[F])
+    uv = camera.project(X)
+    z = camera.depth(X)
+    if raster_prev is None:
+        raster_prev = rasterize(camera, V, faces)
+    zb = _sample(raster_prev.depth, uv, np.inf)
+    vis = np.isfinite(zb) & (z <= zb + visible_tol)
+    if not vis.any():
+        return np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros((0, 2))
+    pairs = match_features(desc[vis], d1, ratio, kp_prev=uv[vis], kp_curr=kp1, max_px=max_px)
+    return fid[vis][pairs[:, 0]], bary[vis][pairs[:, 0]], np.asarray(kp1)[pairs[:, 1]].copy()

@@ -21,7 +21,11 @@ appearance models on that frame; then for every frame ``t``:
    :func:`tracker.pose_local.fit_pose`): rim vertices of the projected model are matched to the
    contour pixels labelled for *that* person only, SIFT features of the previous frame lifted
    onto the previous mesh are matched to the current frame's features with the same person
-   label (:mod:`tracker.correspondences`), and a robust Levenberg-Marquardt fit over the 39
+   label (:mod:`tracker.correspondences`) — and, an addition to the paper (``sift_keyframe``,
+   variant ``liu2011-no-sift-keyframe``), to the first frame's features lifted onto its known
+   pose, which hold the pose absolutely where the frame-to-frame matches let errors add up
+   (:func:`tracker.correspondences.keyframe_correspondences`) — and a robust
+   Levenberg-Marquardt fit over the 39
    pose parameters (skinning Jacobian, joint limits) is iterated with re-established
    correspondences;
 4. **global optimisation** where the local one got stuck: the occlusion-aware consistency
@@ -59,13 +63,14 @@ from dataclasses import fields, replace
 
 import numpy as np
 
-from mhhi.raster import depth_crop, depth_map
+from mhhi.raster import depth_crop, depth_map, rasterize
 from mhhi.skeleton import PARTS, dof_index
 
 from .consistency import (DEFAULT_FLOOR_WINDOW, DEFAULT_STUCK_FRACTION, DEFAULT_THRESHOLD, ConsistencyEnergy,
                           error_floor, needs_global, part_outside_fractions, stuck_parts, visible_parts)
 from .contour import contour_pixels
-from .correspondences import contour_normals_from_mask, mask_boundary, select_features, sift_correspondences, sift_features
+from .correspondences import (contour_normals_from_mask, keyframe_correspondences, keyframe_features, mask_boundary,
+                              select_features, sift_correspondences, sift_features)
 from .interface import FrameEstimate, Tracker, TrackerError
 from .pose_global import GlobalSearchConfig, global_search, initial_sigma, limb_parts
 from .pose_local import LocalFitConfig, fit_pose
@@ -83,6 +88,12 @@ TRACK_DEFAULTS = {
     "segmentation": True,
     "use_sift": True,
     "sift_max_width": 648,
+    # SIFT matches against the first frame's features as well (tracker/correspondences.py's
+    # keyframe_correspondences, an addition to the paper): they hold the pose absolutely where
+    # the frame-to-frame matches let errors add up; a match must lie within sift_keyframe_px (at
+    # 324 px wide) of where the previous estimate puts its key point
+    "sift_keyframe": True,
+    "sift_keyframe_px": 8.0,
     "use_global": True,
     "use_surface": True,
     "global_margin": DEFAULT_THRESHOLD,
@@ -172,6 +183,8 @@ class Liu2011Tracker(Tracker):
         sils = self._silhouettes(first_frame, self.images_prev)
         self.segmenter.learn(self.images_prev, sils, self.poses)
         self.labels_prev = None
+        #: per person and view the first frame's lifted SIFT features (sift_keyframe), or None
+        self.keyframe = None
         self.n_global = 0
         self.texture_dofs = [d.strip() for d in str(p["texture_dofs"]).split(",") if d.strip()] \
             if p["texture_search"] else []
@@ -244,11 +257,10 @@ class Liu2011Tracker(Tracker):
         contours, sift = [], []
         t_sift = 0.0
         for c in range(len(self.cams)):
+            mask = self._person_mask(k, labels, sils, c)
             if self.params["segmentation"]:
-                mask = labels[c] == k + 1
                 px = contour_pixels(contours_map[c], k + 1)
-            else:  # Fig. 7b: the unlabelled silhouette for both persons
-                mask = sils[c]
+            else:
                 px = contour_pixels(mask_boundary(sils[c]).astype(np.uint8), 1)
             if len(px) == 0:
                 contours.append(np.zeros((0, 2)))
@@ -258,15 +270,29 @@ class Liu2011Tracker(Tracker):
                 ts = time.perf_counter()
                 prev_mask = (self.labels_prev[c] == k + 1) if self.params["segmentation"] else self.sils_prev[c]
                 occ = depths_prev[c][1 - k]
-                sift.append(sift_correspondences(self.cams[c], self.verts[k], self.actors[k].faces,
-                                                 self.images_prev[c], prev_mask, images[c], mask,
-                                                 occluder_depth_prev=occ, max_px=40.0 * self.cams[c].width / 324.0,
-                                                 features_prev=select_features(self.features_prev[c], prev_mask),
-                                                 features_curr=select_features(features[c], mask)))
+                cam, faces = self.cams[c], self.actors[k].faces
+                raster = rasterize(cam, self.verts[k], faces)
+                curr = select_features(features[c], mask)
+                max_px = 40.0 * cam.width / 324.0
+                corr = sift_correspondences(cam, self.verts[k], faces, self.images_prev[c], prev_mask, images[c], mask,
+                                            raster_prev=raster, occluder_depth_prev=occ, max_px=max_px,
+                                            features_prev=select_features(self.features_prev[c], prev_mask),
+                                            features_curr=curr)
+                if self.keyframe is not None:
+                    key = keyframe_correspondences(cam, self.keyframe[k][c], self.verts[k], faces, curr,
+                                                   raster_prev=raster,
+                                                   max_px=float(self.params["sift_keyframe_px"]) * cam.width / 324.0)
+                    corr = tuple(np.concatenate([a, b]) for a, b in zip(corr, key))
+                sift.append(corr)
                 t_sift += time.perf_counter() - ts
             else:
                 sift.append(None)
         return contours, sift, t_sift
+
+    def _person_mask(self, k: int, labels, sils, c: int) -> np.ndarray:
+        """Person k's pixels in view c: its label, or without the segmentation (Fig. 7b) the
+        unlabelled silhouette."""
+        return labels[c] == k + 1 if self.params["segmentation"] else sils[c]
 
     def _own_labels(self, labels, sils, k: int):
         """The labels person k's Eq. 11 error is measured against: the segmentation, or without
@@ -308,6 +334,12 @@ class Liu2011Tracker(Tracker):
                     energy = ConsistencyEnergy(actor, k, self.cams, self._own_labels(labels, sils, k), vis[k])
                     self.errors[k].append(float(energy(self.poses[k][None])[0]))
                 t["consistency"] = time.perf_counter() - tc
+            if features is not None and self.params["sift_keyframe"]:
+                depths0 = self._depths(self.verts)
+                self.keyframe = [[keyframe_features(cam, self.verts[k], a.faces,
+                                                    select_features(features[c], self._person_mask(k, labels, sils, c)),
+                                                    occluder_depth=depths0[c][1 - k])
+                                  for c, cam in enumerate(self.cams)] for k, a in enumerate(self.actors)]
             self.labels_prev, self.sils_prev, self.features_prev = labels, sils, features
             return FrameEstimate(self.poses.copy(), {a.name: v for a, v in zip(self.actors, self.verts)},
                                  dict(zip(self.names, labels)), t)
@@ -383,6 +415,7 @@ VARIANTS = {
     "liu2011": {},
     "liu2011-no-segmentation": {"segmentation": False},
     "liu2011-no-sift": {"use_sift": False},
+    "liu2011-no-sift-keyframe": {"sift_keyframe": False},
     "liu2011-no-global": {"use_global": False},
     "liu2011-no-surface": {"use_surface": False},
     "liu2011-no-texture-search": {"texture_search": False},
@@ -396,5 +429,25 @@ VARIANTS = {
     "liu2011-colour-only": {"mode": "colour_only"},
     "liu2011-prior-only": {"mode": "prior_only"},
 }
+# what each variant changes, for ``mhhi track --list`` and the leaderboards' readers
+VARIANT_DOCS = {
+    "liu2011": "Liu et al. 2011: multi-view segmentation, then per-person pose and surface tracking",
+    "liu2011-no-segmentation": "liu2011 fitting both persons to the unlabelled silhouettes (Fig. 7b)",
+    "liu2011-no-sift": "liu2011 without the SIFT texture correspondences",
+    "liu2011-no-sift-keyframe": "liu2011 without the SIFT matches to the first frame (frame to frame only)",
+    "liu2011-no-global": "liu2011 without the global search on an Eq. (11) failure",
+    "liu2011-no-surface": "liu2011 without the Laplacian surface estimation (skinned mesh only)",
+    "liu2011-no-texture-search": "liu2011 without the colour search over the neck twist",
+    "liu2011-no-silhouette-refinement": "liu2011 on the raw input silhouettes (no completion, no matting)",
+    "liu2011-no-silhouette-completion": "liu2011 without completing the silhouettes inside the projected persons",
+    "liu2011-whole-body": "liu2011 with one colour model per person instead of per part (Fig. 3c)",
+    "liu2011-diffusion": "liu2011 with a 2D diffusion of the previous part maps as the prior (Fig. 4b)",
+    "liu2011-diffusion-occl": "liu2011 with the 2D diffusion prior and occlusion removal (Fig. 4c)",
+    "liu2011-no-part-weight": "liu2011 with lambda_j = 1 in Eq. (7): no part-size weighting (Fig. 5)",
+    "liu2011-no-intersection": "liu2011 without the culled projection of section 4.2.2 (Fig. 6)",
+    "liu2011-colour-only": "liu2011 segmenting by the colour models alone (no shape prior)",
+    "liu2011-prior-only": "liu2011 segmenting by the shape prior alone (no colour models)",
+}
+assert set(VARIANT_DOCS) == set(VARIANTS)
 for _name, _fixed in VARIANTS.items():
-    register(_name, Liu2011Tracker, **_fixed)
+    register(_name, Liu2011Tracker, VARIANT_DOCS[_name], **_fixed)
