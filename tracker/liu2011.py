@@ -91,7 +91,10 @@ TRACK_DEFAULTS = {
     # SIFT matches against the first frame's features as well (tracker/correspondences.py's
     # keyframe_correspondences, an addition to the paper): they hold the pose absolutely where
     # the frame-to-frame matches let errors add up; a match must lie within sift_keyframe_px (at
-    # 324 px wide) of where the previous estimate puts its key point
+    # 324 px wide) of where the previous estimate puts its key point. 100 frames of every
+    # interaction (small), marker mean without -> with: leapfrog 15.9 -> 14.2 mm, walk-around
+    # 10.2 -> 10.1, handshake 11.7 -> 10.8, hug 12.7 -> 12.3, martial-arts 13.9 -> 12.5, dance
+    # 13.4 -> 12.2 (leaderboards/tracking100)
     "sift_keyframe": True,
     "sift_keyframe_px": 8.0,
     "use_global": True,
@@ -104,7 +107,8 @@ TRACK_DEFAULTS = {
     # shoulder) for each of six seeds (wrist error 17-34 mm, against 20-314 mm at 100 x 10), but
     # on the 100-frame dance (small) it fired on 60 frames instead of 5 and lost B (marker mean
     # 32.5 mm, against 13.4): it finds Eq. 11 minima that are not the pose. Elsewhere 200 x 20
-    # vs 100 x 10: leapfrog 15.6 vs 15.9, hug 12.7 vs 12.7, walk-around 10.1 vs 10.2 mm
+    # vs 100 x 10: leapfrog 15.6 vs 15.9, hug 12.7 vs 12.7, walk-around 10.1 vs 10.2 mm (all
+    # measured before sift_keyframe)
     "global_particles": 100,
     "global_iterations": 10,
     # prior (px^2 per rad^2 at 324 px wide) pulling the head's twist towards the rest pose: the
@@ -120,7 +124,7 @@ TRACK_DEFAULTS = {
     # matting of the silhouettes' border pixels against the background plates
     # (tracker/silhouette_refine.py, an addition to the paper; a sequence without plates: no-op).
     # The border only shrinks (silhouette_refine's grow=False). 100 frames of every interaction
-    # (small, benchmark/suites/tracking100.toml), marker mean without -> with: walk-around
+    # (small, before sift_keyframe and the completion), marker mean without -> with: walk-around
     # 10.4 -> 11.2 mm, handshake 13.5 -> 12.0, hug 13.2 -> 12.6, martial-arts 15.8 -> 14.2,
     # dance 31.5 -> 13.2, leapfrog 19.9 -> 17.3 (mean 17.4 -> 13.4)
     "refine_silhouettes": True,

@@ -65,7 +65,8 @@ started at its true pose (frame 1 / frame 20) ends 16.8 / 14.2 mm (mean vertex e
 truth on the matted input silhouettes, 8.2 / 7.0 mm on the completed and matted ones, and 6.0 mm
 on the exact silhouettes (frame 1). Over 100 frames of every interaction the tracker
 (:mod:`tracker.liu2011`, on by default with ``erode_px=1``; off: variant
-``liu2011-no-silhouette-completion``) scores, marker mean without -> with: leapfrog 17.3 -> 15.9
+``liu2011-no-silhouette-completion``) scored, before the key-frame SIFT matches
+(``sift_keyframe``) existed, marker mean without -> with: leapfrog 17.3 -> 15.9
 mm, walk-around 11.2 -> 10.2, handshake 12.0 -> 11.7, hug 12.6 -> 12.7, martial-arts 14.2 ->
 13.9, dance 13.2 -> 13.4. Without the erosion the model's rim, one pixel wide, may hold the
 other person or a shadow: leapfrog 15.3, walk-around 11.6, hug 13.4 (B sinks by about 1 cm),
