@@ -93,8 +93,8 @@ TRACK_DEFAULTS = {
     # the frame-to-frame matches let errors add up; a match must lie within sift_keyframe_px (at
     # 324 px wide) of where the previous estimate puts its key point. 100 frames of every
     # interaction (small), marker mean without -> with: leapfrog 15.9 -> 14.2 mm, walk-around
-    # 10.2 -> 10.1, handshake 11.7 -> 10.8, hug 12.7 -> 12.3, martial-arts 13.9 -> 12.5, dance
-    # 13.4 -> 12.2 (leaderboards/tracking100)
+    # 10.13 -> 10.05, handshake 11.7 -> 10.8, hug 12.7 -> 12.3, martial-arts 13.9 -> 12.5, dance
+    # 13.3 -> 12.2 (leaderboards/tracking100)
     "sift_keyframe": True,
     "sift_keyframe_px": 8.0,
     "use_global": True,
