@@ -188,7 +188,7 @@ def test_a_lost_arm_triggers_the_global_search_and_is_recovered(small_sequence, 
 
 
 @pytest.mark.parametrize("param, value", [("complete_erode_px", -1), ("complete_clearance", float("nan")),
-                                          ("floor_height", float("inf"))])
+                                          ("floor_height", float("inf")), ("sift_keyframe_px", 0.0)])
 def test_bad_completion_parameters_are_one_error_naming_them(small_sequence, param, value):
     from tracker.interface import TrackerError
 

@@ -522,7 +522,7 @@ def keyframe_features(camera, vertices: np.ndarray, faces: np.ndarray, features:
 
 def keyframe_correspondences(
     camera,
-    key: tuple[np.ndarray, np.ndarray, np.ndarray],
+    key: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
     prev_vertices: np.ndarray,
     faces: np.ndarray,
     features_curr: tuple[np.ndarray, np.ndarray],

@@ -21,13 +21,12 @@ appearance models on that frame; then for every frame ``t``:
    :func:`tracker.pose_local.fit_pose`): rim vertices of the projected model are matched to the
    contour pixels labelled for *that* person only, SIFT features of the previous frame lifted
    onto the previous mesh are matched to the current frame's features with the same person
-   label (:mod:`tracker.correspondences`) — and, an addition to the paper (``sift_keyframe``,
-   variant ``liu2011-no-sift-keyframe``), to the first frame's features lifted onto its known
-   pose, which hold the pose absolutely where the frame-to-frame matches let errors add up
-   (:func:`tracker.correspondences.keyframe_correspondences`) — and a robust
-   Levenberg-Marquardt fit over the 39
-   pose parameters (skinning Jacobian, joint limits) is iterated with re-established
-   correspondences;
+   label (:mod:`tracker.correspondences`), and also (an addition to the paper:
+   ``sift_keyframe``, variant ``liu2011-no-sift-keyframe``) to the first frame's features
+   lifted onto its known pose, which hold the pose absolutely where the frame-to-frame matches
+   let errors add up (:func:`tracker.correspondences.keyframe_correspondences`); a robust
+   Levenberg-Marquardt fit over the 39 pose parameters (skinning Jacobian, joint limits) is
+   iterated with re-established correspondences;
 4. **global optimisation** where the local one got stuck: the occlusion-aware consistency
    error of Eq. (11) (:mod:`tracker.consistency`) more than ``global_margin`` above the
    person's floor (the median error of its last ``global_window`` accepted poses, the initial
@@ -182,6 +181,8 @@ class Liu2011Tracker(Tracker):
         for key in ("complete_clearance", "floor_height"):
             if not np.isfinite(float(p[key])):
                 raise TrackerError(f"tracker {self.name!r}: {key} must be finite, got {p[key]}")
+        if not float(p["sift_keyframe_px"]) > 0:
+            raise TrackerError(f"tracker {self.name!r}: sift_keyframe_px must be > 0, got {p['sift_keyframe_px']}")
         if int(p["complete_erode_px"]) < 0:
             raise TrackerError(f"tracker {self.name!r}: complete_erode_px must be >= 0, got {p['complete_erode_px']}")
         sils = self._silhouettes(first_frame, self.images_prev)
