@@ -74,7 +74,7 @@ from .interface import FrameEstimate, Tracker, TrackerError
 from .pose_global import GlobalSearchConfig, global_search, initial_sigma, limb_parts
 from .pose_local import LocalFitConfig, fit_pose
 from .registry import register
-from .segmentation import SegmentationConfig, Segmenter
+from .segmentation import SWITCHES, SegmentationConfig, Segmenter
 from .silhouette_refine import background_noise_sigma, complete_silhouette, refine_silhouette
 from .surface import refine_surface
 from .texture_search import learn_vertex_colours, search_rotation
@@ -199,8 +199,12 @@ class Liu2011Tracker(Tracker):
             except (KeyError, ValueError):
                 raise TrackerError(f"tracker {self.name!r}: texture_dofs: unknown DOF {d!r}") from None
         self.colours = []
+        #: per view the persons' depths at the first frame (its colours and key frame need them;
+        #: released after the first frame)
+        self.depths_first = self._depths(self.verts) \
+            if self.texture_dofs or (p["use_sift"] and p["sift_keyframe"]) else None
         if self.texture_dofs:
-            depths0 = self._depths(self.verts)
+            depths0 = self.depths_first
             self.colours = [learn_vertex_colours(v, a.faces, self.cams, self.images_prev, [d[1 - k] for d in depths0])
                             for k, (a, v) in enumerate(zip(self.actors, self.verts))]
         if int(p["global_window"]) < 1:
@@ -273,7 +277,7 @@ class Liu2011Tracker(Tracker):
                 contours.append((px.astype(np.float64), contour_normals_from_mask(mask, px)))
             if self.params["use_sift"] and self.labels_prev is not None:
                 ts = time.perf_counter()
-                prev_mask = (self.labels_prev[c] == k + 1) if self.params["segmentation"] else self.sils_prev[c]
+                prev_mask = self._person_mask(k, self.labels_prev, self.sils_prev, c)
                 occ = depths_prev[c][1 - k]
                 cam, faces = self.cams[c], self.actors[k].faces
                 raster = rasterize(cam, self.verts[k], faces)
@@ -340,11 +344,12 @@ class Liu2011Tracker(Tracker):
                     self.errors[k].append(float(energy(self.poses[k][None])[0]))
                 t["consistency"] = time.perf_counter() - tc
             if features is not None and self.params["sift_keyframe"]:
-                depths0 = self._depths(self.verts)
+                depths0 = self.depths_first
                 self.keyframe = [[keyframe_features(cam, self.verts[k], a.faces,
                                                     select_features(features[c], self._person_mask(k, labels, sils, c)),
                                                     occluder_depth=depths0[c][1 - k])
                                   for c, cam in enumerate(self.cams)] for k, a in enumerate(self.actors)]
+            self.depths_first = None  # 2 full-size maps per view: not kept for the whole run
             self.labels_prev, self.sils_prev, self.features_prev = labels, sils, features
             return FrameEstimate(self.poses.copy(), {a.name: v for a, v in zip(self.actors, self.verts)},
                                  dict(zip(self.names, labels)), t)
@@ -426,13 +431,7 @@ VARIANTS = {
     "liu2011-no-texture-search": {"texture_search": False},
     "liu2011-no-silhouette-refinement": {"refine_silhouettes": False, "complete_silhouettes": False},
     "liu2011-no-silhouette-completion": {"complete_silhouettes": False},
-    "liu2011-whole-body": {"appearance": "whole-body"},
-    "liu2011-diffusion": {"prior": "diffusion"},
-    "liu2011-diffusion-occl": {"prior": "diffusion-occlusion"},
-    "liu2011-no-part-weight": {"part_weighting": False},
-    "liu2011-no-intersection": {"intersection_handling": False},
-    "liu2011-colour-only": {"mode": "colour_only"},
-    "liu2011-prior-only": {"mode": "prior_only"},
+    **{f"liu2011-{k}": fixed for k, (fixed, _) in SWITCHES.items()},  # the segmentation's
 }
 # what each variant changes, for ``mhhi track --list`` and the leaderboards' readers
 VARIANT_DOCS = {
@@ -445,13 +444,7 @@ VARIANT_DOCS = {
     "liu2011-no-texture-search": "liu2011 without the colour search over the neck twist",
     "liu2011-no-silhouette-refinement": "liu2011 on the raw input silhouettes (no completion, no matting)",
     "liu2011-no-silhouette-completion": "liu2011 without completing the silhouettes inside the projected persons",
-    "liu2011-whole-body": "liu2011 with one colour model per person instead of per part (Fig. 3c)",
-    "liu2011-diffusion": "liu2011 with a 2D diffusion of the previous part maps as the prior (Fig. 4b)",
-    "liu2011-diffusion-occl": "liu2011 with the 2D diffusion prior and occlusion removal (Fig. 4c)",
-    "liu2011-no-part-weight": "liu2011 with lambda_j = 1 in Eq. (7): no part-size weighting (Fig. 5)",
-    "liu2011-no-intersection": "liu2011 without the culled projection of section 4.2.2 (Fig. 6)",
-    "liu2011-colour-only": "liu2011 segmenting by the colour models alone (no shape prior)",
-    "liu2011-prior-only": "liu2011 segmenting by the shape prior alone (no colour models)",
+    **{f"liu2011-{k}": f"liu2011 {doc}" for k, (_, doc) in SWITCHES.items()},
 }
 assert set(VARIANT_DOCS) == set(VARIANTS)
 for _name, _fixed in VARIANTS.items():

@@ -38,7 +38,7 @@ from mhhi.skeleton import perturb_poses
 
 from .interface import FrameEstimate, Tracker, TrackerError, check_non_negative
 from .registry import register
-from .segmentation import SegmentationConfig, Segmenter
+from .segmentation import SWITCHES, SegmentationConfig, Segmenter
 
 __all__ = ["SegmentationTracker", "VARIANTS"]
 
@@ -95,26 +95,8 @@ class SegmentationTracker(Tracker):
         return FrameEstimate(prev, None, dict(zip(self.seq.camera_names, seg.labels)), seg.timings)
 
 
-VARIANTS = {
-    "liu2011-seg": {},
-    "liu2011-seg-whole-body": {"appearance": "whole-body"},
-    "liu2011-seg-diffusion": {"prior": "diffusion"},
-    "liu2011-seg-diffusion-occl": {"prior": "diffusion-occlusion"},
-    "liu2011-seg-no-part-weight": {"part_weighting": False},
-    "liu2011-seg-no-intersection": {"intersection_handling": False},
-    "liu2011-seg-colour-only": {"mode": "colour_only"},
-    "liu2011-seg-prior-only": {"mode": "prior_only"},
-}
-VARIANT_DOCS = {
-    "liu2011-seg": "Liu et al. 2011 section 4 segmentation alone, from the ground-truth previous poses",
-    "liu2011-seg-whole-body": "liu2011-seg with one colour model per person instead of per part (Fig. 3c)",
-    "liu2011-seg-diffusion": "liu2011-seg with a 2D diffusion of the previous part maps as the prior (Fig. 4b)",
-    "liu2011-seg-diffusion-occl": "liu2011-seg with the 2D diffusion prior and occlusion removal (Fig. 4c)",
-    "liu2011-seg-no-part-weight": "liu2011-seg with lambda_j = 1 in Eq. (7): no part-size weighting (Fig. 5)",
-    "liu2011-seg-no-intersection": "liu2011-seg without the culled projection of section 4.2.2 (Fig. 6)",
-    "liu2011-seg-colour-only": "liu2011-seg by the colour models alone (no shape prior)",
-    "liu2011-seg-prior-only": "liu2011-seg by the shape prior alone (no colour models)",
-}
-assert set(VARIANT_DOCS) == set(VARIANTS)
+VARIANTS = {"liu2011-seg": {}, **{f"liu2011-seg-{k}": fixed for k, (fixed, _) in SWITCHES.items()}}
+VARIANT_DOCS = {"liu2011-seg": "Liu et al. 2011 section 4 segmentation alone, from the ground-truth previous poses",
+                **{f"liu2011-seg-{k}": f"liu2011-seg {doc}" for k, (_, doc) in SWITCHES.items()}}
 for _name, _fixed in VARIANTS.items():
     register(_name, SegmentationTracker, VARIANT_DOCS[_name], **_fixed)

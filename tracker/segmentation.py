@@ -37,11 +37,26 @@ from .label_raster import scaled_cameras
 from .mrf import SegmentParams, segment_view
 from .shape_prior import ShapePriorConfig, diffused_prior, shape_prior
 
-__all__ = ["SegmentationConfig", "Segmenter", "FrameSegmentation", "PRIORS", "APPEARANCES"]
+__all__ = ["SegmentationConfig", "Segmenter", "FrameSegmentation", "PRIORS", "APPEARANCES", "SWITCHES"]
 
 PRIORS = ("posterior", "diffusion", "diffusion-occlusion")
 APPEARANCES = ("parts", "whole-body")
 
+
+#: The paper's segmentation comparisons (section 4 and 6) as variant-name suffixes: the
+#: :class:`SegmentationConfig` fields each one fixes, and what it changes. The trackers that
+#: segment (``liu2011-seg``, ``liu2011``) register one variant per entry.
+SWITCHES: dict[str, tuple[dict, str]] = {
+    "whole-body": ({"appearance": "whole-body"}, "with one colour model per person instead of per part (Fig. 3c)"),
+    "diffusion": ({"prior": "diffusion"}, "with a 2D diffusion of the previous part maps as the prior (Fig. 4b)"),
+    "diffusion-occl": ({"prior": "diffusion-occlusion"},
+                       "with the 2D diffusion prior and occlusion removal (Fig. 4c)"),
+    "no-part-weight": ({"part_weighting": False},
+                       "with lambda_j = 1 in Eq. (7): no part-size weighting (Fig. 5)"),
+    "no-intersection": ({"intersection_handling": False}, "without the culled projection of section 4.2.2 (Fig. 6)"),
+    "colour-only": ({"mode": "colour_only"}, "segmenting by the colour models alone (no shape prior)"),
+    "prior-only": ({"mode": "prior_only"}, "segmenting by the shape prior alone (no colour models)"),
+}
 
 @dataclass
 class SegmentationConfig:
