@@ -5,6 +5,8 @@ A suite is a small TOML (or JSON) file::
     name = "ci"
     description = "tiny sequences scored in make test"
     rank_by = "marker_mean_mm"              # optional: the leaderboard's ranking metric (default)
+    reference = "oracle"                    # optional: a tracker of the suite; the leaderboard adds
+                                            # paired per-frame differences of the others against it
 
     [[sequences]]
     name = "tiny-handshake"                 # unique; names the results rows
@@ -75,10 +77,13 @@ class Suite:
     source: str | None = None
     #: the metric (metrics.registry.METRICS) its leaderboard ranks by
     rank_by: str = "marker_mean_mm"
+    #: a tracker name of the suite the leaderboard compares the others with, frame by frame
+    reference: str | None = None
 
     def to_dict(self) -> dict:
         return {
             "name": self.name, "description": self.description, "source": self.source, "rank_by": self.rank_by,
+            **({"reference": self.reference} if self.reference else {}),
             "sequences": [{k: v for k, v in vars(s).items() if v is not None} for s in self.sequences],
             "trackers": [{k: (list(v) if isinstance(v, tuple) else v) for k, v in vars(t).items() if v is not None}
                          for t in self.trackers],
@@ -99,7 +104,8 @@ def _check_keys(d: Any, allowed: set[str], required: set[str], where: str) -> di
 
 def parse_suite(d: Any, source: str = "<suite>") -> Suite:
     """Check and build a :class:`Suite` from a parsed TOML/JSON object."""
-    _check_keys(d, {"name", "description", "rank_by", "sequences", "trackers"}, {"name", "sequences", "trackers"}, source)
+    _check_keys(d, {"name", "description", "rank_by", "reference", "sequences", "trackers"},
+                {"name", "sequences", "trackers"}, source)
     name = d["name"]
     rank_by = d.get("rank_by", "marker_mean_mm")
     from metrics.registry import METRICS
@@ -156,7 +162,11 @@ def parse_suite(d: Any, source: str = "<suite>") -> Suite:
         dup = sorted({n for n in names if names.count(n) > 1})
         if dup:
             raise SuiteError(f"{source}: duplicate {what} name(s) {dup}")
-    return Suite(name, tuple(seqs), tuple(trks), str(d.get("description", "")), source, rank_by)
+    reference = d.get("reference")
+    if reference is not None and reference not in [t.name for t in trks]:
+        raise SuiteError(f"{source}: reference must name one of the suite's trackers {[t.name for t in trks]}; "
+                         f"got {reference!r}")
+    return Suite(name, tuple(seqs), tuple(trks), str(d.get("description", "")), source, rank_by, reference)
 
 
 def load_suite(path: str | os.PathLike) -> Suite:

@@ -10,16 +10,21 @@ from mhhi.atomic import atomic_write_bytes, atomic_write_text
 
 from .html import render_html
 from .markdown import render_markdown, sequence_order
-from .plots import plot_filename, sequence_plots, tracker_colors
+from .paired import PER_FRAME_METRIC, paired_differences
+from .plots import plot_filename, plot_paired, sequence_plots, tracker_colors
 from .results import load_results_folder
 
 __all__ = ["build_leaderboard"]
 
 
 def build_leaderboard(results_dir: str | os.PathLike, out_dir: str | os.PathLike, title: str | None = None,
-                      primary: str | None = None) -> dict:
+                      primary: str | None = None, reference: str | None = None) -> dict:
     """Write the leaderboard of ``results_dir`` into ``out_dir``, ranked by ``primary`` (a
     metric name; default: the suite's ``rank_by``, else ``marker_mean_mm``).
+
+    ``reference`` (default: the suite's ``reference``, if any) adds a section of paired
+    per-frame differences of every other tracker against that one
+    (:func:`leaderboards.paired.paired_differences`, on ``primary``) and its forest plot.
 
     Returns ``{"markdown": Path, "html": Path, "plots": [Path, ...], "title": str,
     "sequences": [...], "trackers": [...], "failures": int}``. Raises ValueError naming the
@@ -54,14 +59,32 @@ def build_leaderboard(results_dir: str | os.PathLike, out_dir: str | os.PathLike
             written.append(atomic_write_bytes(plot_dir / name, png))
             md_plots.setdefault(seq, {})[caption] = f"plots/{name}"
             html_plots.setdefault(seq, {})[caption] = png
-    md = atomic_write_text(out / "leaderboard.md", render_markdown(folder, title=title, primary=primary, plots=md_plots))
-    html = atomic_write_text(out / "leaderboard.html", render_html(folder, title=title, primary=primary, plots=html_plots))
+    reference = reference or folder.suite.get("reference")
+    paired = None
+    if reference:
+        if primary not in PER_FRAME_METRIC:
+            raise ValueError(f"leaderboard of {results_dir}: paired differences against {reference!r} need a metric "
+                             f"with per-frame values, one of {sorted(PER_FRAME_METRIC)}; ranking by {primary!r}")
+        try:
+            paired = paired_differences(folder.per_frame, reference, primary)
+        except ValueError as e:
+            raise ValueError(f"leaderboard of {results_dir}: {e}") from None
+        png = plot_paired(paired, colors)
+        if png is not None:
+            name = f"paired_{primary}.png"
+            written.append(atomic_write_bytes(plot_dir / name, png))
+            paired.plot = (f"plots/{name}", png)
+    md = atomic_write_text(out / "leaderboard.md", render_markdown(folder, title=title, primary=primary, plots=md_plots,
+                                                                   paired=paired))
+    html = atomic_write_text(out / "leaderboard.html", render_html(folder, title=title, primary=primary, plots=html_plots,
+                                                                   paired=paired))
     return {
         "markdown": md,
         "html": html,
         "plots": written,
         "title": title,
         "rank_by": primary,
+        "reference": reference,
         "sequences": seqs,
         "trackers": trackers,
         "failures": int(len(folder.failures)),

@@ -19,9 +19,11 @@ def run_leaderboard(args: argparse.Namespace) -> int:
     try:
         if args.action == "build":
             out = Path(args.out) if args.out else Path(args.results) / "leaderboard"
-            info = build_leaderboard(args.results, out, title=args.title, primary=getattr(args, "rank_by", None))
+            info = build_leaderboard(args.results, out, title=args.title, primary=getattr(args, "rank_by", None),
+                                     reference=getattr(args, "reference", None))
             print(f"mhhi leaderboard: {info['html']} (and {info['markdown']}): "
-                  f"{len(info['trackers'])} tracker(s) on {len(info['sequences'])} sequence(s), ranked by {info['rank_by']}")
+                  f"{len(info['trackers'])} tracker(s) on {len(info['sequences'])} sequence(s), ranked by {info['rank_by']}"
+                  + (f", paired differences against {info['reference']}" if info["reference"] else ""))
             return 0
         if args.action == "check":
             from .gate import read_baseline

@@ -10,7 +10,7 @@ from html import escape
 
 from .markdown import page_facts
 from .results import ResultsFolder
-from .tables import Table, actor_table, definitions, failures_table, overall_table, sequence_table
+from .tables import Table, actor_table, definitions, failures_table, overall_table, paired_table, sequence_table
 
 __all__ = ["render_html", "html_table", "data_uri"]
 
@@ -71,8 +71,10 @@ def render_html(
     title: str | None = None,
     primary: str = "marker_mean_mm",
     plots: dict[str, dict[str, bytes]] | None = None,
+    paired=None,
 ) -> str:
-    """HTML text of the leaderboard. ``plots``: sequence -> {caption: PNG bytes}."""
+    """HTML text of the leaderboard. ``plots``: sequence -> {caption: PNG bytes}; ``paired``:
+    a :class:`leaderboards.paired.PairedResult` for the paired-differences section."""
     page = page_facts(folder, title, primary)
     title, res, ranked, failed, seqs = page.title, folder.results, page.ranked, page.failed, page.sequences
     b = [
@@ -86,6 +88,13 @@ def render_html(
         '<h2 id="overall">Overall</h2>',
         html_table(overall_table(res, primary), "overall") if not res.empty else "<p>No results.</p>",
     ]
+    if paired is not None:
+        pt = paired_table(paired)
+        b += [f'<h2 id="paired">Paired differences against {escape(paired.reference)}</h2>', html_table(pt, "paired")]
+        b += [f"<p>{escape(n)}</p>" for n in pt.notes]
+        if paired.plot is not None:
+            cap = f"paired differences against {paired.reference}"
+            b.append(f'<figure><img src="{data_uri(paired.plot[1])}" alt="{escape(cap)}"><figcaption>{escape(cap)}</figcaption></figure>')
     for k, seq in enumerate(seqs):
         b.append(f'<h2 id="seq-{k}">Sequence: {escape(seq)}</h2>')
         b.append(html_table(sequence_table(ranked[ranked["sequence"] == seq], failed.get(seq)), "sequence"))

@@ -12,7 +12,8 @@ import pandas as pd
 
 from .rank import rank
 from .results import ResultsFolder
-from .tables import RANKING_RULE, Table, actor_table, definitions, failures_table, overall_table, sequence_table
+from .tables import (RANKING_RULE, Table, actor_table, definitions, failures_table, overall_table, paired_table,
+                     sequence_table)
 
 __all__ = ["render_markdown", "markdown_table", "escape_md"]
 
@@ -80,8 +81,10 @@ def render_markdown(
     title: str | None = None,
     primary: str = "marker_mean_mm",
     plots: dict[str, dict[str, str]] | None = None,
+    paired=None,
 ) -> str:
-    """Markdown text of the leaderboard. ``plots``: sequence -> {caption: relative path}."""
+    """Markdown text of the leaderboard. ``plots``: sequence -> {caption: relative path};
+    ``paired``: a :class:`leaderboards.paired.PairedResult` for the paired-differences section."""
     page = page_facts(folder, title, primary)
     res, ranked, failed, seqs = folder.results, page.ranked, page.failed, page.sequences
     out = [f"# {escape_md(page.title)}", ""]
@@ -91,6 +94,12 @@ def render_markdown(
         out += ["No results.", ""]
     else:
         out += [markdown_table(overall_table(res, primary)), ""]
+    if paired is not None:
+        out += [f"## Paired differences against {escape_md(paired.reference)}", ""]
+        pt = paired_table(paired)
+        out += [markdown_table(pt), ""] + [escape_md(n) for n in pt.notes] + [""]
+        if paired.plot is not None:
+            out += [f"![paired differences against {escape_md(paired.reference)}]({paired.plot[0]})", ""]
     for seq in seqs:
         out += [f"## Sequence: {escape_md(seq)}", ""]
         r = ranked[ranked["sequence"] == seq]

@@ -16,7 +16,8 @@ from matplotlib.figure import Figure
 
 from metrics.registry import PAIR
 
-__all__ = ["tracker_colors", "frames_yscale", "plot_frames", "plot_markers", "plot_views", "sequence_plots", "plot_filename", "DPI"]
+__all__ = ["tracker_colors", "frames_yscale", "plot_frames", "plot_markers", "plot_views", "plot_paired", "sequence_plots",
+           "plot_filename", "DPI"]
 
 DPI = 100
 _WIDTH = 10.0
@@ -157,3 +158,48 @@ def sequence_plots(per_frame, per_marker, per_view, sequence: str, colors: dict[
         if png is not None:
             out[kind] = (caption, png)
     return out
+
+
+def plot_paired(result, colors: dict[str, str] | None = None) -> bytes | None:
+    """Forest plot of :func:`leaderboards.paired.paired_differences`: per tracker its pooled
+    difference from the reference (dot) and 95 % interval (bar), a line at 0, the better side
+    marked. The axis is symmetric-logarithmic when the largest difference is over 20 times the
+    median one (a baseline far off next to ablations within a fraction of a millimetre)."""
+    from metrics.registry import METRICS
+
+    from .tables import COLUMN_LABELS
+
+    t = result.table
+    p = t[t["sequence"] == "pooled"]
+    if p.empty:
+        return None
+    hib = METRICS[result.metric].higher_is_better
+    p = p.assign(_key=(-1.0 if hib else 1.0) * p["delta"]).sort_values(["_key", "tracker"], kind="mergesort")
+    colors = colors or tracker_colors(p["tracker"])
+    fig = _new_figure(1.2 + 0.32 * len(p))
+    ax = fig.subplots()
+    y = np.arange(len(p))[::-1]
+    lo = p["ci_low"].to_numpy(float)
+    hi = p["ci_high"].to_numpy(float)
+    d = p["delta"].to_numpy(float)
+    for yi, di, l, h, trk, v in zip(y, d, lo, hi, p["tracker"], p["verdict"]):
+        c = colors.get(trk, "#000000")
+        if np.isfinite(l) and np.isfinite(h):
+            ax.plot([l, h], [yi, yi], color=c, lw=2.5, solid_capstyle="butt")
+        ax.plot([di], [yi], "o", color=c, mfc=c if v != "tie" else "white", ms=6)
+    ax.axvline(0.0, color="#444444", lw=1)
+    ax.set_yticks(y)
+    ax.set_yticklabels([f"{trk} ({v})" for trk, v in zip(p["tracker"], p["verdict"])], fontsize=8)
+    mag = np.abs(np.concatenate([d, lo, hi]))
+    mag = mag[np.isfinite(mag) & (mag > 0)]
+    if len(mag) and mag.max() > 20.0 * np.median(mag):
+        ax.set_xscale("symlog", linthresh=float(np.median(mag)))
+    unit = METRICS[result.metric].unit
+    label = COLUMN_LABELS.get(result.metric, result.metric)
+    side = "right" if hib else "left"
+    ax.set_xlabel(f"Δ {label} against {result.reference}"
+                  f"{'' if unit in ('fraction', 's') else f' ({unit})'}; better to the {side}")
+    ax.grid(True, axis="x", alpha=0.3)
+    ax.set_title(f"Paired differences against {result.reference}: pooled Δ and 95% interval "
+                 "(filled: the interval excludes 0)", fontsize=10)
+    return _png(fig)

@@ -13,7 +13,8 @@ from metrics.registry import METRICS, PAIR
 from .rank import KEY_METRICS, overall, rank
 from .results import DASH, format_value
 
-__all__ = ["Cell", "Table", "overall_table", "sequence_table", "actor_table", "failures_table", "definitions", "COLUMN_LABELS"]
+__all__ = ["Cell", "Table", "overall_table", "sequence_table", "actor_table", "paired_table", "failures_table",
+           "definitions", "COLUMN_LABELS", "format_delta"]
 
 #: Short column labels of the metrics.
 COLUMN_LABELS = {
@@ -158,6 +159,49 @@ def actor_table(results: pd.DataFrame, sequence: str) -> Table | None:
         [Cell(c.text) for c in _mean_std_cells(w)],
     ] + [[Cell(format_value(m, v)) for v in (w[m] if m in w.columns else [math.nan] * len(w))] for m in metrics]
     return Table(headers, _columns(cols))
+
+
+def format_delta(metric: str, v: float) -> str:
+    """A signed difference of ``metric``: fractions (IoU) to 5 decimals, mm to 2, seconds to 3."""
+    if v is None or not np.isfinite(v):
+        return DASH
+    unit = METRICS[metric].unit
+    digits = {"fraction": 5, "s": 3}.get(unit, 2)
+    text = f"{v:+.{digits}f}"
+    return text.replace("-", "−") if text.lstrip("+-").strip("0.") else f"{0:.{digits}f}"
+
+
+def paired_table(result) -> Table:
+    """The paired differences of :func:`leaderboards.paired.paired_differences`: one row per
+    tracker, best pooled difference first; the pooled difference with its interval, the
+    verdict, the paired frames, then each sequence's difference and verdict."""
+    t = result.table
+    m = result.metric
+    pooled = t[t["sequence"] == "pooled"].copy()
+    sign = -1.0 if METRICS[m].higher_is_better else 1.0
+    pooled = pooled.assign(_key=sign * pooled["delta"]).sort_values(["_key", "tracker"], kind="mergesort")
+    seqs = [s for s in result.sequences if (t["sequence"] == s).any()]
+    headers = (["Tracker", f"Δ {COLUMN_LABELS.get(m, m)} [95% CI]", "Verdict", "Frames"]
+               + [str(s) for s in seqs])
+    rows = []
+    for _, r in pooled.iterrows():
+        ci = (f" [{format_delta(m, r['ci_low'])}, {format_delta(m, r['ci_high'])}]"
+              if np.isfinite(r["ci_low"]) else "")
+        row = [Cell(str(r["tracker"]), numeric=False), Cell(format_delta(m, r["delta"]) + ci),
+               Cell(str(r["verdict"]), r["verdict"] != "tie" and r["verdict"] != DASH, numeric=False),
+               Cell(str(int(r["n_frames"])))]
+        for s in seqs:
+            q = t[(t["tracker"] == r["tracker"]) & (t["sequence"] == s)]
+            row.append(Cell(DASH) if q.empty else
+                       Cell(f"{format_delta(m, q['delta'].iloc[0])} {q['verdict'].iloc[0]}"))
+        rows.append(row)
+    unit = METRICS[m].unit
+    notes = [f"Δ = tracker − {result.reference}, frame by frame on the frames both have "
+             f"({'' if unit == 'fraction' else unit + ', '}{'higher' if METRICS[m].higher_is_better else 'lower'} "
+             "is better), averaged per sequence; the pooled Δ is the mean over the sequences. "
+             "95% CI: moving-block bootstrap over frames (blocks of ceil(sqrt(n)) frames, 2000 resamples). "
+             "better / worse: the interval excludes 0; tie: it does not."]
+    return Table(headers, rows, notes)
 
 
 def _one_line(text: str, limit: int = 300) -> str:

@@ -155,6 +155,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--title", default=None, help="build: page title (default: the suite name)")
     s.add_argument("--rank-by", default=None, metavar="METRIC",
                    help="build: the metric to rank by (default: the suite's rank_by, else marker_mean_mm)")
+    s.add_argument("--reference", default=None, metavar="TRACKER",
+                   help="build: add paired per-frame differences of every tracker against this one "
+                        "(default: the suite's reference, if any)")
     s.set_defaults(func=_leaderboard)
     return p
 

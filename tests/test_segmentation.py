@@ -77,6 +77,31 @@ def test_switches_change_the_result_and_per_part_colour_helps(small_sequence, se
     assert whole <= full + 0.01   # per-part colour is at least as good as whole-body (Fig. 3)
 
 
+def test_contour_labels_stay_apart_from_the_segmentation(small_sequence):
+    """Contour labelling (section 5) says whose *contour* a boundary pixel is: on an occlusion
+    boundary both sides go to the front person. It is returned as its own map and not written
+    into the segmentation, whose far-side pixels show the occluded person: where the two
+    disagree, the segmentation matches the ground truth more often than the contour owner."""
+    seq = Sequence.open(small_sequence)
+    seg = Segmenter(seq.cameras, seq.actors, SegmentationConfig(n_samples=60))
+    seg.learn([seq.image(c, 0) for c in seq.camera_names], [seq.silhouette(c, 0) for c in seq.camera_names],
+              seq.gt.frame(0).poses)
+    f = 2
+    fs = seg.segment([seq.image(c, f) for c in seq.camera_names], [seq.silhouette(c, f) for c in seq.camera_names],
+                     seq.gt.frame(f - 1).poses, f)
+    seg_right = own_right = disagree = 0
+    for c, cam in enumerate(seq.camera_names):
+        gt = seq.gt.person_labels(cam, f)
+        lab, cn = fs.labels[c], fs.contours[c]
+        assert not cn[lab == 0].any()  # contours lie on the segmented foreground
+        m = (cn > 0) & (cn != lab) & (gt > 0)
+        disagree += int(m.sum())
+        seg_right += int((lab[m] == gt[m]).sum())
+        own_right += int((cn[m] == gt[m]).sum())
+    assert disagree >= 20  # the persons overlap: contour owners differ from labels somewhere
+    assert seg_right > own_right, (seg_right, own_right, disagree)
+
+
 def test_segmenter_requires_learning_first(small_sequence):
     seq = Sequence.open(small_sequence)
     seg = Segmenter(seq.cameras, seq.actors, SegmentationConfig(n_samples=10))

@@ -15,7 +15,11 @@ silhouettes (background subtraction):
    pixels of each view (:mod:`tracker.mrf`, :mod:`tracker.graphcut`);
 4. contour labelling (section 5): boundary pixels between the two persons get the label of
    the person whose projected previous model is nearest to the camera around them
-   (:mod:`tracker.contour`).
+   (:mod:`tracker.contour`). They are returned as a map of their own
+   (:attr:`FrameSegmentation.contours`, the pose fit's contours), not written into the
+   segmentation: on an occlusion boundary both sides belong to the front person's *contour*,
+   but the pixels on the far side show the occluded person. (Writing them back cost 0.035 to
+   0.042 of mean IoU on the small hug, dance and martial-arts clips.)
 
 :class:`SegmentationConfig` holds every switch of the paper's comparisons. The prior is
 computed at about ``prior_width`` pixels wide and sampled bilinearly at the foreground
@@ -118,8 +122,12 @@ class SegmentationConfig:
 
 @dataclass
 class FrameSegmentation:
-    """labels : per view (H, W) uint8, 0 background, 1 = A, 2 = B (after contour labelling).
-    contours : per view (H, W) uint8, 0 = not a contour pixel, else the owning person.
+    """labels : per view (H, W) uint8, 0 background, 1 = A, 2 = B: the MRF segmentation (the
+        minimum of Eq. 1), which pixels show which person.
+    contours : per view (H, W) uint8, 0 = not a contour pixel, else the person the contour
+        belongs to (section 5). These are *not* written back into ``labels``: on an occlusion
+        boundary both sides go to the front person, whose contour it is, while the pixels
+        on the far side show the occluded person.
     prior : the :class:`tracker.shape_prior.ShapePrior` used. timings : seconds per stage."""
 
     labels: list[np.ndarray]
@@ -241,6 +249,5 @@ class Segmenter:
         tc = time.perf_counter()
         depths = self.model_depths(prev_poses)
         contours = [self._contours(lab, d) for lab, d in zip(labels, depths)]
-        final = [np.where(cn > 0, cn, lab).astype(np.uint8) for lab, cn in zip(labels, contours)]
         t["contours"] = time.perf_counter() - tc
-        return FrameSegmentation(final, contours, pr, t)
+        return FrameSegmentation(labels, contours, pr, t)
