@@ -16,7 +16,9 @@ appearance models on that frame; then for every frame ``t``:
    the 3D shape posterior of the previous frame's poses (Eqs. 6-10, intersection handling of
    4.2.2) and the per-part colour models (Eq. 5);
 2. **contour labelling** (start of section 5): boundary pixels between the persons go to the
-   person in front (depth of the projected previous models);
+   person in front (depth of the projected previous models); these label the *contours* the
+   pose fit matches, while the person masks (SIFT features, Eq. 11, contour normals) are the
+   segmentation's labels;
 3. **local pose optimisation per person** (section 5, after Gall et al. 2009 [16],
    :func:`tracker.pose_local.fit_pose`): rim vertices of the projected model are matched to the
    contour pixels labelled for *that* person only, SIFT features of the previous frame lifted
