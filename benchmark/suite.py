@@ -25,6 +25,8 @@ A suite is a small TOML (or JSON) file::
     params = { sigma_deg = 5.0 }
     frames = 20                             # optional: track only the first N frames
     sequences = ["my-capture"]              # optional: run only on these sequences (default: all)
+    reference = "oracle"                    # optional: compare it with this tracker instead of
+                                            # the suite's reference on the paired differences
 
 A ``synth`` entry is any :class:`synth.pipeline.SynthConfig` field set (``name`` defaults to
 the entry's name); the runner synthesizes it once into its sequences folder (resumable) and
@@ -63,6 +65,9 @@ class TrackerSpec:
     params: dict = field(default_factory=dict)
     frames: int | None = None
     sequences: tuple[str, ...] | None = None
+    #: another tracker of the suite this one is compared with on the leaderboard's paired
+    #: differences (default: the suite's ``reference``); not part of the job
+    reference: str | None = None
 
     def runs_on(self, sequence: str) -> bool:
         return self.sequences is None or sequence in self.sequences
@@ -136,7 +141,7 @@ def parse_suite(d: Any, source: str = "<suite>") -> Suite:
             seqs.append(SequenceEntry(s["name"], path=str(p if p.is_absolute() else (base / p))))
     for k, t in enumerate(d["trackers"] or []):
         where = f"{source}: trackers[{k}]"
-        _check_keys(t, {"name", "tracker", "params", "frames", "sequences"}, {"name"}, where)
+        _check_keys(t, {"name", "tracker", "params", "frames", "sequences", "reference"}, {"name"}, where)
         if not isinstance(t["name"], str) or not _NAME.match(t["name"]):
             raise SuiteError(f"{where}: name must be letters, digits, _ . + - (got {t['name']!r})")
         only = t.get("sequences")
@@ -145,7 +150,8 @@ def parse_suite(d: Any, source: str = "<suite>") -> Suite:
             if isinstance(only, str) or unknown:
                 raise SuiteError(f"{where} ({t['name']}): 'sequences' must list names of this suite's sequences; unknown: {unknown or only}")
             only = tuple(only)
-        spec = TrackerSpec(t["name"], t.get("tracker", t["name"]), dict(t.get("params", {})), t.get("frames"), only)
+        spec = TrackerSpec(t["name"], t.get("tracker", t["name"]), dict(t.get("params", {})), t.get("frames"), only,
+                           t.get("reference"))
         if spec.frames is not None and (not isinstance(spec.frames, int) or spec.frames < 1):
             raise SuiteError(f"{where} ({spec.name}): frames must be a positive integer")
         from tracker.registry import make_tracker
@@ -163,9 +169,13 @@ def parse_suite(d: Any, source: str = "<suite>") -> Suite:
         if dup:
             raise SuiteError(f"{source}: duplicate {what} name(s) {dup}")
     reference = d.get("reference")
-    if reference is not None and reference not in [t.name for t in trks]:
-        raise SuiteError(f"{source}: reference must name one of the suite's trackers {[t.name for t in trks]}; "
-                         f"got {reference!r}")
+    names = [t.name for t in trks]
+    if reference is not None and reference not in names:
+        raise SuiteError(f"{source}: reference must name one of the suite's trackers {names}; got {reference!r}")
+    for k, t in enumerate(trks):
+        if t.reference is not None and (t.reference not in names or t.reference == t.name):
+            raise SuiteError(f"{source}: trackers[{k}] ({t.name}): reference must name another of the suite's "
+                             f"trackers {names}; got {t.reference!r}")
     return Suite(name, tuple(seqs), tuple(trks), str(d.get("description", "")), source, rank_by, reference)
 
 

@@ -23,8 +23,9 @@ def build_leaderboard(results_dir: str | os.PathLike, out_dir: str | os.PathLike
     metric name; default: the suite's ``rank_by``, else ``marker_mean_mm``).
 
     ``reference`` (default: the suite's ``reference``, if any) adds a section of paired
-    per-frame differences of every other tracker against that one
-    (:func:`leaderboards.paired.paired_differences`, on ``primary``) and its forest plot.
+    per-frame differences of every other tracker against that one, or against the tracker its
+    suite entry names as its ``reference`` (:func:`leaderboards.paired.paired_differences`, on
+    ``primary``) and its forest plot.
 
     Returns ``{"markdown": Path, "html": Path, "plots": [Path, ...], "title": str,
     "sequences": [...], "trackers": [...], "failures": int}``. Raises ValueError naming the
@@ -66,7 +67,9 @@ def build_leaderboard(results_dir: str | os.PathLike, out_dir: str | os.PathLike
             raise ValueError(f"leaderboard of {results_dir}: paired differences against {reference!r} need a metric "
                              f"with per-frame values, one of {sorted(PER_FRAME_METRIC)}; ranking by {primary!r}")
         try:
-            paired = paired_differences(folder.per_frame, reference, primary)
+            own = {t["name"]: t["reference"] for t in folder.suite.get("trackers", [])
+                   if isinstance(t, dict) and t.get("reference") and "name" in t}
+            paired = paired_differences(folder.per_frame, reference, primary, references=own)
         except ValueError as e:
             raise ValueError(f"leaderboard of {results_dir}: {e}") from None
         png = plot_paired(paired, colors)

@@ -21,6 +21,10 @@ interval covers the frame-to-frame variation *and* a tracker's own randomness (a
 importance-sampling prior draws new samples on every frame), so two runs of one tracker with
 different seeds should come out ``tie``: the segmentation suite carries such rows as a check.
 
+A tracker can name its own reference (``references``; a suite's ``[[trackers]] reference``):
+an ablation run from noisy previous poses is compared with the full model run from the same
+noisy poses, not with the full model from exact ones.
+
 **Verdict.** ``better`` / ``worse`` (than the reference, in the metric's better direction)
 when the interval excludes 0, else ``tie``; ``—`` with fewer than two paired frames.
 """
@@ -43,7 +47,7 @@ PER_FRAME_METRIC = {"marker_mean_mm": "marker_mm", "mpjpe_mm": "mpjpe_mm", "iou"
 @dataclass
 class PairedResult:
     """``table``: one row per (tracker, sequence) and per tracker with ``sequence == "pooled"``;
-    columns ``tracker, sequence, n_frames, reference_mean, tracker_mean, delta, ci_low, ci_high,
+    columns ``tracker, reference`` (the tracker it is compared with), ``sequence, n_frames, reference_mean, tracker_mean, delta, ci_low, ci_high,
     verdict``. ``metric`` is the results metric, ``per_frame_metric`` the per-frame one,
     ``sequences`` the reference's sequences in order."""
 
@@ -77,12 +81,15 @@ def _verdict(lo: float, hi: float, higher_is_better: bool) -> str:
 
 
 def paired_differences(per_frame: pd.DataFrame, reference: str, metric: str = "iou", *,
+                       references: dict[str, str] | None = None,
                        n_boot: int = 2000, seed: int = 0, level: float = 0.95) -> PairedResult:
     """Paired per-frame differences of every tracker against ``reference`` (module docstring).
 
     per_frame : the ``per_frame.csv`` table (``sequence, tracker, actor, frame, metric, value``)
     reference : the tracker every other one is compared with
     metric : a results metric with per-frame values (:data:`PER_FRAME_METRIC`)
+    references : tracker -> its own reference instead (an ablation run under a changed
+        condition against the full model under the same condition)
     Raises ValueError naming the metric or the reference when there is nothing to compare."""
     if metric not in PER_FRAME_METRIC:
         raise ValueError(f"paired differences: metric {metric!r} has no per-frame values; "
@@ -98,20 +105,27 @@ def paired_differences(per_frame: pd.DataFrame, reference: str, metric: str = "i
     if reference not in set(d["tracker"]):
         raise ValueError(f"paired differences: the reference tracker {reference!r} has no per-frame "
                          f"{pfm!r} values (trackers with some: {sorted(set(d['tracker']))})")
+    references = dict(references or {})
+    for trk, ref in references.items():
+        if trk in set(d["tracker"]) and ref not in set(d["tracker"]):
+            raise ValueError(f"paired differences: tracker {trk!r}'s reference {ref!r} has no per-frame {pfm!r} values")
     wide = d.pivot_table(index=["sequence", "frame"], columns="tracker", values="value", aggfunc="mean")
     sequences = list(dict.fromkeys(d.loc[d["tracker"] == reference, "sequence"]))
     alpha = (1.0 - level) / 2.0
     rng = np.random.default_rng(seed)
     rows = []
-    for trk in [t for t in wide.columns if t != reference]:
+    for trk in wide.columns:
+        ref = references.get(trk, reference)
+        if trk == ref:
+            continue
         boots, deltas, n_tot, ref_means, trk_means = [], [], 0, [], []
         for seq in sequences:
             if seq not in wide.index.get_level_values(0):
                 continue
-            pair = wide.loc[seq, [reference, trk]].dropna()
+            pair = wide.loc[seq, [ref, trk]].dropna()
             if pair.empty:
                 continue
-            diff = (pair[trk] - pair[reference]).to_numpy()
+            diff = (pair[trk] - pair[ref]).to_numpy()
             n = diff.size
             if n >= 2:
                 b = block_bootstrap_means(diff, n_boot, rng)
@@ -120,18 +134,18 @@ def paired_differences(per_frame: pd.DataFrame, reference: str, metric: str = "i
             else:
                 lo = hi = math.nan
             deltas.append(diff.mean())
-            ref_means.append(pair[reference].mean())
+            ref_means.append(pair[ref].mean())
             trk_means.append(pair[trk].mean())
             n_tot += n
-            rows.append((trk, seq, n, ref_means[-1], trk_means[-1], deltas[-1], lo, hi, _verdict(lo, hi, hib)))
+            rows.append((trk, ref, seq, n, ref_means[-1], trk_means[-1], deltas[-1], lo, hi, _verdict(lo, hi, hib)))
         if not deltas:
             continue
         if len(boots) == len(deltas):
             lo, hi = np.quantile(np.mean(boots, axis=0), [alpha, 1 - alpha])
         else:
             lo = hi = math.nan
-        rows.append((trk, "pooled", n_tot, float(np.mean(ref_means)), float(np.mean(trk_means)), float(np.mean(deltas)),
+        rows.append((trk, ref, "pooled", n_tot, float(np.mean(ref_means)), float(np.mean(trk_means)), float(np.mean(deltas)),
                      lo, hi, _verdict(lo, hi, hib)))
-    table = pd.DataFrame(rows, columns=["tracker", "sequence", "n_frames", "reference_mean", "tracker_mean", "delta",
+    table = pd.DataFrame(rows, columns=["tracker", "reference", "sequence", "n_frames", "reference_mean", "tracker_mean", "delta",
                                         "ci_low", "ci_high", "verdict"])
     return PairedResult(reference, metric, pfm, table, sequences)

@@ -7,6 +7,7 @@ Each function returns ``None`` when there is no data for the plot.
 from __future__ import annotations
 
 import io
+import math
 import re
 
 import numpy as np
@@ -189,17 +190,24 @@ def plot_paired(result, colors: dict[str, str] | None = None) -> bytes | None:
         ax.plot([di], [yi], "o", color=c, mfc=c if v != "tie" else "white", ms=6)
     ax.axvline(0.0, color="#444444", lw=1)
     ax.set_yticks(y)
-    ax.set_yticklabels([f"{trk} ({v})" for trk, v in zip(p["tracker"], p["verdict"])], fontsize=8)
+    ax.set_yticklabels([f"{trk}{'' if ref == result.reference else f' − {ref}'} ({v})"
+                        for trk, ref, v in zip(p["tracker"], p["reference"], p["verdict"])], fontsize=8)
     mag = np.abs(np.concatenate([d, lo, hi]))
     mag = mag[np.isfinite(mag) & (mag > 0)]
     if len(mag) and mag.max() > 20.0 * np.median(mag):
-        ax.set_xscale("symlog", linthresh=float(np.median(mag)))
+        lin = float(np.median(mag))
+        ax.set_xscale("symlog", linthresh=lin)
+        decades = 10.0 ** np.arange(math.floor(math.log10(lin)) + 1, math.ceil(math.log10(mag.max())) + 1)
+        lo_all, hi_all = np.nanmin(np.concatenate([d, lo])), np.nanmax(np.concatenate([d, hi]))
+        ticks = [-x for x in decades[::-1] if -x >= lo_all * 1.5] + [0.0] + [x for x in decades if x <= hi_all * 1.5]
+        ax.set_xticks(ticks)
+        ax.set_xticklabels([f"{v:g}".replace("-", "−") for v in ticks], fontsize=8)
     unit = METRICS[result.metric].unit
     label = COLUMN_LABELS.get(result.metric, result.metric)
     side = "right" if hib else "left"
     ax.set_xlabel(f"Δ {label} against {result.reference}"
                   f"{'' if unit in ('fraction', 's') else f' ({unit})'}; better to the {side}")
     ax.grid(True, axis="x", alpha=0.3)
-    ax.set_title(f"Paired differences against {result.reference}: pooled Δ and 95% interval "
+    ax.set_title(f"Paired differences against {result.reference}: pooled Δ and 95% interval\n"
                  "(filled: the interval excludes 0)", fontsize=10)
     return _png(fig)

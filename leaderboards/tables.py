@@ -173,30 +173,36 @@ def format_delta(metric: str, v: float) -> str:
 
 def paired_table(result) -> Table:
     """The paired differences of :func:`leaderboards.paired.paired_differences`: one row per
-    tracker, best pooled difference first; the pooled difference with its interval, the
-    verdict, the paired frames, then each sequence's difference and verdict."""
+    tracker, best pooled difference first; the tracker it is compared with when not the page's
+    reference (column "Against"), the pooled difference with its interval, the verdict, the
+    paired frames, then each sequence's difference and verdict."""
     t = result.table
     m = result.metric
     pooled = t[t["sequence"] == "pooled"].copy()
     sign = -1.0 if METRICS[m].higher_is_better else 1.0
     pooled = pooled.assign(_key=sign * pooled["delta"]).sort_values(["_key", "tracker"], kind="mergesort")
     seqs = [s for s in result.sequences if (t["sequence"] == s).any()]
-    headers = (["Tracker", f"Δ {COLUMN_LABELS.get(m, m)} [95% CI]", "Verdict", "Frames"]
+    against = bool((pooled["reference"] != result.reference).any())
+    headers = (["Tracker"] + (["Against"] if against else []) + [f"Δ {COLUMN_LABELS.get(m, m)} [95% CI]", "Verdict", "Frames"]
                + [str(s) for s in seqs])
     rows = []
     for _, r in pooled.iterrows():
         ci = (f" [{format_delta(m, r['ci_low'])}, {format_delta(m, r['ci_high'])}]"
               if np.isfinite(r["ci_low"]) else "")
-        row = [Cell(str(r["tracker"]), numeric=False), Cell(format_delta(m, r["delta"]) + ci),
-               Cell(str(r["verdict"]), r["verdict"] != "tie" and r["verdict"] != DASH, numeric=False),
-               Cell(str(int(r["n_frames"])))]
+        row = [Cell(str(r["tracker"]), numeric=False)]
+        if against:
+            row.append(Cell(str(r["reference"]), numeric=False))
+        row += [Cell(format_delta(m, r["delta"]) + ci),
+                Cell(str(r["verdict"]), r["verdict"] not in ("tie", DASH), numeric=False),
+                Cell(str(int(r["n_frames"])))]
         for s in seqs:
             q = t[(t["tracker"] == r["tracker"]) & (t["sequence"] == s)]
             row.append(Cell(DASH) if q.empty else
                        Cell(f"{format_delta(m, q['delta'].iloc[0])} {q['verdict'].iloc[0]}"))
         rows.append(row)
     unit = METRICS[m].unit
-    notes = [f"Δ = tracker − {result.reference}, frame by frame on the frames both have "
+    who = f"{result.reference} (or the tracker under Against)" if against else result.reference
+    notes = [f"Δ = tracker − {who}, frame by frame on the frames both have "
              f"({'' if unit == 'fraction' else unit + ', '}{'higher' if METRICS[m].higher_is_better else 'lower'} "
              "is better), averaged per sequence; the pooled Δ is the mean over the sequences. "
              "95% CI: moving-block bootstrap over frames (blocks of ceil(sqrt(n)) frames, 2000 resamples). "

@@ -123,6 +123,24 @@ def test_seeded_and_missing_frames_are_dropped_per_pair():
     assert int(t[t["sequence"] == "s"]["n_frames"].iloc[0]) == 20
 
 
+def test_a_tracker_can_be_paired_with_its_own_reference():
+    """An ablation run under a changed condition is compared with the full model under that
+    condition: no-int-noisy against full-noisy (0.001 apart), not against full (0.05 apart)."""
+    rng = np.random.default_rng(9)
+    full = 0.9 + 0.01 * rng.standard_normal(16)
+    series = {("s", "full"): full, ("s", "full-noisy"): full - 0.05, ("s", "ablation-noisy"): full - 0.051}
+    res = paired_differences(per_frame(series), "full", references={"ablation-noisy": "full-noisy"})
+    t = res.table.set_index(["tracker", "sequence"])
+    assert t.loc[("ablation-noisy", "pooled"), "reference"] == "full-noisy"
+    assert t.loc[("ablation-noisy", "pooled"), "delta"] == pytest.approx(-0.001, abs=1e-12)
+    assert t.loc[("full-noisy", "pooled"), "delta"] == pytest.approx(-0.05, abs=1e-12)
+    tab = paired_table(res)
+    assert tab.headers[1] == "Against"
+    assert [r[1].text for r in tab.rows] == ["full-noisy", "full"]
+    with pytest.raises(ValueError, match="'gone'"):
+        paired_differences(per_frame(series), "full", references={"ablation-noisy": "gone"})
+
+
 def test_bad_reference_or_metric_is_one_clear_error():
     pf = per_frame({("s", "ref"): [0.8, 0.9], ("s", "trk"): [0.7, 0.8]})
     with pytest.raises(ValueError, match="'nobody'"):
@@ -173,6 +191,9 @@ def _results_folder(path, reference=None):
 
 def test_leaderboard_section_and_forest_plot_from_the_suites_reference(tmp_path):
     res = _results_folder(tmp_path / "res", reference="ref")
+    suite = json.loads((res / "suite.json").read_text())
+    suite["trackers"] = [{"name": "ref"}, {"name": "ablation"}, {"name": "seedcopy", "reference": "ref"}]
+    (res / "suite.json").write_text(json.dumps(suite))
     info = build_leaderboard(res, tmp_path / "out")
     assert info["reference"] == "ref"
     md = (tmp_path / "out" / "leaderboard.md").read_text()
@@ -204,3 +225,8 @@ def test_suite_reference_must_be_one_of_its_trackers():
     assert "reference" not in parse_suite(d).to_dict()
     with pytest.raises(SuiteError, match="reference must name one of"):
         parse_suite({**d, "reference": "frozen"})
+    two = {**d, "trackers": [{"name": "oracle"}, {"name": "frozen", "reference": "oracle"}]}
+    suite = parse_suite(two)
+    assert suite.trackers[1].reference == "oracle" and suite.to_dict()["trackers"][1]["reference"] == "oracle"
+    with pytest.raises(SuiteError, match=r"trackers\[1\] \(frozen\): reference must name another"):
+        parse_suite({**d, "trackers": [{"name": "oracle"}, {"name": "frozen", "reference": "frozen"}]})
