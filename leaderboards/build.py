@@ -27,8 +27,8 @@ def build_leaderboard(results_dir: str | os.PathLike, out_dir: str | os.PathLike
     suite entry names as its ``reference`` (:func:`leaderboards.paired.paired_differences`, on
     ``primary``) and its forest plot.
 
-    Returns ``{"markdown": Path, "html": Path, "plots": [Path, ...], "title": str,
-    "sequences": [...], "trackers": [...], "failures": int}``. Raises ValueError naming the
+    Returns ``{"markdown": Path, "html": Path, "plots": [Path, ...], "title": str, "rank_by": str,
+    "reference": str | None, "sequences": [...], "trackers": [...], "failures": int}``. Raises ValueError naming the
     file when ``results.csv`` (or another table) is missing or malformed."""
     from metrics.registry import metric_info
 
