@@ -66,9 +66,9 @@ def build_leaderboard(results_dir: str | os.PathLike, out_dir: str | os.PathLike
         if primary not in PER_FRAME_METRIC:
             raise ValueError(f"leaderboard of {results_dir}: paired differences against {reference!r} need a metric "
                              f"with per-frame values, one of {sorted(PER_FRAME_METRIC)}; ranking by {primary!r}")
+        own = {t["name"]: t["reference"] for t in folder.suite.get("trackers", [])
+               if isinstance(t, dict) and t.get("reference") and "name" in t}
         try:
-            own = {t["name"]: t["reference"] for t in folder.suite.get("trackers", [])
-                   if isinstance(t, dict) and t.get("reference") and "name" in t}
             paired = paired_differences(folder.per_frame, reference, primary, references=own)
         except ValueError as e:
             raise ValueError(f"leaderboard of {results_dir}: {e}") from None

@@ -26,7 +26,8 @@ an ablation run from noisy previous poses is compared with the full model run fr
 noisy poses, not with the full model from exact ones.
 
 **Verdict.** ``better`` / ``worse`` (than the reference, in the metric's better direction)
-when the interval excludes 0, else ``tie``; ``—`` with fewer than two paired frames.
+when the interval excludes 0, else ``tie``; ``—`` (:data:`leaderboards.results.DASH`) with fewer
+than two paired frames.
 """
 from __future__ import annotations
 
@@ -38,6 +39,8 @@ import pandas as pd
 
 from metrics.registry import METRICS, PAIR
 
+from .results import DASH
+
 __all__ = ["PER_FRAME_METRIC", "PairedResult", "paired_differences", "block_bootstrap_means"]
 
 #: results metric -> the per-frame metric it is the mean of (``per_frame.csv``)
@@ -47,9 +50,10 @@ PER_FRAME_METRIC = {"marker_mean_mm": "marker_mm", "mpjpe_mm": "mpjpe_mm", "iou"
 @dataclass
 class PairedResult:
     """``table``: one row per (tracker, sequence) and per tracker with ``sequence == "pooled"``;
-    columns ``tracker, reference`` (the tracker it is compared with), ``sequence, n_frames, reference_mean, tracker_mean, delta, ci_low, ci_high,
-    verdict``. ``metric`` is the results metric, ``per_frame_metric`` the per-frame one,
-    ``sequences`` the reference's sequences in order."""
+    columns ``tracker, reference`` (the tracker it is compared with), ``sequence, n_frames,
+    reference_mean, tracker_mean, delta, ci_low, ci_high, verdict``. ``metric`` is the results
+    metric, ``per_frame_metric`` the per-frame one, ``sequences`` the reference's sequences in
+    order."""
 
     reference: str
     metric: str
@@ -58,6 +62,13 @@ class PairedResult:
     sequences: list[str]
     #: (relative path, PNG bytes) of its forest plot, set by the leaderboard builder
     plot: tuple[str, bytes] | None = None
+
+    def pooled(self) -> pd.DataFrame:
+        """The pooled rows, best difference first (ties by tracker name)."""
+        p = self.table[self.table["sequence"] == "pooled"]
+        sign = -1.0 if METRICS[self.metric].higher_is_better else 1.0
+        order = np.lexsort((p["tracker"].to_numpy(str), sign * p["delta"].to_numpy(float)))
+        return p.iloc[order]
 
 
 def block_bootstrap_means(d: np.ndarray, n_boot: int, rng: np.random.Generator) -> np.ndarray:
@@ -74,7 +85,7 @@ def block_bootstrap_means(d: np.ndarray, n_boot: int, rng: np.random.Generator) 
 
 def _verdict(lo: float, hi: float, higher_is_better: bool) -> str:
     if not (np.isfinite(lo) and np.isfinite(hi)):
-        return "—"
+        return DASH
     if lo > 0 or hi < 0:
         return "better" if (lo > 0) == higher_is_better else "worse"
     return "tie"

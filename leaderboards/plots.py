@@ -170,12 +170,10 @@ def plot_paired(result, colors: dict[str, str] | None = None) -> bytes | None:
 
     from .tables import COLUMN_LABELS
 
-    t = result.table
-    p = t[t["sequence"] == "pooled"]
+    p = result.pooled()
     if p.empty:
         return None
     hib = METRICS[result.metric].higher_is_better
-    p = p.assign(_key=(-1.0 if hib else 1.0) * p["delta"]).sort_values(["_key", "tracker"], kind="mergesort")
     colors = colors or tracker_colors(p["tracker"])
     fig = _new_figure(1.2 + 0.32 * len(p))
     ax = fig.subplots()

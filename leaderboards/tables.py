@@ -178,9 +178,7 @@ def paired_table(result) -> Table:
     paired frames, then each sequence's difference and verdict."""
     t = result.table
     m = result.metric
-    pooled = t[t["sequence"] == "pooled"].copy()
-    sign = -1.0 if METRICS[m].higher_is_better else 1.0
-    pooled = pooled.assign(_key=sign * pooled["delta"]).sort_values(["_key", "tracker"], kind="mergesort")
+    pooled = result.pooled()
     seqs = [s for s in result.sequences if (t["sequence"] == s).any()]
     against = bool((pooled["reference"] != result.reference).any())
     headers = (["Tracker"] + (["Against"] if against else []) + [f"Δ {COLUMN_LABELS.get(m, m)} [95% CI]", "Verdict", "Frames"]
