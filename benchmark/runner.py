@@ -13,7 +13,7 @@
 3. tables, assembled from every finished job's ``score.json`` (atomically written):
    ``results.csv`` (sequence, tracker, actor, metric, value, unit: one row per sequence,
    tracker, actor and metric), ``per_frame.csv``, ``per_marker.csv``, ``per_view.csv``
-   (see :class:`metrics.score.Score`), ``failures.csv`` (sequence, tracker, error) and
+   (see :class:`mhhi.metrics.score.Score`), ``failures.csv`` (sequence, tracker, error) and
    ``suite.json`` (the suite as run).
 
 The ``sequence`` and ``tracker`` columns hold the suite's labels (``SequenceEntry.name``,
@@ -61,7 +61,7 @@ def prepare_sequence(entry: SequenceEntry, seq_root: Path, *, workers=None, sche
 
         Sequence.open(entry.path)  # SequenceError naming the folder if it is not one
         return Path(entry.path)
-    from synth.pipeline import SynthConfig, synthesize
+    from mhhi.synth.pipeline import SynthConfig, synthesize
 
     cfg = SynthConfig.from_dict({"name": entry.name, **entry.synth})
     out = seq_root / entry.name
@@ -98,7 +98,7 @@ def _job_spec(seq_name: str, seq_path: str, spec: TrackerSpec) -> dict:
     relied on it). Changes of the code itself are not seen: remove ``OUT/jobs`` after them."""
     import hashlib
 
-    from tracker.registry import tracker_entry
+    from mhhi.tracker.registry import tracker_entry
 
     meta_sha = hashlib.sha256((Path(seq_path) / "meta.json").read_bytes()).hexdigest()[:16]
     resolved = _as_json({**tracker_entry(spec.tracker).defaults, **spec.params})
@@ -109,10 +109,10 @@ def _job_spec(seq_name: str, seq_path: str, spec: TrackerSpec) -> dict:
 def run_job(job: dict) -> dict:
     """Track and score one job (module level, so process pools and Dask can run it).
     Returns {"score": path of score.json, "seconds": wall time}."""
-    from metrics.score import score_run
+    from mhhi.metrics.score import score_run
     from mhhi.run import Run, RunError
     from mhhi.sequence import Sequence
-    from tracker.driver import track_sequence
+    from mhhi.tracker.driver import track_sequence
 
     t0 = time.perf_counter()
     d = Path(job["dir"])
@@ -122,7 +122,7 @@ def run_job(job: dict) -> dict:
     try:
         run = Run.open(d / "run")
         want = list(frames) if frames is not None else list(range(seq.n_frames))
-        # a tracker's run records all its parameters (tracker.interface.Tracker.params)
+        # a tracker's run records all its parameters (mhhi.tracker.interface.Tracker.params)
         if run.meta.tracker != job["tracker"] or _as_json(run.meta.params) != job["resolved_params"] or run.frames != want:
             raise RunError("different job")
     except RunError:
@@ -208,7 +208,7 @@ def run_suite(suite: Suite | str | os.PathLike, out: str | os.PathLike, *, worke
         tables["results"] += d["summary"]
         for k in TABLES[1:]:
             tables[k] += d[k]
-    from metrics.score import TABLE_COLUMNS
+    from mhhi.metrics.score import TABLE_COLUMNS
 
     cols = {k: TABLE_COLUMNS["summary" if k == "results" else k] for k in TABLES}
     frames = {k: pd.DataFrame(tables[k], columns=cols[k]) for k in TABLES}

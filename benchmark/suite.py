@@ -21,14 +21,14 @@ A suite is a small TOML (or JSON) file::
 
     [[trackers]]
     name = "noisy-oracle-5deg"
-    tracker = "noisy-oracle"                # registry name (tracker.registry)
+    tracker = "noisy-oracle"                # registry name (mhhi.tracker.registry)
     params = { sigma_deg = 5.0 }
     frames = 20                             # optional: track only the first N frames
     sequences = ["my-capture"]              # optional: run only on these sequences (default: all)
     reference = "oracle"                    # optional: compare it with this tracker instead of
                                             # the suite's reference on the paired differences
 
-A ``synth`` entry is any :class:`synth.pipeline.SynthConfig` field set (``name`` defaults to
+A ``synth`` entry is any :class:`mhhi.synth.pipeline.SynthConfig` field set (``name`` defaults to
 the entry's name); the runner synthesizes it once into its sequences folder (resumable) and
 reuses it afterwards. Unknown keys are errors that name the file and the entry.
 """
@@ -80,7 +80,7 @@ class Suite:
     trackers: tuple[TrackerSpec, ...]
     description: str = ""
     source: str | None = None
-    #: the metric (metrics.registry.METRICS) its leaderboard ranks by
+    #: the metric (mhhi.metrics.registry.METRICS) its leaderboard ranks by
     rank_by: str = "marker_mean_mm"
     #: a tracker name of the suite the leaderboard compares the others with, frame by frame
     reference: str | None = None
@@ -113,7 +113,7 @@ def parse_suite(d: Any, source: str = "<suite>") -> Suite:
                 {"name", "sequences", "trackers"}, source)
     name = d["name"]
     rank_by = d.get("rank_by", "marker_mean_mm")
-    from metrics.registry import METRICS
+    from mhhi.metrics.registry import METRICS
 
     if rank_by not in METRICS:
         raise SuiteError(f"{source}: rank_by must be a metric name, one of {sorted(METRICS)}; got {rank_by!r}")
@@ -129,7 +129,7 @@ def parse_suite(d: Any, source: str = "<suite>") -> Suite:
         if ("path" in s) == ("synth" in s):
             raise SuiteError(f"{where} ({s['name']}): give exactly one of 'path' (an existing sequence) or 'synth' (a config)")
         if "synth" in s:
-            from synth.pipeline import ConfigError, SynthConfig
+            from mhhi.synth.pipeline import ConfigError, SynthConfig
 
             try:
                 SynthConfig.from_dict({"name": s["name"], **s["synth"]}, source=where)
@@ -154,7 +154,7 @@ def parse_suite(d: Any, source: str = "<suite>") -> Suite:
                            t.get("reference"))
         if spec.frames is not None and (not isinstance(spec.frames, int) or spec.frames < 1):
             raise SuiteError(f"{where} ({spec.name}): frames must be a positive integer")
-        from tracker.registry import make_tracker
+        from mhhi.tracker.registry import make_tracker
 
         try:
             make_tracker(spec.tracker, **spec.params)

@@ -24,13 +24,13 @@ def build_leaderboard(results_dir: str | os.PathLike, out_dir: str | os.PathLike
 
     ``reference`` (default: the suite's ``reference``, if any) adds a section of paired
     per-frame differences of every other tracker against that one, or against the tracker its
-    suite entry names as its ``reference`` (:func:`leaderboards.paired.paired_differences`, on
+    suite entry names as its ``reference`` (:func:`mhhi.leaderboards.paired.paired_differences`, on
     ``primary``) and its forest plot.
 
     Returns ``{"markdown": Path, "html": Path, "plots": [Path, ...], "title": str, "rank_by": str,
     "reference": str | None, "sequences": [...], "trackers": [...], "failures": int}``. Raises ValueError naming the
     file when ``results.csv`` (or another table) is missing or malformed."""
-    from metrics.registry import metric_info
+    from mhhi.metrics.registry import metric_info
 
     folder = load_results_folder(results_dir)
     primary = primary or folder.suite.get("rank_by") or "marker_mean_mm"

@@ -14,7 +14,7 @@ Baseline file (JSON, written by :func:`write_baseline`, rewritten by
       ]
     }
 
-``tolerance`` is absolute, in the metric's unit (:data:`metrics.registry.METRICS`). A result
+``tolerance`` is absolute, in the metric's unit (:data:`mhhi.metrics.registry.METRICS`). A result
 is a *regression* when it is worse than the baseline value by more than the tolerance (in the
 metric's direction: higher is worse for errors, lower is worse for PCK / IoU / ...), an
 *improvement* when it is better by more than the tolerance (the gate passes; the baseline can
@@ -40,7 +40,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from metrics.registry import METRICS, metric_info
+from mhhi.metrics.registry import METRICS, metric_info
 from mhhi.atomic import atomic_write_text
 
 from .results import load_results_folder, read_results_csv, validate_results

@@ -1,6 +1,6 @@
 """The leaderboard as one self-contained static HTML page.
 
-Same tables as the Markdown (built from :mod:`leaderboards.tables`), inline CSS, plots
+Same tables as the Markdown (built from :mod:`mhhi.leaderboards.tables`), inline CSS, plots
 embedded as ``data:image/png;base64`` URIs; no external resources and no JavaScript.
 """
 from __future__ import annotations
@@ -74,7 +74,7 @@ def render_html(
     paired=None,
 ) -> str:
     """HTML text of the leaderboard. ``plots``: sequence -> {caption: PNG bytes}; ``paired``:
-    a :class:`leaderboards.paired.PairedResult` for the paired-differences section."""
+    a :class:`mhhi.leaderboards.paired.PairedResult` for the paired-differences section."""
     page = page_facts(folder, title, primary)
     title, res, ranked, failed, seqs = page.title, folder.results, page.ranked, page.failed, page.sequences
     b = [

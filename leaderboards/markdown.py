@@ -84,7 +84,7 @@ def render_markdown(
     paired=None,
 ) -> str:
     """Markdown text of the leaderboard. ``plots``: sequence -> {caption: relative path};
-    ``paired``: a :class:`leaderboards.paired.PairedResult` for the paired-differences section."""
+    ``paired``: a :class:`mhhi.leaderboards.paired.PairedResult` for the paired-differences section."""
     page = page_facts(folder, title, primary)
     res, ranked, failed, seqs = folder.results, page.ranked, page.failed, page.sequences
     out = [f"# {escape_md(page.title)}", ""]

@@ -26,7 +26,7 @@ an ablation run from noisy previous poses is compared with the full model run fr
 noisy poses, not with the full model from exact ones.
 
 **Verdict.** ``better`` / ``worse`` (than the reference, in the metric's better direction)
-when the interval excludes 0, else ``tie``; ``—`` (:data:`leaderboards.results.DASH`) with fewer
+when the interval excludes 0, else ``tie``; ``—`` (:data:`mhhi.leaderboards.results.DASH`) with fewer
 than two paired frames.
 """
 from __future__ import annotations
@@ -37,7 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from metrics.registry import METRICS, PAIR
+from mhhi.metrics.registry import METRICS, PAIR
 
 from .results import DASH
 

@@ -15,7 +15,7 @@ import pandas as pd
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from metrics.registry import PAIR
+from mhhi.metrics.registry import PAIR
 
 __all__ = ["tracker_colors", "frames_yscale", "plot_frames", "plot_markers", "plot_views", "plot_paired", "sequence_plots",
            "plot_filename", "DPI"]
@@ -162,11 +162,11 @@ def sequence_plots(per_frame, per_marker, per_view, sequence: str, colors: dict[
 
 
 def plot_paired(result, colors: dict[str, str] | None = None) -> bytes | None:
-    """Forest plot of :func:`leaderboards.paired.paired_differences`: per tracker its pooled
+    """Forest plot of :func:`mhhi.leaderboards.paired.paired_differences`: per tracker its pooled
     difference from the reference (dot) and 95 % interval (bar), a line at 0, the better side
     marked. The axis is symmetric-logarithmic when the largest difference is over 20 times the
     median one (a baseline far off next to ablations within a fraction of a millimetre)."""
-    from metrics.registry import METRICS
+    from mhhi.metrics.registry import METRICS
 
     from .tables import COLUMN_LABELS
 

@@ -1,6 +1,6 @@
 """Ranking trackers per sequence and overall.
 
-Direction (lower or higher is better) comes from :data:`metrics.registry.METRICS`. Only
+Direction (lower or higher is better) comes from :data:`mhhi.metrics.registry.METRICS`. Only
 rows with ``actor == "all"`` (pooled over actors) are ranked.
 
 Per sequence, trackers are ordered by the primary metric; equal values share a rank
@@ -20,7 +20,7 @@ import math
 import numpy as np
 import pandas as pd
 
-from metrics.registry import METRICS, PAIR, metric_info
+from mhhi.metrics.registry import METRICS, PAIR, metric_info
 
 from .results import validate_results
 

@@ -4,8 +4,8 @@ A results folder (written by the benchmark runner) holds:
 
 - ``results.csv``: ``sequence, tracker, actor, metric, value, unit``; one row per
   (sequence, tracker, actor, metric). ``actor`` is an actor name or ``"all"``
-  (:data:`metrics.registry.PAIR`: pooled over actors, or a pair-level metric). Metric
-  names are keys of :data:`metrics.registry.METRICS`. Required.
+  (:data:`mhhi.metrics.registry.PAIR`: pooled over actors, or a pair-level metric). Metric
+  names are keys of :data:`mhhi.metrics.registry.METRICS`. Required.
 - ``per_frame.csv``: ``sequence, tracker, actor, frame, metric, value`` (optional).
 - ``per_marker.csv``: ``sequence, tracker, actor, marker, metric, value`` (optional).
 - ``per_view.csv``: ``sequence, tracker, actor, view, metric, value`` (optional).
@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from metrics.registry import METRICS, PAIR
+from mhhi.metrics.registry import METRICS, PAIR
 
 __all__ = [
     "RESULTS_COLUMNS",

@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from metrics.registry import METRICS, PAIR
+from mhhi.metrics.registry import METRICS, PAIR
 
 from .rank import KEY_METRICS, overall, rank
 from .results import DASH, format_value
@@ -172,7 +172,7 @@ def format_delta(metric: str, v: float) -> str:
 
 
 def paired_table(result) -> Table:
-    """The paired differences of :func:`leaderboards.paired.paired_differences`: one row per
+    """The paired differences of :func:`mhhi.leaderboards.paired.paired_differences`: one row per
     tracker, best pooled difference first; the tracker it is compared with when not the page's
     reference (column "Against"), the pooled difference with its interval, the verdict, the
     paired frames, then each sequence's difference and verdict."""

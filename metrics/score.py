@@ -4,12 +4,12 @@ For every actor ``i`` of the run (frames ``run.frames``):
 
 * estimated surface ``V_i(t)``: the run's vertices, or the actor model skinned with the
   run's poses when the run stores none; estimated joints: forward kinematics of the poses.
-* marker-to-vertex error (:mod:`metrics.markers`, the paper's section 6): every ground-truth
+* marker-to-vertex error (:mod:`mhhi.metrics.markers`, the paper's section 6): every ground-truth
   marker is paired with its nearest vertex of ``V_i`` in the run's first frame; the error of
   frame ``t`` is the distance between marker and paired vertex, in mm. Summary over all
   (frame, marker) entries: mean, std, median, p90, max, plus the largest per-frame mean.
-* joints (:mod:`metrics.joints`): MPJPE, PA-MPJPE, PCK@50/100/150 mm, PCP (alpha 0.5).
-* segmentation (:mod:`metrics.segmentation`, runs with labels only): per camera and frame
+* joints (:mod:`mhhi.metrics.joints`): MPJPE, PA-MPJPE, PCK@50/100/150 mm, PCP (alpha 0.5).
+* segmentation (:mod:`mhhi.metrics.segmentation`, runs with labels only): per camera and frame
   the IoU and boundary F-score of the mask ``labels == i + 1`` against the ground truth;
   ``iou_fg`` is the IoU on the pixels that are foreground both in the sequence's input
   silhouette and in the ground truth (how well the two persons are separated, without the
@@ -17,8 +17,8 @@ For every actor ``i`` of the run (frames ``run.frames``):
 * runs marked ``segmentation_only`` (``run.json`` extra) get the segmentation metrics and
   the timing only: their poses are inputs, not estimates.
 * pair rows (``actor == "all"``): pooled versions of the per-actor metrics (all markers /
-  joints / views of both actors), identity swaps (:mod:`metrics.identity`),
-  interpenetration depth of the two estimated meshes (:mod:`metrics.contact`), and the
+  joints / views of both actors), identity swaps (:mod:`mhhi.metrics.identity`),
+  interpenetration depth of the two estimated meshes (:mod:`mhhi.metrics.contact`), and the
   median tracker seconds per frame.
 
 Returned as a :class:`Score` of tidy tables (the columns ``leaderboards`` reads).

@@ -1,6 +1,6 @@
 """``python -m mhhi`` runs the command line."""
 import sys
 
-from .cli import main
+from mhhi.app.cli import main
 
 sys.exit(main())

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .clothing import Clothing
+from .outfit import Clothing
 from .geometry import face_majority
 from .kinematics import end_site_positions, forward_kinematics
 from .markers import MarkerSet
@@ -47,7 +47,7 @@ class Actor:
     vertices : (V, 3) float64, metres, rest pose.
     faces : (F, 3) int, counter-clockwise seen from outside.
     weights : (V, 17) float, skinning weights per bone, rows sum to 1.
-    uv : (F, 3, 2) float, per-corner atlas coordinates (see :mod:`mhhi.uv`) or None.
+    uv : (F, 3, 2) float, per-corner atlas coordinates (see :mod:`mhhi.synth.actors.uv`) or None.
     texture : (H, W, 3) uint8 atlas or None.
     clothing : description of the outfit or None.
     markers : the 38 marker sites or None.

@@ -11,8 +11,8 @@ Pipeline per clip: body and leg motion in a local frame (A at -X facing +X, B at
 -X) -> each person grounded per frame (pelvis z set so the lowest skinned vertex touches
 z = 0) -> arms by IK towards hand targets -> the whole pair rotated about Z by a random
 facing angle and shifted -> joint limits clamped -> interpenetration resolved
-(:func:`synth.contact.resolve_by_separation`, tolerance
-:data:`synth.contact.PENETRATION_TOLERANCE`) -> depth and minimum surface distance measured
+(:func:`mhhi.synth.contact.resolve_by_separation`, tolerance
+:data:`mhhi.synth.contact.PENETRATION_TOLERANCE`) -> depth and minimum surface distance measured
 on the final poses (``MotionClip.penetration_mm``, ``MotionClip.contact_mm``).
 
 Implemented so far: ``handshake`` (right hands clasped and shaken, A pats B's right shoulder with
@@ -913,7 +913,7 @@ BVH_DEFAULTS = {"files": None, "start": 1}
 
 def _from_bvh(actors, n_frames: int, fps: float, seed: int, params: dict) -> MotionClip:
     """Two recorded people, one BVH file each (``params["files"] = [a, b]``), retargeted with
-    one shared world transform (:func:`synth.bvh.retarget`), so their recorded relation is
+    one shared world transform (:func:`mhhi.synth.bvh.retarget`), so their recorded relation is
     kept; resampled to ``fps`` by nearest recorded frame from BVH frame ``start`` on (CMU's
     frame 0 is a static reference pose). Interpenetration is measured, not resolved: the
     recorded relation is the ground truth."""

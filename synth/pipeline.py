@@ -3,8 +3,8 @@
 ``synthesize(config, out)`` does, in order (every file through
 :class:`mhhi.sequence_writer.SequenceWriter`, so atomically):
 
-1. generates the two actors (``mhhi.actor_generator.generate_actor``, seeded);
-2. generates the motion with ``synth.interactions.generate_interaction`` (or takes the
+1. generates the two actors (``mhhi.synth.actors.generator.generate_actor``, seeded);
+2. generates the motion with ``mhhi.synth.interactions.generate_interaction`` (or takes the
    ``poses`` given);
 3. writes ``meta.json`` (the generator block holds the full config, the seed and, for given
    poses, a hash of them), the calibration, the actors and ``gt/markers.json``;
@@ -58,7 +58,7 @@ only :meth:`SequenceWriter.missing_frames` are rendered.
 
 Workers build their renderer once per process (Mitsuba objects do not pickle): a cache keyed by
 the sequence path holds the actors (loaded from the sequence folder, so every process renders the
-same meshes), the plates (read back from disk) and the :class:`synth.render.Renderer`.
+same meshes), the plates (read back from disk) and the :class:`mhhi.synth.render.Renderer`.
 """
 from __future__ import annotations
 
@@ -96,7 +96,7 @@ class SynthConfig:
     """Everything that determines a synthetic sequence.
 
     preset : ``paper`` (12 cameras 1296x972), ``small`` (12 x 324x243), ``tiny`` (4 x 96x72); 44 fps
-    interaction : motion generator name (``synth.interactions``: dance, martial-arts, hug,
+    interaction : motion generator name (``mhhi.synth.interactions``: dance, martial-arts, hug,
         handshake, leapfrog, walk-around, bvh)
     interaction_params : keyword arguments of the generator
     seed : seeds the motion, the colour renders and the noise
@@ -105,7 +105,7 @@ class SynthConfig:
     n_cameras : use only the first ``n_cameras`` of the preset (None = all)
     name : sequence name (default ``<interaction>-<preset>-s<seed>``)
     actor_names, actor_seeds : the two actors and their generator seeds
-    actor_shapes : per actor a :class:`mhhi.proportions.ShapeParams` dict or None (random from the seed)
+    actor_shapes : per actor a :class:`mhhi.synth.actors.proportions.ShapeParams` dict or None (random from the seed)
     actor_faces, texture_size : triangle budget and clothing-atlas size of the actors
     sensor_noise_sigma : std of Gaussian sensor noise added to the colour images, 8-bit levels (0 = off)
     marker_noise_mm : std of Gaussian noise on the written marker positions, mm (0 = off;
@@ -122,7 +122,7 @@ class SynthConfig:
     image_ext : ``png`` or ``jpg``
     distortion : OpenCV lens distortion ``(k1, k2, p1, p2, k3)`` given to every camera of the
         preset (None = ideal pinhole cameras). Rendered undistorted and warped
-        (:mod:`synth.lens`); saved with the config and in the calibration.
+        (:mod:`mhhi.synth.lens`); saved with the config and in the calibration.
     """
 
     preset: str = "small"
@@ -255,7 +255,7 @@ class SynthConfig:
 
 def frame_seed(seed: int, frame: int, cam: int | None = None) -> int:
     """Mitsuba seed (uint32) of the colour render of ``frame`` (all cameras are rendered in one
-    batched call, :meth:`synth.render.Renderer.render_colors`); with ``cam``, of one camera."""
+    batched call, :meth:`mhhi.synth.render.Renderer.render_colors`); with ``cam``, of one camera."""
     words = [int(seed), int(frame)] + ([] if cam is None else [int(cam)])
     return int(np.random.SeedSequence(words).generate_state(1)[0])
 
@@ -387,7 +387,7 @@ def render_frame_with(st: dict, f: int, poses: np.ndarray, penetration: float | 
     ``writer``, ``actors``, ``seq`` or ``rig``, ``plates``: see :func:`_worker_state`).
 
     Stages (seconds in the result): ``skin`` (skinning, joints, markers and the vertex update),
-    ``color`` (all cameras in one batched render, :meth:`synth.render.Renderer.render_colors`),
+    ``color`` (all cameras in one batched render, :meth:`mhhi.synth.render.Renderer.render_colors`),
     ``labels`` (labels and depth of all cameras, batched), ``derive`` (sensor noise, background
     subtraction, marker visibility) and ``io`` (writing the files)."""
     t = {"skin": 0.0, "color": 0.0, "labels": 0.0, "derive": 0.0, "io": 0.0}
@@ -439,8 +439,8 @@ def render_frame_with(st: dict, f: int, poses: np.ndarray, penetration: float | 
 
 
 def generate_actors(config: SynthConfig) -> list:
-    from mhhi.actor_generator import generate_actor
-    from mhhi.proportions import ShapeParams
+    from mhhi.synth.actors.generator import generate_actor
+    from mhhi.synth.actors.proportions import ShapeParams
 
     return [
         generate_actor(n, None if s is None else ShapeParams(**s), seed=sd,
@@ -450,12 +450,12 @@ def generate_actors(config: SynthConfig) -> list:
 
 
 def generate_motion(config: SynthConfig, actors: list) -> tuple[np.ndarray, np.ndarray | None]:
-    """(poses (T, 2, 39), penetration_mm (T,) or None) from ``synth.interactions``."""
+    """(poses (T, 2, 39), penetration_mm (T,) or None) from ``mhhi.synth.interactions``."""
     try:
         from .interactions import generate_interaction
     except ImportError as exc:
         raise ImportError(
-            f"synth.interactions is not available ({exc}); pass poses=... to synthesize() explicitly"
+            f"mhhi.synth.interactions is not available ({exc}); pass poses=... to synthesize() explicitly"
         ) from None
     clip = generate_interaction(config.interaction, actors, config.n_frames, config.fps, config.seed,
                                 **config.interaction_params)
@@ -473,7 +473,7 @@ def synthesize(config: SynthConfig, out: str | os.PathLike, *, poses: np.ndarray
                overwrite: bool = False) -> Path:
     """Render the sequence of ``config`` into ``out`` (resuming an existing one) and validate it.
 
-    poses : (n_frames, 2, 39) motion to use instead of ``synth.interactions`` (its SHA-256 is
+    poses : (n_frames, 2, 39) motion to use instead of ``mhhi.synth.interactions`` (its SHA-256 is
         saved in meta.json, so a resume with other poses is refused); ``penetration_mm``
         (n_frames,) goes with it (optional)
     workers, scheduler : see :func:`mhhi.executor.make_executor`; ``workers=1`` renders here
@@ -500,7 +500,7 @@ def synthesize(config: SynthConfig, out: str | os.PathLike, *, poses: np.ndarray
     gen_config = config.to_dict()
     if poses is None:
         poses, pen = generate_motion(config, actors)
-        gen_config["motion"] = {"source": f"synth.interactions:{config.interaction}", "sha256": _poses_digest(poses)}
+        gen_config["motion"] = {"source": f"mhhi.synth.interactions:{config.interaction}", "sha256": _poses_digest(poses)}
     else:
         poses = np.asarray(poses, dtype=np.float64)
         pen = None if penetration_mm is None else np.asarray(penetration_mm, dtype=np.float64)

@@ -1,8 +1,8 @@
 """Mitsuba 3 rendering of actors in a studio: label images (person, part, depth) and
 path-traced colour images for the cameras of an :class:`mhhi.camera.Rig`.
 
-This is the only module (besides :mod:`synth.mitsuba_variant`) that imports Mitsuba / Dr.Jit.
-The variant is chosen by :func:`synth.mitsuba_variant.choose_variant` when the first
+This is the only module (besides :mod:`mhhi.synth.mitsuba_variant`) that imports Mitsuba / Dr.Jit.
+The variant is chosen by :func:`mhhi.synth.mitsuba_variant.choose_variant` when the first
 :class:`Renderer` is built.
 
 Conventions
@@ -18,7 +18,7 @@ Conventions
   without jitter) with a box filter, so they are exact integers and agree with a z-buffer that
   samples pixel centres (:func:`mhhi.raster.rasterize`).
 * Lens distortion (and fx != fy): the camera is rendered as an undistorted pinhole camera
-  covering its whole image and resampled with :mod:`synth.lens` (colour bilinear, labels and
+  covering its whole image and resampled with :mod:`mhhi.synth.lens` (colour bilinear, labels and
   depth nearest pixel, so labels stay exact integers).
 * All cameras of one image size are rendered together with a ``batch`` sensor
   (:meth:`Renderer.render_colors`, :meth:`Renderer.render_all_labels`).
@@ -64,7 +64,7 @@ def _check_representable(camera: Camera) -> None:
     if np.any(camera.dist):
         raise NotImplementedError(
             f"camera {camera.name!r}: lens distortion {camera.dist.tolist()} cannot be represented by "
-            "Mitsuba's perspective sensor (Renderer renders such a camera undistorted and warps it: synth.lens)"
+            "Mitsuba's perspective sensor (Renderer renders such a camera undistorted and warps it: mhhi.synth.lens)"
         )
     K = camera.K
     if K[0, 1] != 0:
@@ -98,7 +98,7 @@ def camera_to_sensor_dict(camera: Camera, *, labels: bool = False) -> dict:
     splatting into neighbouring pixels is not (atomic float adds in varying order).
 
     Raises NotImplementedError (naming the camera) for lens distortion, skew or fx != fy
-    (:class:`Renderer` handles distortion and fx != fy through :func:`synth.lens.lens_warp`).
+    (:class:`Renderer` handles distortion and fx != fy through :func:`mhhi.synth.lens.lens_warp`).
     """
     mi, _ = _mitsuba()
     _check_representable(camera)
@@ -225,7 +225,7 @@ class Renderer:
     Parameters
     ----------
     rig : the cameras. Cameras with lens distortion or ``fx != fy`` are rendered as a
-        slightly larger undistorted pinhole camera and warped (:mod:`synth.lens`); skew is
+        slightly larger undistorted pinhole camera and warped (:mod:`mhhi.synth.lens`); skew is
         not supported.
     actors : the :class:`mhhi.actor.Actor` s; actor ``k`` gets person label ``k + 1``.
     studio : keyword overrides for :func:`studio_scene_dict`.

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from mhhi.proportions import ShapeParams, skeleton_from_shape
+from mhhi.synth.actors.proportions import ShapeParams, skeleton_from_shape
 
 
 @pytest.fixture
@@ -59,7 +59,7 @@ CI_SUITE = __import__("pathlib").Path(__file__).resolve().parents[1] / "benchmar
 @pytest.fixture(scope="session")
 def ci_bench(tmp_path_factory):
     """The CI suite run once per session (local process pool): its results folder."""
-    from benchmark.runner import run_suite
+    from mhhi.benchmark.runner import run_suite
 
     out = tmp_path_factory.mktemp("ci_bench")
     res = run_suite(CI_SUITE, out, progress=False)
@@ -77,7 +77,7 @@ def tiny_sequence(ci_bench):
 def small_sequence(tmp_path_factory):
     """A `small`-preset sequence cut to 4 cameras (324x243) and 4 frames of a handshake
     (close contact, hands overlapping in several views), for the segmentation tests."""
-    from synth.pipeline import SynthConfig, synthesize
+    from mhhi.synth.pipeline import SynthConfig, synthesize
 
     cfg = SynthConfig(preset="small", interaction="handshake", seed=3, n_frames=4, n_cameras=4, spp=8,
                       actor_faces=8000, texture_size=512, name="small-handshake")

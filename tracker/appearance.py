@@ -154,7 +154,7 @@ class AppearanceModel:
         """(H, W, 2, 15) float32 P(I_i | H_k^j) (ratio to a uniform colour distribution).
         With ``mask`` (H, W) bool only those pixels are evaluated (others are 0). At 1296x972 the
         full array is 151 MB and takes ~0.5 s; :meth:`likelihood_at` (foreground only, which
-        :func:`tracker.mrf.segment_view` accepts directly) is ~10x cheaper."""
+        :func:`mhhi.tracker.mrf.segment_view` accepts directly) is ~10x cheaper."""
         cell = self.bin_index(image, self.bins, self.ab_range)
         table = self.hist.reshape(N_CODES, -1).T  # (n_cells, 30)
         H, W = cell.shape

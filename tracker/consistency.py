@@ -2,7 +2,7 @@
 
 For person ``k`` and view ``v`` let ``F_v^k`` be the segmented mask of the person (``labels ==
 k + 1``), ``B_v^k`` the projection of person ``k``'s model *alone* in the candidate pose
-(z-buffered part labels, :func:`tracker.label_raster.render_crops`, no other person) and
+(z-buffered part labels, :func:`mhhi.tracker.label_raster.render_crops`, no other person) and
 ``J_v^k`` the parts of person ``k`` visible in view ``v`` in the previous frame's estimate
 (:func:`visible_parts`). Eq. (11)::
 
@@ -36,7 +36,7 @@ same grid by taking, per render pixel, the full-resolution pixel that contains i
 (``sampling="nearest"``, exact for ``scale = 1/n``, n odd: 1/3 for 324x243, 1/9 for 1296x972).
 ``sampling="area"`` (``cv2.INTER_AREA`` coverage fractions, ``g = F_i [B_i bg]``,
 ``f_j = [B_i = j] (1 - F_i)``) is available but raises the floor (see below).
-The model is a decimated mesh (:func:`tracker.label_raster.coarse_mesh`, ``cell_m``, default
+The model is a decimated mesh (:func:`mhhi.tracker.label_raster.coarse_mesh`, ``cell_m``, default
 :data:`DEFAULT_CELL_M`; skinning the subset is exact).
 
 Threshold. :data:`DEFAULT_THRESHOLD` = 0.03 (mean over views; :func:`needs_global`). On the
@@ -89,7 +89,7 @@ DEFAULT_FLOOR_WINDOW = 50
 def needs_global(error: float, threshold: float = DEFAULT_THRESHOLD, floor: float = 0.0) -> bool:
     """True when the consistency error (mean of Eq. 11 over views) exceeds ``floor +
     threshold``: the local optimisation is stuck and the global search
-    (:mod:`tracker.pose_global`) should run. ``floor`` is the error a good fit reaches on these
+    (:mod:`mhhi.tracker.pose_global`) should run. ``floor`` is the error a good fit reaches on these
     labels (:func:`error_floor`; 0 for exact labels); a negative ``threshold`` below ``-floor``
     makes every error count as stuck."""
     return bool(error > floor + threshold)
@@ -233,7 +233,7 @@ def consistency_errors(model, poses_or_vertices, target: ConsistencyTarget, *, c
     that are not counted are NaN there).
 
     model: an :class:`~mhhi.actor.Actor` (decimated with ``cell_m``) or a
-    :class:`~tracker.label_raster.CoarseMesh`; poses_or_vertices: ``(S, 39)`` / ``(39,)`` poses or
+    :class:`~mhhi.tracker.label_raster.CoarseMesh`; poses_or_vertices: ``(S, 39)`` / ``(39,)`` poses or
     ``(S, V', 3)`` / ``(V', 3)`` vertices of that mesh."""
     mesh = _mesh_of(model, cell_m)
     x = np.asarray(poses_or_vertices, np.float64)
@@ -313,7 +313,7 @@ def consistency_error(model, pose_or_vertices, cameras, labels, person: int, vis
 
 
 class ConsistencyEnergy:
-    """Batched Eq. 11 as an energy ``(S, 39) -> (S,)`` for :func:`tracker.pose_global.global_search`."""
+    """Batched Eq. 11 as an energy ``(S, 39) -> (S,)`` for :func:`mhhi.tracker.pose_global.global_search`."""
 
     def __init__(self, actor: Actor, person: int, cameras, labels, visible, *, scale: float = DEFAULT_SCALE,
                  cell_m: float | None = DEFAULT_CELL_M, other: str = DEFAULT_OTHER):

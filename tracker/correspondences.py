@@ -6,7 +6,7 @@ Two kinds of correspondences are established for *one* person at a time:
 * **Silhouette-contour correspondences.** The rim vertices of the person's posed mesh
   (:func:`rim_vertices`) are projected into a view and each is paired with the nearest contour
   pixel *of the same person* (:func:`contour_matches`; the contour pixels come from
-  :func:`tracker.contour.label_contours` / :func:`tracker.contour.contour_pixels`). Pairs farther
+  :func:`mhhi.tracker.contour.label_contours` / :func:`mhhi.tracker.contour.contour_pixels`). Pairs farther
   than ``max_dist_px`` or whose 2D normals disagree are dropped.
 * **Texture correspondences between consecutive frames.** SIFT features are detected inside the
   person's label mask (:func:`sift_features`), the features of the previous frame are lifted onto
@@ -158,7 +158,7 @@ def rim_vertices(
        given, the vertex is dropped when the other person's depth anywhere in the
        ``(2 occluder_radius + 1)^2`` window is more than ``occluder_tol`` in front of it (the
        margin also drops vertices just beside an overlap, whose contour went to the front person) (at such overlaps the labelled contour belongs
-       to the front person, see :mod:`tracker.contour`).
+       to the front person, see :mod:`mhhi.tracker.contour`).
 
     ``normals`` (V, 3) defaults to :func:`mhhi.geometry.vertex_normals`; ``depth`` defaults to a
     fresh :func:`mhhi.raster.depth_crop` of the mesh. ``depth`` may be a window of the image's

@@ -3,7 +3,7 @@
 ``mhhi track SEQ --tracker NAME --out RUN`` calls this. Per frame the driver calls
 ``tracker.step(frame)``, measures its wall time (``time.perf_counter``), writes the labels,
 and at the end writes poses, surfaces and timings (:class:`mhhi.run.RunWriter`) plus an
-overlay picture of the last frame (``overlays/last_frame.png``, :mod:`tracker.overlay`: the
+overlay picture of the last frame (``overlays/last_frame.png``, :mod:`mhhi.tracker.overlay`: the
 images of up to four cameras tinted with the estimated person labels (or the projected
 estimated meshes' for trackers that do not segment), with each person's estimated mesh
 outline and skeleton).
@@ -28,7 +28,7 @@ __all__ = ["track_sequence"]
 
 
 def _overlay(seq, frame: int, est: FrameEstimate, all_views: bool = False) -> np.ndarray:
-    """Up to four views (all with ``all_views``) of the estimate (:func:`tracker.overlay.draw_estimate`):
+    """Up to four views (all with ``all_views``) of the estimate (:func:`mhhi.tracker.overlay.draw_estimate`):
     the images tinted with the estimated labels (or, for trackers that do not segment, the
     labels of the projected estimated meshes), each person's mesh outline and skeleton."""
     from .baselines import projected_labels

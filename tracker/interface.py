@@ -1,6 +1,6 @@
 """The tracker contract: what every tracker of the suite implements.
 
-A tracker is driven frame by frame by :func:`tracker.driver.track_sequence`:
+A tracker is driven frame by frame by :func:`mhhi.tracker.driver.track_sequence`:
 
 1. ``tracker.start(seq, first_frame, first_poses)`` once. ``seq`` is an open
    :class:`mhhi.sequence.Sequence` (images, silhouettes, calibration ``seq.rig``, actor models

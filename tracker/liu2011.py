@@ -3,7 +3,7 @@
 Initialised with the first frame's poses (as the paper's evaluation), it learns the per-part
 appearance models on that frame; then for every frame ``t``:
 
-0. **silhouette refinement** (an addition to the paper, :mod:`tracker.silhouette_refine`):
+0. **silhouette refinement** (an addition to the paper, :mod:`mhhi.tracker.silhouette_refine`):
    where the sequence has background plates, the border pixels of each input silhouette are
    relabelled by their matted coverage ``alpha`` of ``I = alpha F + (1 - alpha) B``
    (``refine_silhouettes``, on by default; ``liu2011-no-silhouette-refinement`` tracks the
@@ -11,7 +11,7 @@ appearance models on that frame; then for every frame ``t``:
    off: ``liu2011-no-silhouette-completion``) the silhouette is *completed* inside the previous
    estimate's projection where the image differs from the plate (what a shadow test removed
    with the shadows: grey shoes). Everything below then uses the refined silhouettes;
-1. **segmentation** (section 4, :class:`tracker.segmentation.Segmenter`): the foreground of
+1. **segmentation** (section 4, :class:`mhhi.tracker.segmentation.Segmenter`): the foreground of
    every view is split into the two persons with the MAP-MRF of Eq. (1), its data term from
    the 3D shape posterior of the previous frame's poses (Eqs. 6-10, intersection handling of
    4.2.2) and the per-part colour models (Eq. 5);
@@ -20,31 +20,31 @@ appearance models on that frame; then for every frame ``t``:
    pose fit matches, while the person masks (SIFT features, Eq. 11, contour normals) are the
    segmentation's labels;
 3. **local pose optimisation per person** (section 5, after Gall et al. 2009 [16],
-   :func:`tracker.pose_local.fit_pose`): rim vertices of the projected model are matched to the
+   :func:`mhhi.tracker.pose_local.fit_pose`): rim vertices of the projected model are matched to the
    contour pixels labelled for *that* person only, SIFT features of the previous frame lifted
    onto the previous mesh are matched to the current frame's features with the same person
-   label (:mod:`tracker.correspondences`), and also (an addition to the paper:
+   label (:mod:`mhhi.tracker.correspondences`), and also (an addition to the paper:
    ``sift_keyframe``, variant ``liu2011-no-sift-keyframe``) to the first frame's features
    lifted onto its known pose, which hold the pose absolutely where the frame-to-frame matches
-   let errors add up (:func:`tracker.correspondences.keyframe_correspondences`); a robust
+   let errors add up (:func:`mhhi.tracker.correspondences.keyframe_correspondences`); a robust
    Levenberg-Marquardt fit over the 39 pose parameters (skinning Jacobian, joint limits) is
    iterated with re-established correspondences;
 4. **global optimisation** where the local one got stuck: the occlusion-aware consistency
-   error of Eq. (11) (:mod:`tracker.consistency`) more than ``global_margin`` above the
+   error of Eq. (11) (:mod:`mhhi.tracker.consistency`) more than ``global_margin`` above the
    person's floor (the median error of its last ``global_window`` accepted poses, the initial
-   pose's first; :func:`tracker.consistency.error_floor`), or a part with more than
+   pose's first; :func:`mhhi.tracker.consistency.error_floor`), or a part with more than
    ``stuck_fraction`` of its visible pixels outside the silhouette
-   (:func:`tracker.consistency.stuck_parts`; the search then spreads on that limb's DOFs),
+   (:func:`mhhi.tracker.consistency.stuck_parts`; the search then spreads on that limb's DOFs),
    triggers an
    interacting-simulated-annealing search over that person's pose
-   (:func:`tracker.pose_global.global_search`), followed by local refinement. The stage
+   (:func:`mhhi.tracker.pose_global.global_search`), followed by local refinement. The stage
    ``consistency`` times the check, ``pose_global`` the search (0 on frames without one);
 5. **colour search over the head's twist** (an addition to the paper,
-   :mod:`tracker.texture_search`): the silhouettes do not constrain the rotation of a head
+   :mod:`mhhi.tracker.texture_search`): the silhouettes do not constrain the rotation of a head
    about its own axis, which drifts; a grid search over it minimises the difference between
    the image colours and the per-vertex colours learned on the first frame (parameters
    ``texture_search``, ``texture_dofs``; variant ``liu2011-no-texture-search``);
-6. **surface estimation** (:func:`tracker.surface.refine_surface`): the skinned mesh is refined
+6. **surface estimation** (:func:`mhhi.tracker.surface.refine_surface`): the skinned mesh is refined
    towards that person's labelled contours with a Laplacian (detail-preserving) deformation.
 
 Variants (the paper's comparisons): ``liu2011-no-segmentation`` (both persons fitted to the
@@ -312,8 +312,8 @@ class Liu2011Tracker(Tracker):
 
     def _search_sigma(self, parts) -> np.ndarray:
         """Initial spread of the global search: wide (40 degrees) on the DOFs that move the
-        limbs of the stuck parts (:func:`tracker.consistency.stuck_parts`,
-        :func:`tracker.pose_global.limb_parts`); when no part sticks out of the silhouette (the
+        limbs of the stuck parts (:func:`mhhi.tracker.consistency.stuck_parts`,
+        :func:`mhhi.tracker.pose_global.limb_parts`); when no part sticks out of the silhouette (the
         model misses silhouette instead) or the trunk does, a moderate spread on every part and
         on the whole body's placement."""
         parts = limb_parts(parts)

@@ -16,7 +16,7 @@ Energy (Eq. 1) over the foreground pixels ``i`` with labels ``l_i in {A, B}``::
 * Only foreground pixels are variables; pairs with a background pixel are dropped.
 
 Minimisation: two labels and non-negative pairwise costs -> exactly by one s-t min cut
-(:func:`tracker.graphcut.binary_min_cut`, scipy ``maximum_flow`` by default; integer
+(:func:`mhhi.tracker.graphcut.binary_min_cut`, scipy ``maximum_flow`` by default; integer
 capacities = costs x ``scale`` (1000) rounded, i.e. 0.001 resolution per term).
 
 Uncertain band (``band=``)

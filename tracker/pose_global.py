@@ -1,8 +1,8 @@
 """Global pose search by interacting simulated annealing (ISA), after Gall et al. [16].
 
-Used when the local optimisation got stuck (:func:`tracker.consistency.needs_global`): a set
+Used when the local optimisation got stuck (:func:`mhhi.tracker.consistency.needs_global`): a set
 of ``N`` particles (poses of one person) is annealed towards low energy, typically the batched
-Eq. 11 consistency error (:class:`tracker.consistency.ConsistencyEnergy`).
+Eq. 11 consistency error (:class:`mhhi.tracker.consistency.ConsistencyEnergy`).
 
 Algorithm (one person, 39 DOFs)::
 

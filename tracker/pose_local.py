@@ -27,7 +27,7 @@ estimate (rim vertices, nearest contour pixels; the SIFT correspondences are fix
 ``lm_iterations`` Levenberg-Marquardt steps with the correspondences fixed. The vertex Jacobian
 comes from :meth:`mhhi.actor.Actor.jacobian` (exact) and only for the vertices in use, chained
 with the exact projection Jacobian (distortion included,
-:func:`tracker.correspondences.projection_jacobian`).
+:func:`mhhi.tracker.correspondences.projection_jacobian`).
 
 * **Scaling.** The damping is Marquardt's ``λ diag(JᵀWJ)`` (plus a tiny floor), which is
   invariant to the units of each DOF, so metres of pelvis translation and radians of rotation are
@@ -247,12 +247,12 @@ def fit_pose(
         Tikhonov prior.
     cameras : the views (:class:`mhhi.camera.Camera`).
     contours : per view the contour pixels of *this* person, (N, 2) (u, v) (e.g.
-        :func:`tracker.contour.contour_pixels`), or a pair ``(pixels, outward normals (N, 2))``
-        (normals from :func:`tracker.correspondences.contour_normals_from_mask`), which enables
+        :func:`mhhi.tracker.contour.contour_pixels`), or a pair ``(pixels, outward normals (N, 2))``
+        (normals from :func:`mhhi.tracker.correspondences.contour_normals_from_mask`), which enables
         the signed normal test and the sub-pixel offset. Without normals they are estimated from
         the pixels (unsigned).
     sift : None, or per view ``(face_ids (M,), bary (M, 3), targets (M, 2))`` or None
-        (:func:`tracker.correspondences.sift_correspondences`); ignored unless
+        (:func:`mhhi.tracker.correspondences.sift_correspondences`); ignored unless
         ``config.use_sift``.
     config : :class:`LocalFitConfig`.
     occluder_depths : None or per view the other person's depth map (H, W) (inf where absent);

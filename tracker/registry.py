@@ -1,10 +1,10 @@
 """Trackers addressable by name: ``make_tracker("noisy-oracle", sigma_deg=5)``.
 
-The registry maps a name to a :class:`tracker.interface.Tracker` subclass and, for a variant,
+The registry maps a name to a :class:`mhhi.tracker.interface.Tracker` subclass and, for a variant,
 fixed parameter overrides (``register("liu2011-no-sift", Liu2011, use_sift=False)``), in the
 spirit of xrmocap's registries. A user's own tracker registers itself the same way::
 
-    from tracker.registry import register
+    from mhhi.tracker.registry import register
     register("mine", MyTracker)
 """
 from __future__ import annotations
@@ -36,7 +36,7 @@ def register(name: str, cls: type, doc: str = "", **fixed: Any) -> TrackerEntry:
     """Register ``cls`` under ``name`` with ``fixed`` parameter overrides. Re-registering a
     name with another class raises ValueError (one name, one tracker)."""
     if not issubclass(cls, Tracker):
-        raise TypeError(f"{cls!r} is not a tracker.interface.Tracker subclass")
+        raise TypeError(f"{cls!r} is not a mhhi.tracker.interface.Tracker subclass")
     unknown = sorted(set(fixed) - set(cls.defaults))
     if unknown:
         raise ValueError(f"register({name!r}): unknown parameter(s) {unknown} of {cls.__name__}")

@@ -4,18 +4,18 @@ labelling that opens section 5: :class:`Segmenter`.
 Per frame, given the previous frame's poses and this frame's images and foreground
 silhouettes (background subtraction):
 
-1. shape prior ``P(i in B_k^j)`` per view (:mod:`tracker.shape_prior`): the 3D shape posterior
+1. shape prior ``P(i in B_k^j)`` per view (:mod:`mhhi.tracker.shape_prior`): the 3D shape posterior
    of Eqs. (6)-(10) with intersection handling (section 4.2.2), or for the paper's comparison
    the 2D diffusion of the previous part maps with or without occlusion removal (Fig. 4b, c);
 2. colour likelihood ``P(I_i | H_k^j)`` per foreground pixel from the per-part appearance
-   models learned on the first frame (:mod:`tracker.appearance`, Eq. 5), or whole-body models
+   models learned on the first frame (:mod:`mhhi.tracker.appearance`, Eq. 5), or whole-body models
    (Fig. 3c);
 3. the MRF of Eq. (1) with the data term of Eq. (5), the contrast term of Eq. (2) and a Potts
    term on the 8-neighbourhood, minimised exactly by an s-t min cut over the foreground
-   pixels of each view (:mod:`tracker.mrf`, :mod:`tracker.graphcut`);
+   pixels of each view (:mod:`mhhi.tracker.mrf`, :mod:`mhhi.tracker.graphcut`);
 4. contour labelling (section 5): boundary pixels between the two persons get the label of
    the person whose projected previous model is nearest to the camera around them
-   (:mod:`tracker.contour`). They are returned as a map of their own
+   (:mod:`mhhi.tracker.contour`). They are returned as a map of their own
    (:attr:`FrameSegmentation.contours`, the pose fit's contours), not written into the
    segmentation: on an occlusion boundary both sides belong to the front person's *contour*,
    but the pixels on the far side show the occluded person. (Writing them back cost 0.035 to
@@ -128,7 +128,7 @@ class FrameSegmentation:
         belongs to (section 5). These are *not* written back into ``labels``: on an occlusion
         boundary both sides go to the front person, whose contour it is, while the pixels
         on the far side show the occluded person.
-    prior : the :class:`tracker.shape_prior.ShapePrior` used. timings : seconds per stage."""
+    prior : the :class:`mhhi.tracker.shape_prior.ShapePrior` used. timings : seconds per stage."""
 
     labels: list[np.ndarray]
     contours: list[np.ndarray]

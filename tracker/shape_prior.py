@@ -3,7 +3,7 @@ alternatives of Fig. 4(b, c).
 
 ``P(i in B_k^j)`` for every view, pixel, person ``k`` and part ``j`` is estimated by importance
 sampling poses of *both* persons jointly around the previous poses (Eq. 6), rendering their
-body-part label maps (:mod:`tracker.label_raster`, with the intersection rule of section
+body-part label maps (:mod:`mhhi.tracker.label_raster`, with the intersection rule of section
 4.2.2), weighting each sample by its silhouette consistency (Eqs. 7, 8) and summing the
 weighted label indicators (Eqs. 9, 10).
 
@@ -32,7 +32,7 @@ Choices the paper leaves open (see :class:`ShapePriorConfig`):
 * **Meshes.** Samples are rendered with a vertex-clustered mesh (``mesh_cell_m`` = 7 cm for
   torso, pelvis and thighs, 5.25 cm for head and limbs, 3.5 cm for hands and feet: about 1.8k
   of the 15k faces of a procedural actor; ``None`` = the full mesh), see
-  :func:`tracker.label_raster.coarse_mesh`. The raster cost is mostly per face; against the full
+  :func:`mhhi.tracker.label_raster.coarse_mesh`. The raster cost is mostly per face; against the full
   mesh the labels of the previous pose agree on ~92 % of foreground pixels at 324x243 (hands
   ~77 %), the foreground on ~96 %.
 * **Memory.** Label maps are kept as bounding-box crops (a few tens of MB at the paper preset);

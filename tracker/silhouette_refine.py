@@ -54,7 +54,7 @@ to the silhouette (``sqrt(3) sigma`` is about the norm of the noise alone over t
 subtraction). Pixels the persons left since the previous frame show the floor again and match
 the plate (unless a shadow falls there), so they stay background. It runs before the border
 matting, which then places the completed border by coverage. Faces lower than a clearance above
-the floor are left out of ``model`` by the tracker (:mod:`tracker.liu2011`): without that, a
+the floor are left out of ``model`` by the tracker (:mod:`mhhi.tracker.liu2011`): without that, a
 person's contact shadow, inside the projection of its soles, was added and the person sank into
 it over the frames (a prototype without the clearance, 100-frame leapfrog: B 24.0 mm, against
 19.5 without completion).
@@ -64,7 +64,7 @@ view 8: 263 of B's pixels missing, 93 after completion, 41 wrongly added): the l
 started at its true pose (frame 1 / frame 20) ends 16.8 / 14.2 mm (mean vertex error) off the
 truth on the matted input silhouettes, 8.2 / 7.0 mm on the completed and matted ones, and 6.0 mm
 on the exact silhouettes (frame 1). Over 100 frames of every interaction the tracker
-(:mod:`tracker.liu2011`, on by default with ``erode_px=1``; off: variant
+(:mod:`mhhi.tracker.liu2011`, on by default with ``erode_px=1``; off: variant
 ``liu2011-no-silhouette-completion``) scored, before the key-frame SIFT matches
 (``sift_keyframe``) existed, marker mean without -> with: leapfrog 17.3 -> 15.9
 mm, walk-around 11.2 -> 10.2, handshake 12.0 -> 11.7, hug 12.6 -> 12.7, martial-arts 14.2 ->

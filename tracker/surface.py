@@ -8,7 +8,7 @@ Per frame and person (:func:`refine_surface`):
 1. skin the mesh with the pose (``V``, world metres) and compute area-weighted vertex normals;
 2. per view, rasterise the person's mesh alone (:func:`mhhi.raster.depth_crop`, the cameras'
    resolution) and take its silhouette *boundary pixels* (foreground pixels with a background
-   8-neighbour, the same discretisation as :func:`tracker.contour.boundary_masks`);
+   8-neighbour, the same discretisation as :func:`mhhi.tracker.contour.boundary_masks`);
 3. rim vertices of a view: in the image, visible (camera depth within ``visible_tol_m`` of the
    z-buffer minimum in a 3x3 window), the normal nearly perpendicular to the viewing ray
    (``|n . d| < rim_cos``) and projecting within ``rim_px`` pixels of a model boundary pixel;
@@ -213,7 +213,7 @@ def refine_surface(actor, pose: np.ndarray, cameras, contours, config: SurfaceCo
     """Refined vertices ``(V, 3)`` of ``actor`` in ``pose`` (or of given skinned ``vertices``).
 
     contours: per view ``(N, 2)`` pixel coordinates (u, v) of this person's contour at the
-    cameras' resolution (:func:`tracker.contour.contour_pixels`, ``order="xy"``); an empty array
+    cameras' resolution (:func:`mhhi.tracker.contour.contour_pixels`, ``order="xy"``); an empty array
     for a view without contour. ``info`` (a dict) receives ``n_rim`` per iteration and
     ``n_unfolded``, the vertices whose displacement :func:`unfold` reduced."""
     cfg = config or SurfaceConfig()

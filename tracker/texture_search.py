@@ -20,7 +20,7 @@ The colours do constrain it: hair behind, face in front.
   do not depend on the searched DOF and are computed once).
 * :func:`search_rotation` evaluates ``s`` on a grid of offsets of one DOF around the fitted
   pose (within the joint limits), takes the best and refines it with a parabola through its
-  neighbours. The tracker (:mod:`tracker.liu2011`, parameter ``texture_search``) runs it after
+  neighbours. The tracker (:mod:`mhhi.tracker.liu2011`, parameter ``texture_search``) runs it after
   the local and global pose estimation; the variant ``liu2011-no-texture-search`` leaves it out.
 
 Measured on the 100-frame ``small`` hug (GT pose of frame 50, actor A): s is smallest at the

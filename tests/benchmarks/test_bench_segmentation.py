@@ -1,5 +1,5 @@
 """Benchmark (``make bench``): the whole segmentation step of one frame (paper section 4 and
-the contour labelling of section 5: :meth:`tracker.segmentation.Segmenter.segment`) on the
+the contour labelling of section 5: :meth:`mhhi.tracker.segmentation.Segmenter.segment`) on the
 ``paper`` preset (12 cameras at 1296x972) and on ``small`` (12 x 324x243), split by stage:
 
 * ``prior``: the 3D shape posterior, 300 samples x 2 persons x 12 views x 2 projections;
@@ -30,8 +30,8 @@ def _only_timed(request):
 @pytest.fixture(scope="module", params=PRESETS)
 def inputs(request, tmp_path_factory):
     from mhhi.sequence import Sequence
-    from synth.pipeline import SynthConfig, synthesize
-    from tracker.segmentation import SegmentationConfig, Segmenter
+    from mhhi.synth.pipeline import SynthConfig, synthesize
+    from mhhi.tracker.segmentation import SegmentationConfig, Segmenter
 
     cfg = SynthConfig(preset=request.param, interaction="handshake", seed=4, n_frames=2, spp=4, plate_spp=4,
                       name=f"bench-seg-{request.param}")

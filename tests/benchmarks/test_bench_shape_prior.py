@@ -1,13 +1,13 @@
 """Benchmarks (``make bench``): the 3D shape prior of the tracker (paper section 4.2.1,
-:func:`tracker.shape_prior.shape_prior`) for one frame, 300 samples, two procedural actors
+:func:`mhhi.tracker.shape_prior.shape_prior`) for one frame, 300 samples, two procedural actors
 (15k faces each) standing close and shaking hands, stage by stage:
 
 * ``sample_skin``: drawing 300 joint samples and skinning both render meshes (one vectorised
   ``Actor.skin`` call per person);
 * ``raster``: label maps of 300 samples x 12 views with the intersection rule, and the Eq. 7
-  distances (:func:`tracker.label_raster.render_crops`);
-* ``weighting``: Eq. 8 with the adaptive beta (:func:`tracker.shape_prior.sample_weights`);
-* ``accumulate``: Eq. 9, the weighted label sum (:func:`tracker.label_raster.accumulate`);
+  distances (:func:`mhhi.tracker.label_raster.render_crops`);
+* ``weighting``: Eq. 8 with the adaptive beta (:func:`mhhi.tracker.shape_prior.sample_weights`);
+* ``accumulate``: Eq. 9, the weighted label sum (:func:`mhhi.tracker.label_raster.accumulate`);
 * ``total``: the whole :func:`shape_prior` call (also downsampling the silhouettes and lambda).
 
 Presets: ``studio`` = the paper's 12 cameras at 1296x972 with the prior at scale 0.25
@@ -33,7 +33,7 @@ def _only_timed(request):
 
 @pytest.fixture(scope="module")
 def actors():
-    from mhhi.actor_generator import generate_actor
+    from mhhi.synth.actors.generator import generate_actor
 
     return [generate_actor("A", seed=1), generate_actor("B", seed=2)]
 
@@ -55,8 +55,8 @@ def handshake_poses(actors):
 @pytest.fixture(scope="module", params=list(PRESETS))
 def setup(request, actors):
     from mhhi.camera import rig_preset
-    from tracker import label_raster as lr
-    from tracker.shape_prior import ShapePriorConfig
+    from mhhi.tracker import label_raster as lr
+    from mhhi.tracker.shape_prior import ShapePriorConfig
 
     cams = list(rig_preset(request.param))
     poses = handshake_poses(actors)
@@ -69,7 +69,7 @@ def setup(request, actors):
 
 
 def test_bench_shape_prior_total(benchmark, actors, setup):
-    from tracker.shape_prior import shape_prior
+    from mhhi.tracker.shape_prior import shape_prior
 
     name, cams, poses, sils, cfg = setup
     shape_prior(cams, actors, poses, sils, cfg, frame=1)  # compile
@@ -82,8 +82,8 @@ def test_bench_shape_prior_total(benchmark, actors, setup):
 
 @pytest.fixture(scope="module")
 def stages(actors, setup):
-    from tracker import label_raster as lr
-    from tracker.shape_prior import _meshes, downsample_silhouettes, part_lambdas, sample_poses, skin_samples
+    from mhhi.tracker import label_raster as lr
+    from mhhi.tracker.shape_prior import _meshes, downsample_silhouettes, part_lambdas, sample_poses, skin_samples
 
     name, cams, poses, sils, cfg = setup
     cams_s = lr.scaled_cameras(cams, cfg.scale)
@@ -97,7 +97,7 @@ def stages(actors, setup):
 
 
 def test_bench_stage_sample_skin(benchmark, stages):
-    from tracker.shape_prior import sample_poses, skin_samples
+    from mhhi.tracker.shape_prior import sample_poses, skin_samples
 
     st = stages
     out = benchmark.pedantic(lambda: skin_samples(st["meshes"], sample_poses(st["poses"], st["cfg"], 1)),
@@ -106,7 +106,7 @@ def test_bench_stage_sample_skin(benchmark, stages):
 
 
 def test_bench_stage_raster(benchmark, stages):
-    from tracker import label_raster as lr
+    from mhhi.tracker import label_raster as lr
 
     st = stages
 
@@ -121,7 +121,7 @@ def test_bench_stage_raster(benchmark, stages):
 
 
 def test_bench_stage_weighting(benchmark, stages):
-    from tracker.shape_prior import sample_weights
+    from mhhi.tracker.shape_prior import sample_weights
 
     st = stages
     d = np.random.default_rng(0).normal(2000, 300, st["cfg"].n_samples)
@@ -129,8 +129,8 @@ def test_bench_stage_weighting(benchmark, stages):
 
 
 def test_bench_stage_accumulate(benchmark, stages):
-    from tracker import label_raster as lr
-    from tracker.shape_prior import sample_weights
+    from mhhi.tracker import label_raster as lr
+    from mhhi.tracker.shape_prior import sample_weights
 
     st = stages
     crops = st.get("crops") or lr.render_crops(st["cams"], st["verts"], st["faces"], st["codes"],

@@ -13,7 +13,7 @@ N_SAMPLES = 300
 @pytest.fixture(scope="module")
 def two_actors():
     """Two procedural actors (15k faces, about 7.5k vertices each) and 300 sampled poses each."""
-    from mhhi.actor_generator import generate_actor
+    from mhhi.synth.actors.generator import generate_actor
 
     out = []
     for seed in (1, 2):

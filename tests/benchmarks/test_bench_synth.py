@@ -1,14 +1,14 @@
 """Benchmarks (``make bench``): synthesizing one frame of the ``small`` (12 x 324x243) and
-``paper`` (12 x 1296x972) presets at 16 spp, stage by stage, as :func:`synth.pipeline.render_frame`
+``paper`` (12 x 1296x972) presets at 16 spp, stage by stage, as :func:`mhhi.synth.pipeline.render_frame`
 does it:
 
 * ``set_poses``: skinning both actors (plus joints and markers) and the Mitsuba vertex update;
-* ``color``: colour images of all 12 cameras (:meth:`synth.render.Renderer.render_colors`);
+* ``color``: colour images of all 12 cameras (:meth:`mhhi.synth.render.Renderer.render_colors`);
 * ``labels``: person / part labels and depth of all 12 cameras (``render_all_labels``);
 * ``io``: writing the frame's files (images, silhouettes, gt labels, depth, gt frame);
-* ``frame``: the whole frame (:func:`synth.pipeline.render_frame_with`).
+* ``frame``: the whole frame (:func:`mhhi.synth.pipeline.render_frame_with`).
 
-Actors as :class:`synth.pipeline.SynthConfig`'s defaults (15k faces, 2048 px atlas). The
+Actors as :class:`mhhi.synth.pipeline.SynthConfig`'s defaults (15k faces, 2048 px atlas). The
 background plates are black (their cost is per sequence, not per frame). Every frame of a round
 uses another pose, so the vertex update and the BVH rebuild are real.
 
@@ -28,7 +28,7 @@ ROUNDS = {"small": 5, "paper": 2}
 
 @pytest.fixture(scope="module")
 def actors():
-    from synth import pipeline
+    from mhhi.synth import pipeline
 
     return pipeline.generate_actors(pipeline.SynthConfig(preset="small"))
 
@@ -37,9 +37,9 @@ def actors():
 def synth_state(request, actors, tmp_path_factory):
     from mhhi.sequence import GeneratorInfo, SequenceMeta
     from mhhi.sequence_writer import SequenceWriter
-    from synth import pipeline
-    from synth.cli_entry import wave_motion
-    from synth.render import Renderer
+    from mhhi.synth import pipeline
+    from mhhi.app.synth_cmd import wave_motion
+    from mhhi.synth.render import Renderer
 
     opt = request.config.getoption
     if opt("benchmark_disable", False) and not opt("benchmark_enable", False) and request.param == "paper":
@@ -95,7 +95,7 @@ def test_bench_synth_color_all_cameras(benchmark, synth_state):
 def test_bench_synth_color_before_batching(benchmark, synth_state):
     """The colour stage as it was before batching: one ``mi.render`` per camera and
     ``max_depth`` 6 (for comparison; one round for paper)."""
-    from synth.render import Renderer
+    from mhhi.synth.render import Renderer
 
     preset, st = synth_state
     if benchmark.disabled:
@@ -156,7 +156,7 @@ def test_bench_synth_write_frame_files(benchmark, synth_state):
 
 
 def test_bench_synth_whole_frame(benchmark, synth_state):
-    from synth import pipeline
+    from mhhi.synth import pipeline
 
     preset, st = synth_state
     res = _run(benchmark, preset, lambda: pipeline.render_frame_with(st, *_next_pose(st)))

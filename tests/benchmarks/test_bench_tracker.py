@@ -25,7 +25,7 @@ def _only_timed(request):
 @pytest.fixture(scope="module", params=PRESETS)
 def sequence(request, tmp_path_factory):
     from mhhi.sequence import Sequence
-    from synth.pipeline import SynthConfig, synthesize
+    from mhhi.synth.pipeline import SynthConfig, synthesize
 
     cfg = SynthConfig(preset=request.param, interaction="handshake", seed=4, n_frames=2, spp=4, plate_spp=4,
                       name=f"bench-track-{request.param}")
@@ -33,7 +33,7 @@ def sequence(request, tmp_path_factory):
 
 
 def test_liu2011_frame(benchmark, sequence):
-    from tracker.registry import make_tracker
+    from mhhi.tracker.registry import make_tracker
 
     preset, seq = sequence
     stages = []

@@ -1,0 +1,171 @@
+"""The ``mhhi`` command line: parse arguments, call one function.
+
+This is the one module that sees every package of the suite; it imports them lazily
+inside the handlers, so ``import mhhi`` never pulls in a downstream package.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def _inspect(args: argparse.Namespace) -> int:
+    from mhhi.sequence import inspect_sequence
+
+    return inspect_sequence(args.sequence, deep=args.deep)
+
+
+def _actor(args: argparse.Namespace) -> int:
+    from mhhi.app.actor_tools import generate_actor_command
+
+    return generate_actor_command(args.out, names=args.names, seeds=args.seeds, faces=args.faces, preview=not args.no_preview)
+
+
+def _demo(args: argparse.Namespace) -> int:
+    from mhhi.app.demo_score import score_demo
+    from mhhi.app.synth_cmd import demo_sequence
+
+    from mhhi.app.demo import run_demo
+
+    return run_demo(args.out, synth_demo=demo_sequence, score_demo=score_demo)
+
+
+def _synth(args: argparse.Namespace) -> int:
+    from mhhi.app.synth_cmd import run_synth
+
+    return run_synth(args)
+
+
+def _track(args: argparse.Namespace) -> int:
+    from mhhi.app.track_cmd import run_track
+
+    return run_track(args)
+
+
+def _segment(args: argparse.Namespace) -> int:
+    from mhhi.app.track_cmd import run_segment
+
+    return run_segment(args)
+
+
+def _score(args: argparse.Namespace) -> int:
+    from mhhi.app.score_cmd import run_score
+
+    return run_score(args)
+
+
+def _bench(args: argparse.Namespace) -> int:
+    from mhhi.app.bench_cmd import run_bench
+
+    return run_bench(args)
+
+
+def _leaderboard(args: argparse.Namespace) -> int:
+    from mhhi.app.leaderboard_cmd import run_leaderboard
+
+    return run_leaderboard(args)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="mhhi",
+        description="Markerless motion capture of closely interacting people: synthesis, tracking, metrics, leaderboards.",
+    )
+    sub = p.add_subparsers(dest="command", metavar="COMMAND")
+    sub.required = True
+
+    s = sub.add_parser("inspect", help="print a summary of a sequence folder and validate it")
+    s.add_argument("sequence", help="sequence folder (contains meta.json)")
+    s.add_argument("--deep", action="store_true", help="also decode every image (slow)")
+    s.set_defaults(func=_inspect)
+
+    s = sub.add_parser("actor", help="generate procedural actors (mesh, rig, clothing, markers) into a folder")
+    s.add_argument("--out", required=True, help="output folder; one sub-folder per actor")
+    s.add_argument("--names", nargs="+", default=["A", "B"], help="actor names (default: A B)")
+    s.add_argument("--seeds", nargs="+", type=int, default=None, help="one seed per actor (default: 1 2 ...)")
+    s.add_argument("--faces", type=int, default=15000, help="triangle budget per actor, 5000..20000 (default 15000)")
+    s.add_argument("--no-preview", action="store_true", help="skip the preview contact sheet")
+    s.set_defaults(func=_actor)
+
+    s = sub.add_parser("demo", help="the main job: what the suite can do today, end to end")
+    s.add_argument("--out", default="out/demo", help="output folder (default: out/demo)")
+    s.set_defaults(func=_demo)
+
+    s = sub.add_parser("synth", help="render a synthetic two-person sequence with ground truth")
+    s.add_argument("--preset", choices=["paper", "small", "tiny"], default=None,
+                   help="paper: 12 x 1296x972; small: 12 x 324x243; tiny: 4 x 96x72 (default small)")
+    s.add_argument("--interaction", default=None,
+                   help="dance, martial-arts, hug, handshake, leapfrog, walk-around, bvh (default handshake)")
+    s.add_argument("--seed", type=int, default=None, help="seed of motion, renders and noise (default 0)")
+    s.add_argument("--frames", type=int, default=None, help="number of frames (default 44)")
+    s.add_argument("--out", required=True, help="output sequence folder (an existing one with the same config resumes)")
+    s.add_argument("--spp", type=int, default=None, help="samples per pixel of the colour images (default 16)")
+    s.add_argument("--config", default=None, help="JSON synth config (keys of mhhi.synth.pipeline.SynthConfig); options given here override it")
+    s.add_argument("--workers", type=int, default=None, help="local worker processes (1 = in this process; default: one per core)")
+    s.add_argument("--scheduler", default=None, help="Dask scheduler address (tcp://host:8786) to render frames on a cluster")
+    s.add_argument("--bvh", nargs=2, metavar=("A.bvh", "B.bvh"), default=None, help="drive the two actors from two BVH files (interaction bvh)")
+    s.set_defaults(func=_synth)
+
+    s = sub.add_parser("track", help="run a tracker on a sequence and write a run folder")
+    s.add_argument("sequence", nargs="?", help="sequence folder")
+    s.add_argument("--tracker", default="liu2011", help="registered tracker name (see --list; default liu2011)")
+    s.add_argument("--out", help="run folder to write")
+    s.add_argument("--param", action="append", metavar="KEY=VALUE", help="tracker parameter (repeatable; VALUE read as JSON)")
+    s.add_argument("--first", type=int, default=0, help="first frame to track (default 0)")
+    s.add_argument("--frames", type=int, default=None, help="number of frames to track (default: to the end)")
+    s.add_argument("--init", default=None, help=".npy of first-frame poses (n_actors, 39) (default: the ground truth)")
+    s.add_argument("--overwrite", action="store_true", help="replace a finished run in --out")
+    s.add_argument("--overlays", choices=("last", "all", "none"), default="last",
+                   help="inspection pictures: the last frame (default), also every frame and view, or none")
+    s.add_argument("--list", action="store_true", help="list the registered trackers and exit")
+    s.set_defaults(func=_track)
+
+    s = sub.add_parser("segment", help="segment a sequence into the two persons (paper section 4), given ground-truth previous poses")
+    s.add_argument("sequence", help="sequence folder (with ground truth and silhouettes)")
+    s.add_argument("--out", required=True, help="run folder to write (labels/, overlays/frames/)")
+    s.add_argument("--variant", default="liu2011-seg", help="liu2011-seg (default) or an ablation: -whole-body, -diffusion, "
+                   "-diffusion-occl, -no-part-weight, -no-intersection, -colour-only, -prior-only")
+    s.add_argument("--param", action="append", metavar="KEY=VALUE", help="segmentation parameter, e.g. n_samples=300 (repeatable)")
+    s.add_argument("--first", type=int, default=0, help="first frame (default 0)")
+    s.add_argument("--frames", type=int, default=None, help="number of frames (default: to the end)")
+    s.add_argument("--overwrite", action="store_true", help="replace a finished run in --out")
+    s.set_defaults(func=_segment)
+
+    s = sub.add_parser("score", help="score a tracker run against the sequence's ground truth")
+    s.add_argument("sequence", help="sequence folder")
+    s.add_argument("run", help="run folder (written by mhhi track)")
+    s.add_argument("--json", action="store_true", help="machine-readable JSON instead of the table")
+    s.add_argument("--details", action="store_true", help="with --json: also per-frame, per-marker and per-view tables")
+    s.set_defaults(func=_score)
+
+    s = sub.add_parser("bench", help="run a benchmark suite of (sequence, tracker) jobs into one results table")
+    s.add_argument("suite", help="suite file (.toml or .json; see benchmark/suites/)")
+    s.add_argument("--out", required=True, help="results folder (a rerun skips finished jobs)")
+    s.add_argument("--workers", type=int, default=None, help="local worker processes (1 = in this process; default: one per core)")
+    s.add_argument("--scheduler", default=None, help="Dask scheduler address (tcp://host:8786) to run jobs on a cluster")
+    s.add_argument("--sequences", default=None, help="folder for synthesized suite sequences (default OUT/sequences)")
+    s.set_defaults(func=_bench)
+
+    s = sub.add_parser("leaderboard", help="rank trackers (Markdown + HTML), or gate CI on a baseline")
+    s.add_argument("action", nargs="?", choices=["build", "check", "baseline"], default="build",
+                   help="build (default): write the leaderboard; check: compare with the baseline; baseline: rewrite it")
+    s.add_argument("results", help="results folder written by mhhi bench")
+    s.add_argument("--out", default=None, help="build: output folder (default RESULTS/leaderboard)")
+    s.add_argument("--baseline", default="leaderboards/baseline.json", help="check/baseline: baseline file (default leaderboards/baseline.json)")
+    s.add_argument("--title", default=None, help="build: page title (default: the suite name)")
+    s.add_argument("--rank-by", default=None, metavar="METRIC",
+                   help="build: the metric to rank by (default: the suite's rank_by, else marker_mean_mm)")
+    s.add_argument("--reference", default=None, metavar="TRACKER",
+                   help="build: add paired per-frame differences of every tracker against this one "
+                        "(default: the suite's reference, if any)")
+    s.set_defaults(func=_leaderboard)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    return int(args.func(args) or 0)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,35 @@
+"""The scoring part of ``make demo``: the baseline trackers on the demo's sequence, a results
+table and the leaderboard page (``score_demo``)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+#: The trackers the demo scores (suite labels -> registry entries): the baselines and the
+#: reference tracker.
+DEMO_TRACKERS = [
+    {"name": "oracle"},
+    {"name": "frozen"},
+    {"name": "noisy-oracle-2deg", "tracker": "noisy-oracle", "params": {"sigma_deg": 2.0, "sigma_mm": 10.0, "seed": 1}},
+    {"name": "noisy-oracle-5deg", "tracker": "noisy-oracle", "params": {"sigma_deg": 5.0, "sigma_mm": 20.0, "seed": 1}},
+    {"name": "liu2011"},
+]
+
+
+def score_demo(out: str | Path, sequence: str | Path, extra_trackers: list[dict] | None = None) -> dict:
+    """Run :data:`DEMO_TRACKERS` (plus ``extra_trackers``) on ``sequence`` into ``out/bench``
+    and build ``out/leaderboard``. Returns paths and the overall ranking."""
+    from mhhi.benchmark.runner import run_suite
+    from mhhi.benchmark.suite import parse_suite
+
+    from mhhi.leaderboards.build import build_leaderboard
+    from mhhi.leaderboards.rank import overall
+
+    out = Path(out)
+    suite = parse_suite({"name": "demo", "description": "baseline trackers on the demo sequence",
+                         "sequences": [{"name": Path(sequence).name if Path(sequence).name != "sequence" else "demo",
+                                        "path": str(Path(sequence).resolve())}],
+                         "trackers": DEMO_TRACKERS + list(extra_trackers or [])})
+    res = run_suite(suite, out / "bench", workers=1)
+    info = build_leaderboard(out / "bench", out / "leaderboard", title="mhhi demo: the baselines and liu2011 on the demo sequence")
+    return {"results": out / "bench" / "results.csv", "html": info["html"], "markdown": info["markdown"],
+            "ranking": overall(res.results), "failures": res.failures}

@@ -1,0 +1,1 @@
+"""Procedural performers: implicit body, watertight mesh, bone-heat rig, UV atlas, clothing."""

@@ -1,0 +1,380 @@
+"""Two-person interaction generators (synth/interactions.py) and body contact (synth/contact.py)."""
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+import trimesh
+
+from mhhi.skeleton import JOINTS, within_limits
+from mhhi.synth.contact import PENETRATION_TOLERANCE, interpenetration, resolve_by_separation
+from mhhi.synth.interactions import INTERACTIONS, MotionClip, generate_interaction
+
+FPS = 44.0
+N = 40
+#: long clips (2.7 s at 44 fps): every phase of every interaction, including the releases
+N_LONG = 120
+#: joint speed bound (m/s) between consecutive frames; fast arm moves stay below ~4 m/s
+MAX_JOINT_SPEED = 5.0
+CONTACT = [n for n in INTERACTIONS if INTERACTIONS[n].contact]
+
+
+# ----------------------------------------------------------------------------- interpenetration
+def _sphere(centre, r=0.1, sub=3):
+    s = trimesh.creation.icosphere(subdivisions=sub, radius=r)
+    return SimpleNamespace(faces=s.faces), s.vertices + np.asarray(centre)
+
+
+def test_spheres_overlapping_depth():
+    a, va = _sphere([0, 0, 0])
+    b, vb = _sphere([0.15, 0, 0])
+    depth, dist = interpenetration(a, va, b, vb)
+    # deepest vertex: A's pole at x = 0.1 lies 0.05 inside B (and B's pole inside A)
+    assert depth.shape == (1,)
+    assert abs(depth[0] - 0.05) < 0.003
+    assert dist[0] == pytest.approx(-depth[0])
+
+
+def test_spheres_apart_zero_depth_and_gap():
+    a, va = _sphere([0, 0, 0])
+    b, vb = _sphere([0.0, 0.0, 0.35])
+    depth, dist = interpenetration(a, va, b, vb)
+    assert depth[0] == 0.0
+    assert dist[0] == pytest.approx(0.15, abs=1e-6)  # both poles are vertices
+    # batched frames: a second frame touching at 0.02 m gap, a third overlapping by 0.03
+    vb2 = np.stack([vb, vb - [0, 0, 0.13], vb - [0, 0, 0.2]])
+    va2 = np.stack([va] * 3)
+    depth, dist = interpenetration(a, va2, b, vb2)
+    np.testing.assert_allclose(depth, [0, 0, 0.05], atol=0.003)
+    np.testing.assert_allclose(dist[:2], [0.15, 0.02], atol=1e-6)
+
+
+def test_resolution_pushes_overlapping_bodies_apart(actors):
+    a, b = actors
+    pa, pb = a.rest_pose(), b.rest_pose()
+    pa[:2], pb[:2] = (0.0, -0.05), (0.0, 0.05)  # one T-pose 10 cm behind the other: deep overlap
+    poses = np.stack([np.stack([pa, pb])] * 3)
+    before, _ = interpenetration(a, a.skin(poses[:, 0]), b, b.skin(poses[:, 1]))
+    assert before.min() > 0.05
+    out, depth, dist = resolve_by_separation(actors, poses)
+    assert np.all(depth <= PENETRATION_TOLERANCE)
+    again, _ = interpenetration(a, a.skin(out[:, 0]), b, b.skin(out[:, 1]))
+    np.testing.assert_allclose(again, depth)
+    assert np.all(out[:, 1, 1] - out[:, 0, 1] > 0.15)  # moved apart along y
+    np.testing.assert_allclose(out[:, :, 0], poses[:, :, 0])
+
+
+def test_crumpled_patch_is_not_read_as_deep_inside():
+    """A patch of A's surface turned inside out (its faces' winding reversed, as a crumpled
+    patch of a refined mesh) makes the nearest-sample normal test call a sphere hovering 5 cm
+    above it "inside"; the winding-number check rejects that."""
+    a, va = _sphere([0, 0, 0])
+    top = va[a.faces].mean(1)[:, 2] > 0.085
+    faces = a.faces.copy()
+    faces[top] = faces[top][:, ::-1]
+    bad = SimpleNamespace(faces=faces)
+    b, vb = _sphere([0, 0, 0.2], r=0.05)  # 5 cm above A's pole, not touching
+    depth, dist = interpenetration(bad, va, b, vb)
+    assert depth[0] == 0.0
+    assert dist[0] == pytest.approx(0.05, abs=0.003)
+    # and a real overlap with the same crumpled mesh is still measured (away from the patch)
+    depth, _ = interpenetration(bad, va, b, vb + [0.12, 0, -0.2])  # 3 cm into A from the side
+    assert depth[0] == pytest.approx(0.03, abs=0.004)
+
+
+# ----------------------------------------------------------------------------- generators
+@pytest.fixture(scope="module")
+def actors():
+    from mhhi.synth.actors.generator import generate_actor
+    from mhhi.synth.actors.proportions import ShapeParams
+
+    return (generate_actor("A", ShapeParams(height=1.80, build=0.55, femininity=0.0), seed=1),
+            generate_actor("B", ShapeParams(height=1.66, build=0.40, femininity=1.0), seed=2))
+
+
+@pytest.fixture(scope="module")
+def clips(actors):
+    return {n: generate_interaction(n, actors, N, fps=FPS, seed=0) for n in INTERACTIONS}
+
+
+@pytest.fixture(scope="module")
+def long_clips(actors):
+    return {n: generate_interaction(n, actors, N_LONG, fps=FPS, seed=1) for n in INTERACTIONS}
+
+
+def test_registry_names():
+    assert {"handshake", "dance", "walk-around", "hug", "martial-arts", "leapfrog"} <= set(INTERACTIONS)
+    assert all(INTERACTIONS[n].doc for n in INTERACTIONS)
+
+
+def test_unknown_name_and_param(actors):
+    with pytest.raises(ValueError, match="valid names:.*handshake"):
+        generate_interaction("tango", actors, 4)
+    with pytest.raises(ValueError, match="'wobble'"):
+        generate_interaction("handshake", actors, 4, wobble=1)
+
+
+@pytest.mark.parametrize("name", sorted(INTERACTIONS))
+def test_clip_shape_limits_floor(name, clips, actors):
+    c = clips[name]
+    assert isinstance(c, MotionClip) and c.name == name and c.fps == FPS and c.seed == 0
+    assert c.poses.shape == (N, 2, 39) and c.poses.dtype == np.float64
+    assert c.penetration_mm.shape == (N,) and c.contact_mm.shape == (N,)
+    _check_limits_floor(name, c, actors)
+
+
+def _airborne(zmin):
+    """(T,) bool: frames of one contiguous block where the lowest point is above 2 cm."""
+    up = zmin > 0.02
+    if up.any():
+        i = np.flatnonzero(up)
+        assert np.all(up[i[0]:i[-1] + 1]), "airborne frames are not one contiguous flight"
+    return up
+
+
+def _check_limits_floor(name, c, actors):
+    assert np.all(within_limits(c.poses))
+    for k, actor in enumerate(actors):
+        zmin = actor.skin(c.poses[:, k])[..., 2].min(axis=-1)
+        assert zmin.min() >= -0.01, f"{name}: actor {k} below the floor ({zmin.min():.3f} m)"
+        # only the vaulter of the leapfrog leaves the ground, in one flight
+        grounded = ~_airborne(zmin) if (name, k) == ("leapfrog", 0) else np.ones(len(zmin), bool)
+        assert zmin[grounded].max() <= 0.02, f"{name}: actor {k} floats ({zmin[grounded].max():.3f} m)"
+
+
+@pytest.mark.parametrize("name", sorted(INTERACTIONS))
+def test_clip_smooth(name, clips, actors):
+    c = clips[name]
+    _check_speed(name, c, actors)
+    # the generated motion actually moves
+    assert np.abs(np.diff(c.poses[:, :, 3:], axis=0)).max() > 1e-3
+
+
+def _check_speed(name, c, actors):
+    for k, actor in enumerate(actors):
+        J = actor.joints(c.poses[:, k])
+        speed = np.linalg.norm(np.diff(J, axis=0), axis=-1) * c.fps
+        f, j = np.unravel_index(speed.argmax(), speed.shape)
+        assert speed.max() < MAX_JOINT_SPEED, f"{name}: actor {k} {JOINTS[j]} at {speed.max():.2f} m/s (frame {f})"
+
+
+@pytest.mark.parametrize("name", sorted(INTERACTIONS))
+def test_penetration_within_tolerance_and_recorded(name, clips, actors):
+    c = clips[name]
+    a, b = actors
+    depth, dist = interpenetration(a, a.skin(c.poses[:, 0]), b, b.skin(c.poses[:, 1]))
+    np.testing.assert_allclose(c.penetration_mm, depth * 1000)
+    np.testing.assert_allclose(c.contact_mm, dist * 1000)
+    assert np.all(c.penetration_mm <= PENETRATION_TOLERANCE * 1000 + 1e-9)
+
+
+@pytest.mark.parametrize("name", sorted(INTERACTIONS))
+def test_long_clip_limits_speed_penetration(name, long_clips, actors):
+    """120 frames: every phase (the releases, B's full turn in the dance, the leapfrog's
+    landing) within the limits, on the floor, below the joint speed bound, within tolerance."""
+    c = long_clips[name]
+    assert c.poses.shape == (N_LONG, 2, 39)
+    _check_limits_floor(name, c, actors)
+    _check_speed(name, c, actors)
+    assert np.all(c.penetration_mm <= PENETRATION_TOLERANCE * 1000 + 1e-9)
+    if INTERACTIONS[name].contact:
+        assert c.contact_mm.min() < 50.0
+
+
+@pytest.mark.parametrize("name", CONTACT)
+def test_contact_interactions_touch(name, clips):
+    c = clips[name]
+    assert c.contact_mm.min() < 50.0, f"{name}: bodies never closer than {c.contact_mm.min():.1f} mm"
+
+
+def test_walk_around_keeps_distance(clips):
+    c = clips["walk-around"]
+    assert c.contact_mm.min() > 100.0
+    # they walk: each pelvis travels at a walking pace
+    v = np.linalg.norm(np.diff(c.poses[:, :, :2], axis=0), axis=-1) * c.fps
+    assert 0.4 < v.mean() < 1.5
+
+
+@pytest.mark.parametrize("name", sorted(INTERACTIONS))
+def test_deterministic_and_seeded(name, actors):
+    x = generate_interaction(name, actors, 8, seed=3)
+    y = generate_interaction(name, actors, 8, seed=3)
+    z = generate_interaction(name, actors, 8, seed=4)
+    np.testing.assert_array_equal(x.poses, y.poses)
+    assert not np.allclose(x.poses, z.poses)
+
+
+def test_bvh_interaction_keeps_the_recorded_relation(tmp_path):
+    """Two copies of the CMU file, the second shifted 1 m along BVH x: the retargeted pelvises
+    stay exactly that far apart (one shared world transform), and poses respect the limits."""
+    from pathlib import Path
+
+    from mhhi.synth.actors.generator import generate_actor
+    from mhhi.skeleton import within_limits
+    from mhhi.synth.bvh import read_bvh, write_bvh
+    from mhhi.synth.interactions import generate_interaction
+
+    from conftest import shared_fixture
+
+    src = shared_fixture("mocap/cmu_19_01.bvh")
+    m = read_bvh(src)
+    root_x = m.channels[0].index("Xposition")  # the root's channels come first in a motion line
+    m.motion[:, root_x] += 1.0 / 0.056444  # one metre in CMU units
+    shifted = tmp_path / "shifted.bvh"
+    write_bvh(shifted, m)
+    actors = [generate_actor("A", seed=11, target_faces=5000), generate_actor("B", seed=12, target_faces=5000)]
+    clip = generate_interaction("bvh", actors, 12, fps=44.0, files=[src, shifted])
+    assert clip.poses.shape == (12, 2, 39) and np.all(within_limits(clip.poses))
+    d = clip.poses[:, 1, :2] - clip.poses[:, 0, :2]
+    np.testing.assert_allclose(np.linalg.norm(d, axis=1), 1.0, atol=1e-4)
+    with pytest.raises(ValueError, match="files"):
+        generate_interaction("bvh", actors, 12)
+
+
+# ----------------------------------------------------------------------------- hug, martial arts, leapfrog
+def _part_vertices(actor, verts, parts):
+    from mhhi.skeleton import PARTS
+
+    return verts[..., np.isin(actor.vertex_parts, [PARTS.index(p) for p in parts]), :]
+
+
+def _nearest(p, q):
+    """(T,) smallest distance between point sets p (T, n, 3) and q (T, m, 3)."""
+    from scipy.spatial import cKDTree
+
+    return np.array([cKDTree(q[f]).query(p[f])[0].min() for f in range(len(p))])
+
+
+HANDS = ("hand_l", "hand_r")
+
+
+def _forward(poses):
+    yaw = poses[:, 3]
+    return np.stack([-np.sin(yaw), np.cos(yaw), np.zeros(len(yaw))], 1)
+
+
+def test_hug_chests_touch_and_hands_on_the_partners_back(long_clips, actors):
+    c = long_clips["hug"]
+    t = np.arange(N_LONG) / FPS
+    hold = (t > 0.9) & (t < 1.8)  # approach done by ~0.75 s, release starts after ~1.95 s
+    assert np.mean(c.contact_mm[hold] <= 30.0) >= 0.8, np.round(c.contact_mm[hold])
+    assert c.contact_mm[0] > 100.0 and c.contact_mm[-1] > 100.0  # apart before and after
+    J = [actors[k].joints(c.poses[:, k]) for k in range(2)]
+    V = [actors[k].skin(c.poses[:, k]) for k in range(2)]
+    for k in range(2):
+        o = 1 - k
+        fwd = _forward(c.poses[:, o])
+        chest = J[o][:, JOINTS.index("spine")]
+        for side in "lr":
+            hand = _part_vertices(actors[k], V[k], [f"hand_{side}"])
+            d = _nearest(hand[hold], V[o][hold])
+            # A's hands lie on B's upper back; B's (shorter) arms round A's broader torso end
+            # a little short of the skin
+            limit = 0.04 if k == 0 else 0.10
+            assert np.median(d) < limit, f"actor {k} {side} hand {np.median(d) * 1000:.0f} mm from the partner"
+            # ... on the partner's back: behind the partner's spine joint
+            centre = hand.mean(axis=1)
+            behind = np.einsum("ij,ij->i", centre - chest, fwd)[hold]
+            assert np.all(behind < -0.03), f"actor {k} {side} hand not behind the partner ({behind.max():.3f} m)"
+
+
+def test_martial_arts_strikes_reach_the_partner(long_clips, actors):
+    c = long_clips["martial-arts"]
+    assert c.contact_mm.min() < 100.0
+    V = [actors[k].skin(c.poses[:, k]) for k in range(2)]
+    # a striking hand (or foot) gets within 10 cm of the partner's body, in several exchanges
+    near = np.zeros(N_LONG, bool)
+    for k in range(2):
+        limbs = _part_vertices(actors[k], V[k], HANDS + ("foot_l", "foot_r"))
+        near |= _nearest(limbs, V[1 - k]) < 0.10
+    episodes = np.count_nonzero(np.diff(near.astype(int)) == 1) + int(near[0])
+    assert episodes >= 2, f"only {episodes} strike(s) reach the partner"
+    # while they stay apart otherwise (no clinch): most frames the bodies are > 10 cm apart
+    assert np.mean(c.contact_mm > 100.0) > 0.4
+
+
+def test_leapfrog_vault_clears_the_back(long_clips, actors):
+    from scipy.spatial import cKDTree
+
+    c = long_clips["leapfrog"]
+    a, b = actors
+    va, vb = a.skin(c.poses[:, 0]), b.skin(c.poses[:, 1])
+    zmin = va[..., 2].min(axis=-1)
+    fly = _airborne(zmin)
+    assert fly.sum() >= 20, f"flight of only {fly.sum()} frames"
+    i = np.flatnonzero(fly)
+    assert i[0] > 0 and i[-1] < N_LONG - 1  # take-off and landing inside the clip
+    # pelvis height: a single arc over the flight, higher than at take-off by > 15 cm
+    z = c.poses[i, 0, 2]
+    assert z.max() - z[0] > 0.15 and 0 < np.argmax(z) < len(z) - 1
+    assert np.all(np.diff(np.sign(np.diff(z)))[np.abs(np.diff(z))[1:] > 1e-3] <= 0)
+    # B stays crouched (pelvis low) and grounded (generic floor check)
+    assert c.poses[:, 1, 2].max() < 0.8 * b.skeleton.rest_joints[0, 2]
+    # A starts behind B and ends in front of B (B's facing)
+    fwd = _forward(c.poses[:, 1])
+    along = np.einsum("ij,ij->i", c.poses[:, 0, :3] - c.poses[:, 1, :3], fwd)
+    assert along[0] < -0.4 and along[-1] > 0.4
+    # A's legs and body (the hands aside, they push on the back): wherever they pass over
+    # B's back (within 4 cm horizontally) they are above it, by > 3 cm; the legs astride
+    # pass beside it, the pelvis over it
+    legs_body = _part_vertices(a, va, ["pelvis", "torso", "head", "thigh_l", "thigh_r", "shin_l", "shin_r", "foot_l", "foot_r"])
+    back = _part_vertices(b, vb, ["torso", "pelvis", "head"])
+    over = 0
+    for f in i:
+        tree = cKDTree(back[f, :, :2])
+        for p, n in zip(legs_body[f], tree.query_ball_point(legs_body[f, :, :2], 0.04)):
+            if n:
+                over += 1
+                assert p[2] > back[f, n, 2].max() + 0.03, f"frame {f}: A ({p[2]:.2f} m) not above B's back"
+    assert over > 100  # A really passes over B
+
+
+def test_leapfrog_hands_on_the_back(long_clips, actors):
+    c = long_clips["leapfrog"]
+    a, b = actors
+    va, vb = a.skin(c.poses[:, 0]), b.skin(c.poses[:, 1])
+    i = np.flatnonzero(_airborne(va[..., 2].min(axis=-1)))
+    # A's hands push on B's back in the first half of the flight: on B's torso, from above
+    hands = _part_vertices(a, va, HANDS)
+    torso = _part_vertices(b, vb, ["torso"])
+    plant = i[: len(i) // 2]
+    d = _nearest(hands[plant], torso[plant])
+    on = plant[d < 0.04]
+    assert len(on) >= 5, np.round(d * 1000)
+    assert np.all(hands[on].mean(axis=1)[:, 2] > torso[on][..., 2].mean(axis=1))
+
+
+@pytest.fixture(scope="module")
+def hug_pairs():
+    """The suite's default pair (similar heights) and two seeded random pairs, the first
+    actor taller in one and shorter in the other (heights 1.55-1.95 m)."""
+    from mhhi.synth.actors.generator import generate_actor
+    from mhhi.synth.actors.proportions import ShapeParams
+    from mhhi.synth.pipeline import SynthConfig, generate_actors
+
+    pairs = {"default": tuple(generate_actors(SynthConfig(texture_size=64)))}
+    rng = np.random.default_rng(7)
+    for k in range(2):
+        sh = [ShapeParams(height=rng.uniform(1.55, 1.95), build=rng.uniform(0.2, 0.8), femininity=rng.uniform(0, 1))
+              for _ in range(2)]
+        pairs[f"rand{k}"] = (generate_actor("A", sh[0], seed=10 + k, target_faces=15000, texture_size=64),
+                             generate_actor("B", sh[1], seed=20 + k, target_faces=15000, texture_size=64))
+    h = {n: [p.skeleton.stature() for p in pair] for n, pair in pairs.items()}
+    assert h["rand0"][0] > h["rand0"][1] + 0.1 and h["rand1"][0] < h["rand1"][1] - 0.1  # both orders
+    return pairs
+
+
+@pytest.mark.parametrize("pair, seed", [("default", 0), ("rand0", 1), ("rand1", 2)])
+def test_hug_any_pair_within_tolerance_and_touching(hug_pairs, pair, seed):
+    """The hug (approach, hold, release: 60 frames at 22 fps = 2.7 s) for pairs of other
+    heights and builds: no unresolvable interpenetration, within tolerance, the bodies touch
+    in the hold and are apart before and after, smooth."""
+    actors = hug_pairs[pair]
+    fps = 22.0
+    c = generate_interaction("hug", actors, 60, fps=fps, seed=seed)
+    assert c.penetration_mm.max() <= PENETRATION_TOLERANCE * 1000 + 1e-9
+    t = np.arange(60) / fps
+    hold = (t > 0.9) & (t < 1.8)
+    assert np.all(c.contact_mm[hold] <= 30.0), np.round(c.contact_mm[hold])
+    assert c.contact_mm[0] > 100.0 and c.contact_mm[-1] > 100.0
+    _check_limits_floor("hug", c, actors)
+    _check_speed("hug", c, actors)
