@@ -2,7 +2,7 @@
 VENV := .venv
 PY := $(VENV)/bin/python
 
-.PHONY: install demo test bench leaderboard baseline clean
+.PHONY: install demo test test-fast bench leaderboard baseline clean
 
 install:
 	@bash scripts/setup_env.sh
@@ -12,6 +12,10 @@ demo: install
 
 test: install
 	$(PY) -m pytest -q
+
+# The quick loop: every test not marked slow (no rendering, no tracking over frames, no CI suite).
+test-fast: install
+	$(PY) -m pytest -q -m "not slow"
 
 bench: install
 	$(PY) -m pytest -q tests/benchmarks --benchmark-enable --benchmark-only --benchmark-columns=min,median,max,rounds

@@ -31,12 +31,13 @@ def _mesh(faces, verts, fname: str, vname: str) -> tuple[np.ndarray, np.ndarray]
     return f, v
 
 
-def penetration_depth_mm(faces_a: np.ndarray, verts_a: np.ndarray, faces_b: np.ndarray, verts_b: np.ndarray) -> np.ndarray:
+def penetration_depth_mm(verts_a: np.ndarray, verts_b: np.ndarray, *, faces_a: np.ndarray, faces_b: np.ndarray) -> np.ndarray:
     """Per-frame interpenetration depth of two meshes, millimetres.
 
+    verts_a, verts_b : (T, Va, 3) / (T, Vb, 3) posed vertices, metres, same T (two
+        estimates: this metric has no ground truth);
     faces_a, faces_b : (F, 3) int triangles (consistently oriented, outward normals -- the
-        inside test uses the normals); verts_a, verts_b : (T, Va, 3) / (T, Vb, 3) posed
-    vertices, metres, same T.
+        inside test uses the normals).
     ``depth[t] = 1000 * max over vertices p of either mesh lying inside the other mesh of the
     distance from p to the other surface`` (0 when no vertex is inside), computed by
     :func:`mhhi.contact.interpenetration`. Returns (T,) float64, >= 0.

@@ -1,7 +1,8 @@
 """Identity swaps between the tracked actors.
 
 An identity swap is a frame in which the tracker's estimate labelled ``i`` is closer to the
-ground truth of a *different* actor than to actor ``i``'s own ground truth.
+ground truth of a *different* actor than to actor ``i``'s own ground truth (closeness: the
+mean distance over the joints). Arguments are ``(gt, estimate)``.
 """
 from __future__ import annotations
 
@@ -10,25 +11,25 @@ import numpy as np
 __all__ = ["identity_swaps"]
 
 
-def identity_swaps(pred_joints: np.ndarray, gt_joints: np.ndarray) -> np.ndarray:
+def identity_swaps(gt_joints: np.ndarray, est_joints: np.ndarray) -> np.ndarray:
     """Per-frame identity-swap flags.
 
-    pred_joints, gt_joints : (T, N, J, 3) joints of N actors, metres; estimate ``i`` is meant
+    gt_joints, est_joints : (T, N, J, 3) joints of N actors, metres; estimate ``i`` is meant
     to track ground-truth actor ``i``.
-    With ``D[t, i, j] = (1/J) sum_k ||pred[t, i, k] - gt[t, j, k]||`` (mean joint distance of
+    With ``D[t, i, j] = (1/J) sum_k ||est[t, i, k] - gt[t, j, k]||`` (mean joint distance of
     estimate i to ground truth j), frame t is a swap when there are actors ``i != j`` with
     ``D[t, i, j] < D[t, i, i]`` (strict: a tie is not a swap). The count of swap frames is
     ``result.sum()``. NaN distances (a missing estimate) never make a swap; with N = 1 no
     frame is a swap. Returns (T,) bool.
     """
-    p = np.asarray(pred_joints, dtype=np.float64)
     g = np.asarray(gt_joints, dtype=np.float64)
-    if p.ndim != 4 or p.shape[-1] != 3:
-        raise ValueError(f"identity_swaps: pred_joints must have shape (T, N, J, 3), got {p.shape}")
+    p = np.asarray(est_joints, dtype=np.float64)
     if g.ndim != 4 or g.shape[-1] != 3:
         raise ValueError(f"identity_swaps: gt_joints must have shape (T, N, J, 3), got {g.shape}")
+    if p.ndim != 4 or p.shape[-1] != 3:
+        raise ValueError(f"identity_swaps: est_joints must have shape (T, N, J, 3), got {p.shape}")
     if p.shape != g.shape:
-        raise ValueError(f"identity_swaps: pred_joints and gt_joints shapes differ: pred_joints {p.shape}, gt_joints {g.shape}")
+        raise ValueError(f"identity_swaps: gt_joints and est_joints shapes differ: gt_joints {g.shape}, est_joints {p.shape}")
     T, N, J = p.shape[:3]
     if N < 2 or J == 0 or T == 0:
         return np.zeros(T, dtype=bool)

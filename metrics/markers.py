@@ -1,14 +1,19 @@
 """Marker-to-vertex error of Liu et al., CVPR 2011, section 6.
 
-Definition (paper, sec. 6): "each of the 38 markers is paired with its nearest reconstructed
-mesh vertex in the first frame, then the distance between marker and paired vertex is
-averaged over all frames". Here:
+Definition (paper, sec. 6, "Quantitative Evaluation"): "After tracking and surface
+reconstruction, 38 vertices on the mesh surface are associated with the 38 tracked markers
+(pairing is done in the first reconstructed frame)"; the paper reports "the average distance
+between the markers and their corresponding vertices across all 500 frames" and its standard
+deviation. Here, for markers ``m`` and frames ``t`` (arguments always ``(gt, estimate)``:
+ground-truth markers first, estimated mesh vertices second):
 
 * :func:`pair_markers` -- ``pairing[m] = argmin_v ||markers0[m] - vertices0[v]||`` on the
   first frame (ties broken by the KD-tree, i.e. arbitrarily among equidistant vertices);
-* :func:`marker_errors` -- ``e[t, m] = ||markers[t, m] - vertices[t, pairing[m]]||``, metres;
+* :func:`marker_errors` -- ``e[t, m] = ||markers[t, m] - vertices[t, pairing[m]]||``, metres
+  (:func:`marker_errors_mm`: the same in millimetres, the samples of the ``marker_*`` metrics);
 * :func:`error_summary` -- mean / std / median / p90 / max of all finite entries of ``e``
-  (usually passed in millimetres, ``1000 * e``; the summary keeps the unit of its input).
+  (usually passed in millimetres, ``1000 * e``; the summary keeps the unit of its input), the
+  reductions of :mod:`mhhi.metrics.reductions`. The paper's figures are the mean and std.
 
 The pairing is fixed after the first frame: a mesh that slides under a marker is charged
 for it. Missing markers are NaN coordinates: their errors are NaN and the summary ignores
@@ -19,7 +24,9 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-__all__ = ["pair_markers", "marker_errors", "error_summary"]
+from .reductions import reduce
+
+__all__ = ["pair_markers", "marker_errors", "marker_errors_mm", "error_summary"]
 
 
 def _points(a, name: str, fn: str, want: str) -> np.ndarray:
@@ -53,7 +60,7 @@ def pair_markers(markers0: np.ndarray, vertices0: np.ndarray) -> np.ndarray:
     return pairing
 
 
-def marker_errors(markers: np.ndarray, vertices: np.ndarray, pairing: np.ndarray | None = None) -> np.ndarray:
+def marker_errors(markers: np.ndarray, vertices: np.ndarray, *, pairing: np.ndarray | None = None) -> np.ndarray:
     """Per-frame distance of each marker to its paired vertex.
 
     markers : (T, M, 3) marker positions, metres (NaN = marker missing in that frame).
@@ -84,7 +91,14 @@ def marker_errors(markers: np.ndarray, vertices: np.ndarray, pairing: np.ndarray
     return e
 
 
-_KEYS = ("mean", "std", "median", "p90", "max")
+def marker_errors_mm(markers: np.ndarray, vertices: np.ndarray, *, pairing: np.ndarray | None = None) -> np.ndarray:
+    """:func:`marker_errors` in millimetres, ``1000 e[t, m]``, (T, M): the samples of the
+    ``marker_*`` metrics (their statistics are taken in mm)."""
+    return marker_errors(markers, vertices, pairing=pairing) * 1000.0
+
+
+#: error_summary key -> reduction of mhhi.metrics.reductions
+_SUMMARY = {"mean": "nanmean", "std": "nanstd", "median": "nanmedian", "p90": "nanp90", "max": "nanmax"}
 
 
 def error_summary(errors_mm: np.ndarray) -> dict[str, float]:
@@ -93,18 +107,10 @@ def error_summary(errors_mm: np.ndarray) -> dict[str, float]:
     Over the finite entries ``x`` of ``errors_mm`` (NaN = missing marker, ignored):
     ``mean``; ``std`` population standard deviation (ddof = 0); ``median``; ``p90`` the 90th
     percentile with numpy's default linear interpolation (``np.percentile(x, 90)``);
-    ``max``. With no finite entry every value is NaN. Returns plain Python floats.
+    ``max``. With no finite entry every value is NaN; an infinite entry is a ValueError.
+    Returns plain Python floats.
     """
     x = np.asarray(errors_mm, dtype=np.float64).ravel()
     if np.isinf(x).any():
         raise ValueError("error_summary: errors_mm contains infinite values")
-    x = x[~np.isnan(x)]
-    if x.size == 0:
-        return {k: float("nan") for k in _KEYS}
-    return {
-        "mean": float(x.mean()),
-        "std": float(x.std(ddof=0)),
-        "median": float(np.median(x)),
-        "p90": float(np.percentile(x, 90)),
-        "max": float(x.max()),
-    }
+    return {k: reduce(r, x) for k, r in _SUMMARY.items()}

@@ -1,59 +1,271 @@
-"""The suite's metric names: what each summary number means, its unit, which way is better.
+"""The suite's metrics, by name: how each is computed and reduced, its unit, which way is better.
 
 Every number in a results table (``benchmark``) and on a leaderboard carries one of these
-names in its ``metric`` column. :data:`METRICS` is the single source of truth for units and
-for the direction used by ranking and by the CI gate (``leaderboards``).
+names in its ``metric`` column. :data:`METRICS` is the single source of truth for how a
+metric is computed (:func:`mhhi.metrics.score.score_run` loops over it), for units and for
+the direction used by ranking and by the CI gate (``leaderboards``).
+
+Like TrackEval's metric classes, each entry (:class:`Metric`) declares its fields:
+
+* ``inputs``: the data it reads, a key of :data:`INPUTS`. A run that lacks them (no labels,
+  no ground-truth markers, a single actor, no timings, ...) is not scored on the metric: it
+  gets no row.
+* ``compute(gt, estimate, **options)``: the metric function, arguments in that order,
+  options keyword-only (``options`` of the entry; the person ``k`` too for label images).
+  It returns the *samples*, frame first: per frame, per (frame, marker), per (frame, joint)
+  or per limb; label-image metrics give one number per (frame, view) image.
+* ``reduction``: a name of :data:`mhhi.metrics.reductions.REDUCTIONS`, samples -> value;
+  the summary value is ``scale * reduction(samples)`` (``scale`` 1000 turns metres to mm).
+* ``unit`` (:data:`UNITS`), ``direction`` (:data:`DIRECTIONS`), ``doc`` (one-line
+  definition, shown on the leaderboards; the full definitions are in the functions).
+* ``breakdowns``: rows of the detail tables (per frame / marker / view) it adds: the mean
+  of the non-NaN samples at each frame, marker or view, times ``scale``.
+
+Metrics of a per-actor input get one row per actor and one for the pair
+(``actor == PAIR``), whose samples pool those of the actors as the input declares
+(:attr:`Input.pool`); metrics of a pair-level input get the pair row only.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
 
-__all__ = ["MetricInfo", "METRICS", "metric_info", "PAIR"]
+import numpy as np
+
+from .contact import penetration_depth_mm
+from .identity import identity_swaps
+from .joints import mpjpe, pa_mpjpe, pck_correct, pcp_correct
+from .markers import marker_errors_mm
+from .reductions import REDUCTIONS, reduce
+from .segmentation import iou, person_boundary_f
+
+__all__ = ["PAIR", "UNITS", "DIRECTIONS", "GROUPS", "TABLE_NAMES", "Input", "INPUTS", "Breakdown", "Metric",
+           "build_registry", "METRICS", "metric_info"]
 
 #: ``actor`` value of rows that describe the pair / the whole run, not one actor.
 PAIR = "all"
+#: Units a metric may carry (its values' unit; "fraction" is 0-1, "frames" a count).
+UNITS = ("mm", "fraction", "frames", "s")
+#: Which way is better: "lower" (errors, counts, time) or "higher" (fractions correct).
+DIRECTIONS = ("lower", "higher")
+#: Row groups, in the order of the summary table: pose metrics, label metrics, pair metrics.
+GROUPS = ("poses", "labels", "pair")
+#: Detail tables a breakdown may add rows to.
+TABLE_NAMES = ("per_frame", "per_marker", "per_view")
+
+
+def _pool_markers(samples: list) -> np.ndarray:
+    return np.concatenate(samples, axis=1)
+
+
+def _pool_frames(samples: list) -> np.ndarray:
+    return np.concatenate(samples, axis=0)
+
+
+def _pool_persons(samples: list) -> np.ndarray:
+    return np.stack(samples, axis=-1)
 
 
 @dataclass(frozen=True)
-class MetricInfo:
-    """name: column value; unit: "mm", "fraction", "frames", "s"; higher_is_better: ranking
-    direction; per_actor: rows exist per actor (and for the pair, ``actor == "all"``, pooled)
-    or only for the pair; doc: one-line definition (full definitions in the functions)."""
+class Input:
+    """Data a metric reads, as ``(gt, estimate)`` given to its compute function.
+
+    group : row group (:data:`GROUPS`); ``"pair"`` inputs describe the pair, the others one
+        actor each.
+    per_image : compute is called once per (frame, view) label image with ``person=k``
+        (1-based), giving samples (T, C) per actor; otherwise once per actor (or pair).
+    tables : detail table -> axis of the samples it breaks down (frames are axis 0).
+    pool : per-actor samples (list, actor order) -> the pair's samples; None for pair inputs.
+    doc : what gt and estimate are, and which runs have them.
+    """
+
+    name: str
+    group: str
+    per_image: bool
+    tables: Mapping[str, int]
+    pool: Callable[[list], np.ndarray] | None
+    doc: str
+
+    @property
+    def per_actor(self) -> bool:
+        return self.group != "pair"
+
+
+#: Input name -> :class:`Input`.
+INPUTS: dict[str, Input] = {i.name: i for i in (
+    Input("markers", "poses", False, {"per_frame": 0, "per_marker": 1}, _pool_markers,
+          "gt: the actor's ground-truth markers (T, M, 3); estimate: its estimated surface (T, V, 3) "
+          "(the run's vertices, or the actor model skinned with the run's poses); runs that estimate "
+          "poses, on sequences with markers. Pair: a frame's markers are those of both actors (T, N M)."),
+    Input("joints", "poses", False, {"per_frame": 0}, _pool_frames,
+          "gt / estimate: the actor's joints (T, 17, 3), estimate by forward kinematics of the run's "
+          "poses; runs that estimate poses. Pair: each actor's frames count as frames of their own (N T)."),
+    Input("labels", "labels", True, {"per_frame": 0, "per_view": 1}, _pool_persons,
+          "gt / estimate: person-label images (H, W) of one (frame, view), ground truth and the run's; "
+          "runs with labels. Pair: every (frame, view) holds both persons (T, C, N)."),
+    Input("labels_fg", "labels", True, {"per_frame": 0, "per_view": 1}, _pool_persons,
+          "as labels, both images set to 0 outside the pixels that are foreground in the sequence's "
+          "input silhouette and in the ground truth (in the ground truth only, without silhouettes)."),
+    Input("actor_joints", "pair", False, {}, None,
+          "gt / estimate: the joints of all actors (T, N, 17, 3); runs that estimate poses, two or more actors."),
+    Input("surfaces", "pair", False, {}, None,
+          "gt: None (no ground truth); estimate: the two estimated meshes ((faces, vertices) per actor); "
+          "runs that estimate poses, exactly two actors, penetration scoring on."),
+    Input("timings", "pair", False, {}, None,
+          "gt: None; estimate: the tracker's wall time per frame (T,) s; runs that recorded timings."),
+)}
+
+
+@dataclass(frozen=True)
+class Breakdown:
+    """Rows ``name`` of detail table ``table`` (:data:`TABLE_NAMES`): the metric's samples
+    averaged (non-NaN mean) at each frame, marker or view, times its scale; ``pair``: the
+    pair gets these rows too."""
+
+    table: str
+    name: str
+    pair: bool = False
+
+
+@dataclass(frozen=True)
+class Metric:
+    """One registry entry (see the module docstring for the fields).
+
+    name: column value; unit: one of :data:`UNITS`; direction: one of :data:`DIRECTIONS`;
+    inputs: key of :data:`INPUTS`; compute: ``(gt, estimate, **options) -> samples``;
+    reduction: key of :data:`mhhi.metrics.reductions.REDUCTIONS`; doc: one-line definition;
+    options: keyword options of compute; scale: multiplies the reduced value; breakdowns:
+    detail rows. ValueError naming the metric and the field when one is invalid.
+    """
 
     name: str
     unit: str
-    higher_is_better: bool
-    per_actor: bool
+    direction: str
+    inputs: str
+    compute: Callable[..., Any]
+    reduction: str
     doc: str
+    options: Mapping[str, Any] = field(default_factory=dict)
+    scale: float = 1.0
+    breakdowns: tuple[Breakdown, ...] = ()
+
+    def __post_init__(self):
+        where = f"metric {self.name!r}"
+        if not isinstance(self.name, str) or not self.name.isidentifier():
+            raise ValueError(f"{where}: name must be an identifier (letters, digits, _)")
+        for fld, valid in (("unit", UNITS), ("direction", DIRECTIONS), ("inputs", tuple(INPUTS)),
+                           ("reduction", tuple(REDUCTIONS))):
+            if getattr(self, fld) not in valid:
+                raise ValueError(f"{where}: {fld} must be one of {', '.join(valid)}; got {getattr(self, fld)!r}")
+        if not callable(self.compute):
+            raise ValueError(f"{where}: compute must be callable, got {self.compute!r}")
+        if not (isinstance(self.doc, str) and self.doc.strip()):
+            raise ValueError(f"{where}: doc must be a non-empty one-line definition")
+        if not (isinstance(self.scale, (int, float)) and np.isfinite(self.scale) and self.scale > 0):
+            raise ValueError(f"{where}: scale must be a finite number > 0, got {self.scale!r}")
+        tables = INPUTS[self.inputs].tables
+        for b in self.breakdowns:
+            if not isinstance(b, Breakdown) or b.table not in tables:
+                raise ValueError(f"{where}: breakdowns must be Breakdown rows of the tables its inputs "
+                                 f"{self.inputs!r} have ({', '.join(tables) or 'none'}), got {b!r}")
+
+    @property
+    def higher_is_better(self) -> bool:
+        """Ranking direction: True when a higher value is better."""
+        return self.direction == "higher"
+
+    @property
+    def per_actor(self) -> bool:
+        """Rows exist per actor (and pooled for the pair) or only for the pair."""
+        return INPUTS[self.inputs].per_actor
+
+    def samples(self, gt, estimate, **extra) -> np.ndarray:
+        """``compute(gt, estimate, **extra, **options)`` as an array (``extra``: ``person``
+        for label images)."""
+        return np.asarray(self.compute(gt, estimate, **extra, **self.options))
+
+    def value(self, samples) -> float:
+        """The summary value ``scale * reduction(samples)``."""
+        v = reduce(self.reduction, samples)
+        return v * self.scale if self.scale != 1.0 else v
 
 
-_M = [
-    MetricInfo("marker_mean_mm", "mm", False, True, "paper sec. 6 marker-to-vertex error, mean over markers and frames"),
-    MetricInfo("marker_std_mm", "mm", False, True, "standard deviation of the marker-to-vertex errors (all markers, all frames)"),
-    MetricInfo("marker_median_mm", "mm", False, True, "median marker-to-vertex error"),
-    MetricInfo("marker_p90_mm", "mm", False, True, "90th percentile of the marker-to-vertex errors"),
-    MetricInfo("marker_max_mm", "mm", False, True, "largest marker-to-vertex error"),
-    MetricInfo("marker_frame_max_mm", "mm", False, True, "largest per-frame mean marker-to-vertex error"),
-    MetricInfo("mpjpe_mm", "mm", False, True, "mean per-joint position error over the 17 joints (no alignment)"),
-    MetricInfo("pa_mpjpe_mm", "mm", False, True, "MPJPE after per-frame Procrustes alignment (rotation, translation, scale)"),
-    MetricInfo("pck50", "fraction", True, True, "fraction of joints within 50 mm (no alignment)"),
-    MetricInfo("pck100", "fraction", True, True, "fraction of joints within 100 mm"),
-    MetricInfo("pck150", "fraction", True, True, "fraction of joints within 150 mm"),
-    MetricInfo("pcp", "fraction", True, True, "percentage of correct parts, Shelf/Campus rule, alpha = 0.5"),
-    MetricInfo("iou", "fraction", True, True, "person-label IoU, mean over views and frames"),
-    MetricInfo("iou_fg", "fraction", True, True, "person-label IoU on the pixels that are foreground in both the input silhouette and the ground truth (separation quality, free of background-subtraction errors)"),
-    MetricInfo("boundary_f", "fraction", True, True, "boundary F-score of the person masks (2 px tolerance), mean over views and frames"),
-    MetricInfo("identity_swaps", "frames", False, False, "frames where an estimate lies closer to the other actor's ground truth"),
-    MetricInfo("penetration_mean_mm", "mm", False, False, "interpenetration depth of the two estimated meshes, mean over frames"),
-    MetricInfo("penetration_max_mm", "mm", False, False, "interpenetration depth of the two estimated meshes, max over frames"),
-    MetricInfo("seconds_per_frame", "s", False, False, "tracker wall time per frame, median over frames"),
-]
-
-METRICS: dict[str, MetricInfo] = {m.name: m for m in _M}
+def _penetration_samples(gt: None, estimate) -> np.ndarray:
+    """Per-frame interpenetration depth (mm) of the two estimated meshes
+    ``((faces_a, verts_a), (faces_b, verts_b))``; there is no ground truth (``gt`` unused)."""
+    (fa, va), (fb, vb) = estimate
+    return penetration_depth_mm(va, vb, faces_a=fa, faces_b=fb)
 
 
-def metric_info(name: str) -> MetricInfo:
-    """Info of metric ``name``; ValueError naming the valid names otherwise."""
+def _timing_samples(gt: None, estimate) -> np.ndarray:
+    """The tracker's seconds per frame (T,), as recorded by the run (``gt`` unused)."""
+    return np.asarray(estimate, dtype=np.float64)
+
+
+def build_registry(entries: Iterable[Metric]) -> dict[str, Metric]:
+    """``{entry.name: entry}`` in the given order; ValueError naming a name given twice."""
+    out: dict[str, Metric] = {}
+    for m in entries:
+        if not isinstance(m, Metric):
+            raise ValueError(f"registry entries must be Metric, got {m!r}")
+        if m.name in out:
+            raise ValueError(f"metric {m.name!r} is registered twice")
+        out[m.name] = m
+    return out
+
+
+_MARKER_ROWS = (Breakdown("per_frame", "marker_mm"), Breakdown("per_marker", "marker_mean_mm"))
+
+#: Metric name -> :class:`Metric`, in the order of the summary tables.
+METRICS: dict[str, Metric] = build_registry([
+    Metric("marker_mean_mm", "mm", "lower", "markers", marker_errors_mm, "nanmean",
+           "paper sec. 6 marker-to-vertex error, mean over markers and frames", breakdowns=_MARKER_ROWS),
+    Metric("marker_std_mm", "mm", "lower", "markers", marker_errors_mm, "nanstd",
+           "standard deviation of the marker-to-vertex errors (all markers, all frames)"),
+    Metric("marker_median_mm", "mm", "lower", "markers", marker_errors_mm, "nanmedian",
+           "median marker-to-vertex error"),
+    Metric("marker_p90_mm", "mm", "lower", "markers", marker_errors_mm, "nanp90",
+           "90th percentile of the marker-to-vertex errors"),
+    Metric("marker_max_mm", "mm", "lower", "markers", marker_errors_mm, "nanmax",
+           "largest marker-to-vertex error"),
+    Metric("marker_frame_max_mm", "mm", "lower", "markers", marker_errors_mm, "max_of_frame_means",
+           "largest per-frame mean marker-to-vertex error"),
+    Metric("mpjpe_mm", "mm", "lower", "joints", mpjpe, "mean",
+           "mean per-joint position error over the 17 joints (no alignment)", scale=1000.0,
+           breakdowns=(Breakdown("per_frame", "mpjpe_mm"),)),
+    Metric("pa_mpjpe_mm", "mm", "lower", "joints", pa_mpjpe, "mean",
+           "MPJPE after per-frame Procrustes alignment (rotation, translation, scale)", scale=1000.0),
+    Metric("pck50", "fraction", "higher", "joints", pck_correct, "mean",
+           "fraction of joints within 50 mm (no alignment)", options={"threshold": 0.05}),
+    Metric("pck100", "fraction", "higher", "joints", pck_correct, "mean",
+           "fraction of joints within 100 mm", options={"threshold": 0.10}),
+    Metric("pck150", "fraction", "higher", "joints", pck_correct, "mean",
+           "fraction of joints within 150 mm", options={"threshold": 0.15}),
+    Metric("pcp", "fraction", "higher", "joints", pcp_correct, "mean",
+           "percentage of correct parts, Shelf/Campus rule, alpha = 0.5", options={"alpha": 0.5}),
+    Metric("iou", "fraction", "higher", "labels", iou, "nanmean",
+           "person-label IoU, mean over views and frames",
+           breakdowns=(Breakdown("per_frame", "iou", pair=True), Breakdown("per_view", "iou", pair=True))),
+    Metric("iou_fg", "fraction", "higher", "labels_fg", iou, "nanmean",
+           "person-label IoU on the pixels that are foreground in both the input silhouette and the ground "
+           "truth (separation quality, free of background-subtraction errors)"),
+    Metric("boundary_f", "fraction", "higher", "labels", person_boundary_f, "nanmean",
+           "boundary F-score of the person masks (2 px tolerance), mean over views and frames",
+           options={"tolerance_px": 2.0}, breakdowns=(Breakdown("per_view", "boundary_f"),)),
+    Metric("identity_swaps", "frames", "lower", "actor_joints", identity_swaps, "sum",
+           "frames where an estimate lies closer to the other actor's ground truth"),
+    Metric("penetration_mean_mm", "mm", "lower", "surfaces", _penetration_samples, "mean",
+           "interpenetration depth of the two estimated meshes, mean over frames"),
+    Metric("penetration_max_mm", "mm", "lower", "surfaces", _penetration_samples, "max",
+           "interpenetration depth of the two estimated meshes, max over frames"),
+    Metric("seconds_per_frame", "s", "lower", "timings", _timing_samples, "median",
+           "tracker wall time per frame, median over frames"),
+])
+
+
+def metric_info(name: str) -> Metric:
+    """Entry of metric ``name``; ValueError naming the valid names otherwise."""
     try:
         return METRICS[name]
     except KeyError:

@@ -1,25 +1,32 @@
 """Score a tracker run against a sequence's ground truth: :func:`score_run`.
 
-For every actor ``i`` of the run (frames ``run.frames``):
+The metrics are the entries of :data:`mhhi.metrics.registry.METRICS`; ``score_run`` loops
+over them. It gathers the run's inputs (:data:`mhhi.metrics.registry.INPUTS`), for every actor
+``i`` of the run (frames ``run.frames``):
 
 * estimated surface ``V_i(t)``: the run's vertices, or the actor model skinned with the
   run's poses when the run stores none; estimated joints: forward kinematics of the poses.
-* marker-to-vertex error (:mod:`mhhi.metrics.markers`, the paper's section 6): every ground-truth
-  marker is paired with its nearest vertex of ``V_i`` in the run's first frame; the error of
-  frame ``t`` is the distance between marker and paired vertex, in mm. Summary over all
-  (frame, marker) entries: mean, std, median, p90, max, plus the largest per-frame mean.
-* joints (:mod:`mhhi.metrics.joints`): MPJPE, PA-MPJPE, PCK@50/100/150 mm, PCP (alpha 0.5).
-* segmentation (:mod:`mhhi.metrics.segmentation`, runs with labels only): per camera and frame
-  the IoU and boundary F-score of the mask ``labels == i + 1`` against the ground truth;
-  ``iou_fg`` is the IoU on the pixels that are foreground both in the sequence's input
-  silhouette and in the ground truth (how well the two persons are separated, without the
-  background subtraction's errors); views where both masks are empty are skipped in means.
+* markers: ground-truth markers against ``V_i`` (:mod:`mhhi.metrics.markers`, the paper's
+  section 6: each marker paired with its nearest vertex in the run's first frame, error in mm
+  per frame and marker); joints against the ground-truth joints (:mod:`mhhi.metrics.joints`).
+* label images (runs with labels only), per camera and frame: the mask ``labels == i + 1``
+  against the ground truth (:mod:`mhhi.metrics.segmentation`); ``iou_fg`` reads both images
+  only on the pixels that are foreground both in the sequence's input silhouette and in the
+  ground truth (how well the two persons are separated, without the background subtraction's
+  errors); views where both masks are empty are NaN, skipped in means.
 * runs marked ``segmentation_only`` (``run.json`` extra) get the segmentation metrics and
   the timing only: their poses are inputs, not estimates.
-* pair rows (``actor == "all"``): pooled versions of the per-actor metrics (all markers /
-  joints / views of both actors), identity swaps (:mod:`mhhi.metrics.identity`),
-  interpenetration depth of the two estimated meshes (:mod:`mhhi.metrics.contact`), and the
-  median tracker seconds per frame.
+* pair-level inputs: all actors' joints (identity swaps, :mod:`mhhi.metrics.identity`), the
+  two estimated meshes (interpenetration, :mod:`mhhi.metrics.contact`), the tracker's
+  seconds per frame.
+
+A metric whose inputs the run lacks is skipped (no row). Each remaining metric's compute
+function gives samples per actor, reduced by its registry reduction to one summary row per
+actor; the pair row (``actor == "all"``) reduces the actors' samples pooled as the input
+declares, and pair-level metrics have only that row. Rows are grouped by
+:data:`~mhhi.metrics.registry.GROUPS` (pose, label, pair metrics), then by actor (the pair
+last), then in registry order. Detail rows (per frame / marker / view) come from the
+metrics' breakdowns.
 
 Returned as a :class:`Score` of tidy tables (the columns ``leaderboards`` reads).
 """
@@ -27,8 +34,8 @@ from __future__ import annotations
 
 import json
 import os
-import warnings
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import pandas as pd
@@ -36,12 +43,8 @@ import pandas as pd
 from mhhi.run import Run
 from mhhi.sequence import Sequence
 
-from .contact import penetration_depth_mm
-from .identity import identity_swaps
-from .joints import mpjpe, pa_mpjpe, pck, pcp
-from .markers import error_summary, marker_errors, pair_markers
-from .registry import METRICS, PAIR
-from .segmentation import boundary_fscore, iou
+from .reductions import breakdown
+from .registry import GROUPS, INPUTS, METRICS, PAIR, Metric
 
 __all__ = ["Score", "score_run", "SUMMARY_COLUMNS", "TABLE_COLUMNS"]
 
@@ -53,6 +56,9 @@ TABLE_COLUMNS = {
     "per_marker": ["sequence", "tracker", "actor", "marker", "metric", "value"],
     "per_view": ["sequence", "tracker", "actor", "view", "metric", "value"],
 }
+#: Row nesting of a detail table within one actor: per_frame and per_marker list each
+#: metric's rows together, per_view lists each view's metrics together.
+_INDEX_OUTER = {"per_frame": False, "per_marker": False, "per_view": True}
 
 
 @dataclass
@@ -110,9 +116,103 @@ def _fmt(v: float, unit: str) -> str:
     return f"{v:.2f}"
 
 
+class _RunInputs:
+    """The inputs (:data:`~mhhi.metrics.registry.INPUTS`) of one run, read when first asked."""
+
+    def __init__(self, seq: Sequence, run: Run, penetration: bool):
+        self.seq, self.run = seq, run
+        self.frames = run.frames
+        # a segmentation-only run carries the poses it was given, not estimates: no pose metrics
+        poses = not run.meta.extra.get("segmentation_only", False)
+        has_markers = poses and seq.gt.frame(self.frames[0]).markers is not None
+        self.spf = run.seconds_per_frame()
+        n = seq.n_actors
+        have = {"markers": has_markers, "joints": poses, "labels": run.meta.has_labels, "labels_fg": run.meta.has_labels,
+                "actor_joints": poses and n >= 2, "surfaces": poses and penetration and n == 2,
+                "timings": bool(self.spf.size and np.any(self.spf > 0))}
+        self.available = {k for k, ok in have.items() if ok}
+        self.marker_names = list(seq.gt.marker_names) if has_markers else []
+
+    @cached_property
+    def gt_joints(self) -> np.ndarray:
+        return self.seq.gt.joints(self.frames)  # (T, N, 17, 3)
+
+    @cached_property
+    def est_joints(self) -> np.ndarray:
+        return np.stack([a.joints(self.run.poses[:, i]) for i, a in enumerate(self.seq.actors)], 1)
+
+    @cached_property
+    def vertices(self) -> list[np.ndarray]:
+        out = []
+        for i, a in enumerate(self.seq.actors):
+            v = self.run.vertices(a.name)
+            out.append(v if v is not None else a.skin(self.run.poses[:, i]))
+        return out
+
+    @cached_property
+    def markers(self) -> np.ndarray:
+        return self.seq.gt.markers(self.frames)  # (T, N, M, 3), read once
+
+    def get(self, name: str, i: int | None = None):
+        """``(gt, estimate)`` of input ``name``, for actor ``i`` of a per-actor input."""
+        if name == "markers":
+            return self.markers[:, i], self.vertices[i]
+        if name == "joints":
+            return self.gt_joints[:, i], self.est_joints[:, i]
+        if name == "actor_joints":
+            return self.gt_joints, self.est_joints
+        if name == "surfaces":
+            return None, tuple((a.faces, v) for a, v in zip(self.seq.actors, self.vertices))
+        if name == "timings":
+            return None, self.spf
+        raise ValueError(f"input {name!r} is not read whole (label inputs are read per image)")
+
+    def images(self, cam: str, frame: int, names: set[str]) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """``{name: (gt_labels, pred_labels)}`` of the label inputs ``names`` in one view and frame."""
+        seq = self.seq
+        pred, gt = self.run.labels(cam, frame), seq.gt.person_labels(cam, frame)
+        out = {"labels": (gt, pred)}
+        if "labels_fg" in names:
+            both = (seq.silhouette(cam, frame) & (gt > 0)) if seq.has_stream("silhouettes") else (gt > 0)
+            out["labels_fg"] = (np.where(both, gt, 0), np.where(both, pred, 0))
+        return out
+
+
+def _samples(metrics: list[Metric], data: _RunInputs, n_actors: int) -> dict[str, object]:
+    """Metric name -> its samples: a list per actor for per-actor inputs, one array for pair
+    inputs. Metrics with the same compute function, options and inputs share one computation."""
+    out: dict[str, object] = {}
+    images = [m for m in metrics if INPUTS[m.inputs].per_image]
+    if images:
+        seq = data.seq
+        arr = {m.name: np.full((len(data.frames), seq.n_cameras, n_actors), np.nan) for m in images}
+        names = {m.inputs for m in images}
+        for t, f in enumerate(data.frames):
+            for c, cam in enumerate(seq.camera_names):
+                got = data.images(cam, f, names)
+                for m in images:
+                    g, p = got[m.inputs]
+                    for i in range(n_actors):
+                        arr[m.name][t, c, i] = m.samples(g, p, person=i + 1)
+        out.update({name: [a[..., i] for i in range(n_actors)] for name, a in arr.items()})
+    done: dict[tuple, object] = {}
+    for m in metrics:
+        if INPUTS[m.inputs].per_image:
+            continue
+        key = (m.inputs, m.compute, tuple(sorted(m.options.items())))
+        if key not in done:
+            if INPUTS[m.inputs].per_actor:
+                done[key] = [m.samples(*data.get(m.inputs, i)) for i in range(n_actors)]
+            else:
+                done[key] = m.samples(*data.get(m.inputs))
+        out[m.name] = done[key]
+    return out
+
+
 def score_run(sequence: str | os.PathLike | Sequence, run: str | os.PathLike | Run, *, penetration: bool = True) -> Score:
     """Score ``run`` against the ground truth of ``sequence`` (see the module docstring).
 
+    ``penetration=False`` skips the interpenetration metrics (their inputs are then absent).
     Raises ValueError naming the sequence or run when the sequence has no ground truth or
     the run does not belong to it (actors, cameras or frames differ).
     """
@@ -124,112 +224,40 @@ def score_run(sequence: str | os.PathLike | Sequence, run: str | os.PathLike | R
         raise ValueError(f"{run.path}: run actors {run.meta.actors} differ from the sequence's {list(seq.actor_names)}")
     if run.meta.frames[-1] >= seq.n_frames:
         raise ValueError(f"{run.path}: run frames go to {run.meta.frames[-1]}, the sequence has {seq.n_frames}")
-    frames = run.frames
-    name, trk = seq.name, run.tracker
-    summary, per_frame, per_marker, per_view = [], [], [], []
-
-    def add(actor, metric, value):
-        summary.append((name, trk, actor, metric, float(value), METRICS[metric].unit))
-
-    # a segmentation-only run carries the poses it was given, not estimates: no pose metrics
-    pose_metrics = not run.meta.extra.get("segmentation_only", False)
-    if pose_metrics:
-        gt_joints = seq.gt.joints(frames)  # (T, N, 17, 3)
-        est_joints = np.stack([a.joints(run.poses[:, i]) for i, a in enumerate(seq.actors)], 1)
-        verts = []
-        for i, a in enumerate(seq.actors):
-            v = run.vertices(a.name)
-            verts.append(v if v is not None else a.skin(run.poses[:, i]))
-    has_markers = pose_metrics and seq.gt.frame(frames[0]).markers is not None
-    markers = seq.gt.markers(frames) if has_markers else None  # (T, N, M, 3), read once
-    all_err, all_j = [], []
-    for i, a in enumerate(seq.actors if pose_metrics else []):
-        if markers is not None:
-            mk = markers[:, i]
-            err = marker_errors(mk, verts[i], pair_markers(mk[0], verts[i][0])) * 1000.0  # (T, M) mm
-            all_err.append(err)
-            _marker_rows(add, a.name, err)
-            for t, f in enumerate(frames):
-                per_frame.append((name, trk, a.name, f, "marker_mm", float(np.nanmean(err[t]))))
-            for m, mname in enumerate(seq.gt.marker_names):
-                per_marker.append((name, trk, a.name, mname, "marker_mean_mm", float(np.nanmean(err[:, m]))))
-        j_pred, j_gt = est_joints[:, i], gt_joints[:, i]
-        all_j.append((j_pred, j_gt))
-        _joint_rows(add, a.name, j_pred, j_gt)
-        for t, f in enumerate(frames):
-            per_frame.append((name, trk, a.name, f, "mpjpe_mm", float(mpjpe(j_pred[t:t + 1], j_gt[t:t + 1])[0] * 1000.0)))
-    if all_err:
-        _marker_rows(add, PAIR, np.concatenate(all_err, axis=1))
-    if all_j:  # pooled over actors: each actor's frames count as frames of their own
-        _joint_rows(add, PAIR, np.concatenate([p for p, _ in all_j], 0), np.concatenate([g for _, g in all_j], 0))
-
-    if run.meta.has_labels:
-        N = seq.n_actors
-        ious = np.full((len(frames), seq.n_cameras, N), np.nan)
-        bfs, ious_fg = np.full_like(ious, np.nan), np.full_like(ious, np.nan)
-        has_sil = seq.has_stream("silhouettes")
-        for t, f in enumerate(frames):
-            for c, cam in enumerate(seq.camera_names):
-                pred, gt = run.labels(cam, f), seq.gt.person_labels(cam, f)
-                both = (seq.silhouette(cam, f) & (gt > 0)) if has_sil else (gt > 0)
-                for i in range(N):
-                    ious[t, c, i] = iou(pred, gt, i + 1)
-                    ious_fg[t, c, i] = iou(np.where(both, pred, 0), np.where(both, gt, 0), i + 1)
-                    bfs[t, c, i] = boundary_fscore(pred == i + 1, gt == i + 1)
-        with np.errstate(all="ignore"), _quiet_nan_means():
-            for i, a in enumerate(seq.actors):
-                add(a.name, "iou", np.nanmean(ious[..., i]))
-                add(a.name, "iou_fg", np.nanmean(ious_fg[..., i]))
-                add(a.name, "boundary_f", np.nanmean(bfs[..., i]))
-                for t, f in enumerate(frames):
-                    per_frame.append((name, trk, a.name, f, "iou", float(np.nanmean(ious[t, :, i]))))
-                for c, cam in enumerate(seq.camera_names):
-                    per_view.append((name, trk, a.name, cam, "iou", float(np.nanmean(ious[:, c, i]))))
-                    per_view.append((name, trk, a.name, cam, "boundary_f", float(np.nanmean(bfs[:, c, i]))))
-            add(PAIR, "iou", np.nanmean(ious))
-            add(PAIR, "iou_fg", np.nanmean(ious_fg))
-            add(PAIR, "boundary_f", np.nanmean(bfs))
-            for t, f in enumerate(frames):
-                per_frame.append((name, trk, PAIR, f, "iou", float(np.nanmean(ious[t]))))
-            for c, cam in enumerate(seq.camera_names):
-                per_view.append((name, trk, PAIR, cam, "iou", float(np.nanmean(ious[:, c]))))
-
-    if seq.n_actors >= 2 and pose_metrics:
-        add(PAIR, "identity_swaps", int(identity_swaps(est_joints, gt_joints).sum()))
-        if penetration and seq.n_actors == 2:
-            a, b = seq.actors
-            depth = penetration_depth_mm(a.faces, verts[0], b.faces, verts[1])
-            add(PAIR, "penetration_mean_mm", float(np.mean(depth)))
-            add(PAIR, "penetration_max_mm", float(np.max(depth)))
-    spf = run.seconds_per_frame()
-    if spf.size and np.any(spf > 0):
-        add(PAIR, "seconds_per_frame", float(np.median(spf)))
-
-    return Score(
-        name, trk,
-        pd.DataFrame(summary, columns=TABLE_COLUMNS["summary"]),
-        pd.DataFrame(per_frame, columns=TABLE_COLUMNS["per_frame"]),
-        pd.DataFrame(per_marker, columns=TABLE_COLUMNS["per_marker"]),
-        pd.DataFrame(per_view, columns=TABLE_COLUMNS["per_view"]),
-    )
+    data = _RunInputs(seq, run, penetration)
+    metrics = [m for m in METRICS.values() if m.inputs in data.available]
+    samples = _samples(metrics, data, seq.n_actors)
+    index = {"per_frame": list(data.frames), "per_marker": data.marker_names, "per_view": list(seq.camera_names)}
+    tables: dict[str, list] = {k: [] for k in TABLE_COLUMNS}
+    key = (seq.name, run.tracker)
+    for group in GROUPS:
+        ms = [m for m in metrics if INPUTS[m.inputs].group == group]
+        if not ms:
+            continue
+        if group == "pair":
+            _add_rows(tables, key, PAIR, ms, samples, index)
+        elif seq.n_actors:
+            for i, actor in enumerate(seq.actor_names):
+                _add_rows(tables, key, actor, ms, {m.name: samples[m.name][i] for m in ms}, index)
+            _add_rows(tables, key, PAIR, ms, {m.name: INPUTS[m.inputs].pool(samples[m.name]) for m in ms}, index)
+    return Score(*key, *(pd.DataFrame(tables[k], columns=TABLE_COLUMNS[k]) for k in TABLE_COLUMNS))
 
 
-def _marker_rows(add, actor: str, err_mm: np.ndarray) -> None:
-    s = error_summary(err_mm)
-    for k in ("mean", "std", "median", "p90", "max"):
-        add(actor, f"marker_{k}_mm", s[k])
-    with np.errstate(all="ignore"), _quiet_nan_means():
-        add(actor, "marker_frame_max_mm", np.nanmax(np.nanmean(err_mm, axis=1)))
-
-
-def _joint_rows(add, actor: str, pred: np.ndarray, gt: np.ndarray) -> None:
-    add(actor, "mpjpe_mm", np.mean(mpjpe(pred, gt)) * 1000.0)
-    add(actor, "pa_mpjpe_mm", np.mean(pa_mpjpe(pred, gt)) * 1000.0)
-    for thr, v in pck(pred, gt, (0.05, 0.10, 0.15)).items():
-        add(actor, f"pck{int(round(thr * 1000))}", v)
-    add(actor, "pcp", pcp(pred, gt)[0])
-
-
-def _quiet_nan_means():
-    """Silence numpy's 'mean of empty slice' warnings (NaN is the documented answer)."""
-    return warnings.catch_warnings(action="ignore", category=RuntimeWarning)
+def _add_rows(tables: dict[str, list], key: tuple[str, str], actor: str, metrics: list[Metric], samples: dict, index: dict) -> None:
+    """One actor's (or the pair's) summary rows of ``metrics`` and their detail rows."""
+    for m in metrics:
+        tables["summary"].append((*key, actor, m.name, m.value(samples[m.name]), m.unit))
+    for table, labels in index.items():
+        rows = [(m, b) for m in metrics for b in m.breakdowns if b.table == table and (actor != PAIR or b.pair)]
+        if not rows:
+            continue
+        values = {}
+        for m, b in rows:
+            v = breakdown(samples[m.name], INPUTS[m.inputs].tables[table])
+            values[m.name, b.name] = [x * m.scale for x in v] if m.scale != 1.0 else v
+        if _INDEX_OUTER[table]:
+            tables[table] += [(*key, actor, lab, b.name, values[m.name, b.name][k])
+                              for k, lab in enumerate(labels) for m, b in rows]
+        else:
+            tables[table] += [(*key, actor, lab, b.name, values[m.name, b.name][k])
+                              for m, b in rows for k, lab in enumerate(labels)]

@@ -1,7 +1,8 @@
 """Person-segmentation metrics: mask IoU and boundary F-measure.
 
 Label images are (H, W) integer arrays: 0 background, ``k`` = person ``k`` (1-based).
-Masks are (H, W) boolean arrays. Results are fractions in [0, 1], or NaN when undefined
+Masks are (H, W) boolean arrays. Arguments are always ``(gt, estimate)``: the ground-truth
+image first, the predicted one second; options (the person, the tolerance) keyword-only. Results are fractions in [0, 1], or NaN when undefined
 (both masks empty): NaN views/frames are skipped when averaging (``np.nanmean``).
 
 Boundary (used by :func:`boundary_fscore`): the boundary of a mask ``M`` is
@@ -17,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 from scipy import ndimage
 
-__all__ = ["iou", "boundary_mask", "boundary_fscore", "segmentation_scores"]
+__all__ = ["iou", "boundary_mask", "boundary_fscore", "person_boundary_f", "segmentation_scores"]
 
 _CROSS = ndimage.generate_binary_structure(2, 1)
 
@@ -36,16 +37,16 @@ def _same(p: np.ndarray, g: np.ndarray, pn: str, gn: str, fn: str) -> None:
         raise ValueError(f"{fn}: {pn} and {gn} shapes differ: {pn} {p.shape}, {gn} {g.shape}")
 
 
-def iou(pred_labels: np.ndarray, gt_labels: np.ndarray, person: int) -> float:
-    """Intersection over union of one person's masks.
+def iou(gt_labels: np.ndarray, pred_labels: np.ndarray, *, person: int) -> float:
+    """Intersection over union (Jaccard index) of one person's masks.
 
-    With ``P = pred_labels == person`` and ``G = gt_labels == person`` (H, W):
+    With ``G = gt_labels == person`` and ``P = pred_labels == person`` (H, W):
     ``iou = |P & G| / |P | G|``. NaN when both masks are empty (the person is not visible and
     not predicted in this view): such views are skipped in means.
     """
-    p = _labels(pred_labels, "pred_labels", "iou")
     g = _labels(gt_labels, "gt_labels", "iou")
-    _same(p, g, "pred_labels", "gt_labels", "iou")
+    p = _labels(pred_labels, "pred_labels", "iou")
+    _same(g, p, "gt_labels", "pred_labels", "iou")
     P, G = p == person, g == person
     union = np.count_nonzero(P | G)
     if union == 0:
@@ -70,7 +71,7 @@ def _mask(a, name: str) -> np.ndarray:
     return a.astype(bool)
 
 
-def boundary_fscore(pred_mask: np.ndarray, gt_mask: np.ndarray, tolerance_px: float = 2.0) -> float:
+def boundary_fscore(gt_mask: np.ndarray, pred_mask: np.ndarray, *, tolerance_px: float = 2.0) -> float:
     """Boundary F-measure of two masks (DAVIS contour accuracy F, Perazzi et al., CVPR 2016).
 
     ``Bp``, ``Bg``: boundary pixels of ``pred_mask`` and ``gt_mask`` (:func:`boundary_mask`).
@@ -85,8 +86,8 @@ def boundary_fscore(pred_mask: np.ndarray, gt_mask: np.ndarray, tolerance_px: fl
     matching, as here; its boundary map differs slightly: it marks pixels whose
     right/bottom/bottom-right neighbour differs.)
     """
-    pm, gm = _mask(pred_mask, "pred_mask"), _mask(gt_mask, "gt_mask")
-    _same(pm, gm, "pred_mask", "gt_mask", "boundary_fscore")
+    gm, pm = _mask(gt_mask, "gt_mask"), _mask(pred_mask, "pred_mask")
+    _same(gm, pm, "gt_mask", "pred_mask", "boundary_fscore")
     if not tolerance_px >= 0:
         raise ValueError(f"boundary_fscore: tolerance_px must be >= 0, got {tolerance_px!r}")
     bp, bg = boundary_mask(pm), boundary_mask(gm)
@@ -104,12 +105,23 @@ def boundary_fscore(pred_mask: np.ndarray, gt_mask: np.ndarray, tolerance_px: fl
     return 2.0 * prec * rec / (prec + rec)
 
 
-def segmentation_scores(pred_labels: np.ndarray, gt_labels: np.ndarray, n_persons: int) -> dict[int, tuple[float, float]]:
-    """``{k: (iou(pred, gt, k), boundary_fscore(pred == k, gt == k))}`` for ``k = 1..n_persons``
-    (2 px tolerance); entries may be NaN when person ``k`` is absent from both images."""
-    p = _labels(pred_labels, "pred_labels", "segmentation_scores")
+def person_boundary_f(gt_labels: np.ndarray, pred_labels: np.ndarray, *, person: int, tolerance_px: float = 2.0) -> float:
+    """Boundary F-measure of one person's masks in two label images:
+    ``boundary_fscore(gt_labels == person, pred_labels == person, tolerance_px=...)``
+    (:func:`boundary_fscore`; NaN when the person is in neither image)."""
+    g = _labels(gt_labels, "gt_labels", "person_boundary_f")
+    p = _labels(pred_labels, "pred_labels", "person_boundary_f")
+    _same(g, p, "gt_labels", "pred_labels", "person_boundary_f")
+    return boundary_fscore(g == person, p == person, tolerance_px=tolerance_px)
+
+
+def segmentation_scores(gt_labels: np.ndarray, pred_labels: np.ndarray, *, n_persons: int) -> dict[int, tuple[float, float]]:
+    """``{k: (iou(gt, pred, person=k), person_boundary_f(gt, pred, person=k))}`` for
+    ``k = 1..n_persons`` (2 px tolerance); entries may be NaN when person ``k`` is absent from
+    both images."""
     g = _labels(gt_labels, "gt_labels", "segmentation_scores")
-    _same(p, g, "pred_labels", "gt_labels", "segmentation_scores")
+    p = _labels(pred_labels, "pred_labels", "segmentation_scores")
+    _same(g, p, "gt_labels", "pred_labels", "segmentation_scores")
     if int(n_persons) != n_persons or n_persons < 0:
         raise ValueError(f"segmentation_scores: n_persons must be a non-negative integer, got {n_persons!r}")
-    return {k: (iou(p, g, k), boundary_fscore(p == k, g == k)) for k in range(1, int(n_persons) + 1)}
+    return {k: (iou(g, p, person=k), person_boundary_f(g, p, person=k)) for k in range(1, int(n_persons) + 1)}

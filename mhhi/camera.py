@@ -332,6 +332,43 @@ class Camera:
         v = K[1, 1] * xy[..., 1] + K[1, 2]
         return np.stack([u, v], axis=-1)
 
+    def projection_jacobian(self, points: np.ndarray) -> np.ndarray:
+        """Exact Jacobian ``d (u, v) / d X`` of :meth:`project`, distortion included.
+
+        By the chain rule through ``x_cam = R X + t``, the perspective division and the
+        distortion polynomial (module docstring)::
+
+            J = K[:2, :2] D P R,   P = [[1/z, 0, -x/z], [0, 1/z, -y/z]] = d(x, y) / d x_cam,
+            D = d(x_d, y_d) / d(x, y)   (the identity without distortion)
+
+        points : (..., 3) float, metres, world frame (flattened to N points)
+        -> (N, 2, 3) float, pixels per metre
+        """
+        X = np.asarray(points, np.float64).reshape(-1, 3)
+        xc = X @ self.R.T + self.t
+        z = xc[:, 2]
+        iz = 1.0 / z
+        x, y = xc[:, 0] * iz, xc[:, 1] * iz
+        P = np.zeros((len(X), 2, 3))
+        P[:, 0, 0] = iz
+        P[:, 1, 1] = iz
+        P[:, 0, 2] = -x * iz
+        P[:, 1, 2] = -y * iz
+        K = self.K
+        if np.any(self.dist):
+            k1, k2, p1, p2, k3 = np.asarray(self.dist, np.float64).reshape(5)
+            r2 = x * x + y * y
+            radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))
+            g = k1 + r2 * (2.0 * k2 + 3.0 * k3 * r2)  # d radial / d r2
+            a = radial + 2.0 * g * x * x + 2.0 * p1 * y + 6.0 * p2 * x
+            b = 2.0 * g * x * y + 2.0 * p1 * x + 2.0 * p2 * y
+            d = radial + 2.0 * g * y * y + 6.0 * p1 * y + 2.0 * p2 * x
+            D = np.stack([np.stack([a, b], -1), np.stack([b, d], -1)], -2)  # (N, 2, 2)
+            A = np.einsum("ij,njk->nik", K[:2, :2], D)
+        else:
+            A = np.broadcast_to(K[:2, :2], (len(X), 2, 2))
+        return np.einsum("nij,njk,kl->nil", A, P, self.R)
+
     def in_image(self, pixels: np.ndarray, margin: float = 0.0) -> np.ndarray:
         """Whether pixels lie inside the image, shrunk by ``margin`` pixels on each side.
 

@@ -24,7 +24,7 @@ Accuracy: ``|p - q|`` over-estimates the true point-to-surface distance by at mo
 distance from a surface point to its nearest sample, i.e. about half an edge length
 (actors of ~7.5k vertices have edges of ~1-1.5 cm, so <= ~7 mm, typically 2-3 mm); on
 two icospheres of radius 0.1 m with centres 0.15 m apart the measured depth is within 3 mm
-of the exact 0.05 m (``tests/test_interactions.py``). The inside test can misjudge points
+of the exact 0.05 m (``tests/core/test_contact.py``). The inside test can misjudge points
 within about one edge length of a sharp crease (finger gaps); only vertices are tested, so
 a thin part crossing the other surface between its vertices is seen only by its vertices.
 Cost: about 30-60 ms per frame for two 7.5k-vertex bodies (KD-tree build + two queries).
@@ -58,7 +58,7 @@ def _one_way(p: np.ndarray, other: np.ndarray, faces: np.ndarray, pts: np.ndarra
     nearer than ``margin`` all are queried exactly for the minimum distance."""
     lo, hi = other.min(0) - margin, other.max(0) + margin
     cand = np.all((p >= lo) & (p <= hi), axis=1)
-    tree = cKDTree(pts, balanced_tree=False, compact_nodes=False)  # ~5x faster queries here
+    tree = cKDTree(pts, balanced_tree=False, compact_nodes=False)  # faster on surface samples than the defaults
     q = p[cand]
     d, i = tree.query(q, k=1, distance_upper_bound=margin) if q.size else (np.zeros(0), np.zeros(0, dtype=int))
     far = ~np.isfinite(d)

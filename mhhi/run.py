@@ -31,7 +31,8 @@ from typing import Any
 import numpy as np
 
 from .atomic import atomic_path, atomic_write_text, write_image_atomic, write_json_atomic
-from .sequence import decode_file, frame_file, now_iso
+from .sequence import decode_file
+from .sequence_meta import frame_file, now_iso
 from .skeleton import DOFS
 
 RUN_FORMAT = "mhhi-run"

@@ -27,25 +27,20 @@ from typing import IO, Iterable
 import numpy as np
 
 from .atomic import is_temp_name
-from .sequence import (
+from .ground_truth import MARKERS_FILE, check_frame_arrays, read_markers_json
+from .sequence import Sequence, check_image_size, decode_file, read_calibration
+from .sequence_meta import (
     ACTORS_DIR,
     BACKGROUNDS_DIR,
     CALIBRATION_DIR,
     GT_DIR,
     INTRI_FILE,
-    MARKERS_FILE,
     META_FILE,
     STREAMS,
-    Sequence,
     SequenceError,
     SequenceMeta,
-    _check_size,
-    check_frame_arrays,
-    decode_file,
     frame_file,
     parse_frame_file,
-    read_calibration,
-    read_markers_json,
 )
 from .skeleton import N_PARTS
 
@@ -238,7 +233,7 @@ def _check_image(seq: Sequence, stream: str, cam: int, frame: int, rep: Validati
         return None  # already reported by the listing
     try:
         arr = decode_file(p, spec.kind)
-        _check_size(arr, p, seq.rig[cam], seq.path / CALIBRATION_DIR / INTRI_FILE)
+        check_image_size(arr, p, seq.rig[cam], seq.path / CALIBRATION_DIR / INTRI_FILE)
     except SequenceError as exc:
         rep.error(p, str(exc))
         return None
@@ -261,7 +256,7 @@ def _check_gt_frame(seq: Sequence, frame: int, rep: ValidationReport, n_markers:
     if not p.is_file():
         return
     try:
-        arrays = seq.gt._load_npz(frame)
+        arrays = seq.gt.frame_arrays(frame)
         check_frame_arrays(arrays, seq.n_actors, seq.n_cameras, str(p), n_markers)
     except SequenceError as exc:
         rep.error(p, str(exc))

@@ -4,7 +4,7 @@
 folder per camera and stream). On an existing sequence it either resumes (same meta,
 apart from ``created``, and same calibration: nothing is rewritten and
 :meth:`SequenceWriter.missing_frames` tells what is left) or refuses with a
-:class:`~mhhi.sequence.SequenceError` saying what differs, touching nothing; with
+:class:`~mhhi.sequence_meta.SequenceError` saying what differs, touching nothing; with
 ``overwrite=True`` the old sequence is removed first.
 """
 from __future__ import annotations
@@ -18,27 +18,22 @@ from typing import Any
 import numpy as np
 
 from .atomic import atomic_write_bytes, encode_image, is_temp_name, write_json_atomic, write_npz_atomic
-from .sequence import (
+from .ground_truth import DEPTH_MAX_M, DEPTH_SCALE, GT_FRAME_KEYS, MARKERS_FILE, check_frame_arrays, check_markers_dict
+from .sequence import read_calibration
+from .sequence_meta import (
     ACTORS_DIR,
     BACKGROUNDS_DIR,
     CALIBRATION_DIR,
-    DEPTH_MAX_M,
-    DEPTH_SCALE,
     EXTRI_FILE,
     GT_DIR,
-    GT_FRAME_KEYS,
     INTRI_FILE,
-    MARKERS_FILE,
     META_FILE,
     STREAMS,
     FrameIndexError,
     SequenceError,
     SequenceMeta,
-    check_frame_arrays,
-    check_markers_dict,
     frame_file,
     parse_frame_file,
-    read_calibration,
 )
 from .skeleton import N_PARTS
 

@@ -37,8 +37,7 @@ written), per pixel:
 
 Shadows that the test misses, noise and colours close to the backdrop's (dark hair, shaded
 skin) make it imperfect on purpose, like real footage; ``gt/silhouettes`` holds the exact
-mask. Measured on a ``small`` martial-arts clip (12 views x 2 frames, 16 spp): IoU with the
-exact mask 0.93, where a per-channel threshold with open/close gave 0.84.
+mask.
 
 Marker visibility
 -----------------
@@ -62,192 +61,24 @@ same meshes), the plates (read back from disk) and the :class:`mhhi.synth.render
 """
 from __future__ import annotations
 
-import dataclasses
 import hashlib
-import json
 import os
 import time
-from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from .config import PRESETS, ConfigError, SynthConfig
+
 GENERATOR_NAME = "mhhi.synth"
-#: "2": colour batched per frame (seed SeedSequence([seed, frame])), path max_depth 3, lens warp
-#: "3": the area light sampled 30x as often as the environment (half the noise); background
-#: subtraction on the smoothed colour difference with a shadow test
+#: written to meta.json; bumped whenever the same config would render different files
 GENERATOR_VERSION = "3"
-#: preset -> (rig preset of :func:`mhhi.camera.rig_preset`, frames per second)
-PRESETS: dict[str, tuple[str, float]] = {"paper": ("studio", 44.0), "small": ("small", 44.0), "tiny": ("tiny", 44.0)}
 MARKER_DEPTH_TOL_M = 0.02
 #: how far below the floor the actors are put for the background plates (metres)
 PLATE_DROP_M = 50.0
 _PLATE = 2**31 - 1  # SeedSequence entropy word of the plates (no frame has this index)
 _SENSOR, _MARKER = 1, 2  # noise stream tags
-
-
-class ConfigError(ValueError):
-    """A synthesizer configuration that cannot be used; the message names the key."""
-
-
-@dataclass
-class SynthConfig:
-    """Everything that determines a synthetic sequence.
-
-    preset : ``paper`` (12 cameras 1296x972), ``small`` (12 x 324x243), ``tiny`` (4 x 96x72); 44 fps
-    interaction : motion generator name (``mhhi.synth.interactions``: dance, martial-arts, hug,
-        handshake, leapfrog, walk-around, bvh)
-    interaction_params : keyword arguments of the generator
-    seed : seeds the motion, the colour renders and the noise
-    n_frames : number of frames
-    spp : samples per pixel of the colour images (labels are always 1 exact sample)
-    n_cameras : use only the first ``n_cameras`` of the preset (None = all)
-    name : sequence name (default ``<interaction>-<preset>-s<seed>``)
-    actor_names, actor_seeds : the two actors and their generator seeds
-    actor_shapes : per actor a :class:`mhhi.synth.actors.proportions.ShapeParams` dict or None (random from the seed)
-    actor_faces, texture_size : triangle budget and clothing-atlas size of the actors
-    sensor_noise_sigma : std of Gaussian sensor noise added to the colour images, 8-bit levels (0 = off)
-    marker_noise_mm : std of Gaussian noise on the written marker positions, mm (0 = off;
-        visibility is computed from the exact positions)
-    plate_spp : samples per pixel of the background plates (None = 4 x spp: a clean plate is
-        normally an average of many empty frames, so it is less noisy than one frame)
-    bg_threshold : background subtraction threshold on the smoothed colour difference, 8-bit
-        levels (Euclidean over the channels; see the module doc)
-    bg_blur_sigma : Gaussian smoothing of the difference before the threshold, pixels (0 = none)
-    bg_shadow_chroma : largest per-channel deviation of the frame / plate ratio from its mean for
-        a darker pixel to count as a cast shadow (0 = no shadow test)
-    bg_morph_px : side of the square of the morphological close (0 or 1 = none)
-    bg_min_area : foreground regions smaller than this many pixels are dropped (0 = keep all)
-    image_ext : ``png`` or ``jpg``
-    distortion : OpenCV lens distortion ``(k1, k2, p1, p2, k3)`` given to every camera of the
-        preset (None = ideal pinhole cameras). Rendered undistorted and warped
-        (:mod:`mhhi.synth.lens`); saved with the config and in the calibration.
-    """
-
-    preset: str = "small"
-    interaction: str = "handshake"
-    interaction_params: dict = field(default_factory=dict)
-    seed: int = 0
-    n_frames: int = 44
-    spp: int = 16
-    n_cameras: int | None = None
-    name: str | None = None
-    actor_names: tuple[str, str] = ("A", "B")
-    actor_seeds: tuple[int, int] = (1, 2)
-    actor_shapes: tuple[dict | None, dict | None] = (None, None)
-    actor_faces: int = 15000
-    texture_size: int = 2048
-    sensor_noise_sigma: float = 0.0
-    marker_noise_mm: float = 0.0
-    plate_spp: int | None = None
-    bg_threshold: float = 28.0
-    bg_blur_sigma: float = 0.5
-    bg_shadow_chroma: float = 0.02
-    bg_morph_px: int = 3
-    bg_min_area: int = 15
-    image_ext: str = "png"
-    distortion: list[float] | None = None
-
-    def __post_init__(self) -> None:
-        if self.preset not in PRESETS:
-            raise ConfigError(f"preset must be one of {sorted(PRESETS)}, got {self.preset!r}")
-        if not isinstance(self.interaction, str) or not self.interaction:
-            raise ConfigError(f"interaction must be a generator name, got {self.interaction!r}")
-        if not isinstance(self.interaction_params, dict):
-            raise ConfigError(f"interaction_params must be a dict, got {self.interaction_params!r}")
-        for key in ("seed", "n_frames", "spp", "actor_faces", "texture_size", "bg_morph_px", "bg_min_area"):
-            v = getattr(self, key)
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
-                raise ConfigError(f"{key} must be an integer, got {v!r}")
-            setattr(self, key, int(v))
-        if self.n_frames < 1 or self.spp < 1:
-            raise ConfigError(f"n_frames and spp must be >= 1, got n_frames={self.n_frames}, spp={self.spp}")
-        if self.plate_spp is not None:
-            if isinstance(self.plate_spp, bool) or int(self.plate_spp) < 1:
-                raise ConfigError(f"plate_spp must be a positive integer or null, got {self.plate_spp!r}")
-            self.plate_spp = int(self.plate_spp)
-        if self.n_cameras is not None and (isinstance(self.n_cameras, bool) or int(self.n_cameras) < 1):
-            raise ConfigError(f"n_cameras must be a positive integer or null, got {self.n_cameras!r}")
-        self.actor_names = tuple(self.actor_names)
-        self.actor_seeds = tuple(int(s) for s in self.actor_seeds)
-        self.actor_shapes = tuple(None if s is None else dict(s) for s in self.actor_shapes)
-        if not (len(self.actor_names) == len(self.actor_seeds) == len(self.actor_shapes) == 2):
-            raise ConfigError("actor_names, actor_seeds and actor_shapes need one entry per actor (2)")
-        for key in ("sensor_noise_sigma", "marker_noise_mm", "bg_threshold", "bg_blur_sigma", "bg_shadow_chroma"):
-            v = float(getattr(self, key))
-            if not (np.isfinite(v) and v >= 0):
-                raise ConfigError(f"{key} must be a non-negative number, got {getattr(self, key)!r}")
-            setattr(self, key, v)
-        if self.image_ext not in ("png", "jpg"):
-            raise ConfigError(f"image_ext must be 'png' or 'jpg', got {self.image_ext!r}")
-        if self.distortion is not None:
-            try:
-                d = [float(x) for x in self.distortion]
-            except (TypeError, ValueError):
-                d = []
-            if len(d) != 5 or not all(np.isfinite(d)) or any(isinstance(x, bool) for x in self.distortion):
-                raise ConfigError(f"distortion must be null or 5 numbers (k1, k2, p1, p2, k3), got {self.distortion!r}")
-            self.distortion = d
-
-    # ------------------------------------------------------------------ derived
-
-    @property
-    def sequence_name(self) -> str:
-        return self.name or f"{self.interaction}-{self.preset}-s{self.seed}"
-
-    @property
-    def fps(self) -> float:
-        return PRESETS[self.preset][1]
-
-    def rig(self):
-        from mhhi.camera import rig_preset
-
-        rig = rig_preset(PRESETS[self.preset][0], distortion=self.distortion)
-        if self.n_cameras is not None:
-            if self.n_cameras > len(rig):
-                raise ConfigError(f"n_cameras={self.n_cameras} but preset {self.preset!r} has {len(rig)} cameras")
-            rig = rig.subset(rig.names[: self.n_cameras])
-        return rig
-
-    # ------------------------------------------------------------------ dict / JSON
-
-    def to_dict(self) -> dict:
-        d = dataclasses.asdict(self)
-        if d["distortion"] is None:  # absent = pinhole, as in configs saved before the key existed
-            del d["distortion"]
-        return json.loads(json.dumps(d, allow_nan=False))  # tuples -> lists, JSON-able
-
-    @classmethod
-    def from_dict(cls, d: Any, source: str | None = None) -> "SynthConfig":
-        pre = f"{source}: " if source else ""
-        if not isinstance(d, dict):
-            raise ConfigError(f"{pre}config must be a JSON object, got {type(d).__name__}")
-        known = [f.name for f in fields(cls)]
-        for k in d:
-            if k not in known:
-                raise ConfigError(f"{pre}unknown key {k!r} in synth config (valid keys: {', '.join(known)})")
-        try:
-            return cls(**d)
-        except ConfigError as exc:
-            raise ConfigError(f"{pre}{exc}") from None
-
-    @classmethod
-    def load(cls, path: str | os.PathLike, **overrides: Any) -> "SynthConfig":
-        """Read a JSON config file; ``overrides`` (non-None values) replace its keys."""
-        p = Path(path)
-        try:
-            d = json.loads(p.read_text(encoding="utf-8"))
-        except (OSError, json.JSONDecodeError) as exc:
-            raise ConfigError(f"{p}: cannot read synth config: {exc}") from None
-        if isinstance(d, dict):
-            d.update({k: v for k, v in overrides.items() if v is not None})
-        return cls.from_dict(d, source=str(p))
-
-    def save(self, path: str | os.PathLike) -> Path:
-        from mhhi.atomic import write_json_atomic
-
-        return write_json_atomic(Path(path), self.to_dict())
 
 
 # --------------------------------------------------------------------------- seeds and helpers
@@ -568,5 +399,6 @@ def synthesize(config: SynthConfig, out: str | os.PathLike, *, poses: np.ndarray
     return out
 
 
+# SynthConfig, ConfigError and PRESETS live in mhhi.synth.config; callers of synthesize import them here too
 __all__ = ["SynthConfig", "ConfigError", "synthesize", "background_subtraction", "marker_visibility",
            "frame_seed", "render_frame", "render_plates", "generate_actors", "generate_motion", "PRESETS"]

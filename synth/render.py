@@ -163,21 +163,20 @@ def studio_scene_dict(
     well outside the 4.5 m camera ring), one square area light of side ``light_size`` facing
     down at ``light_height`` above the centre (soft shadows), a dim constant environment
     ``ambient`` and a ``path`` integrator (``max_depth`` 3: direct light and one diffuse
-    bounce; 6 took 1.5x as long for a barely different image). All lengths in metres. At the default height of 4 m
-    the light stays out of the studio cameras' views (the 1.2 m cameras see up to about 3.3 m
-    at the far side of the capture area).
+    bounce; deeper paths cost time for a barely different image). All lengths in metres. At
+    the default height of 4 m the light stays out of the studio cameras' views (the 1.2 m
+    cameras see up to about 3.3 m at the far side of the capture area).
 
     One light, not several: Mitsuba orders a scene's shapes (and so its emitters) differently
     from one load to the next, and with several emitters the same seed then samples different
-    lights, so two renderers of the same scene gave different images (measured here: mean
-    difference 0.04 linear at 4 spp). With one area emitter and the environment the order
-    cannot change and the same seed gives bit-identical images across renderers.
+    lights, so two renderers of the same scene would render different images. With one area
+    emitter and the environment the order cannot change and the same seed gives bit-identical
+    images across renderers.
 
     ``light_sampling_weight``: how much more often the path tracer's emitter sampling picks the
     area light than the dim environment (Mitsuba's ``sampling_weight``; uniform = 1). The light
-    gives nearly all the illumination, so sampling it 30x as often halves the noise at the same
-    spp (measured here at 16 spp on a ``small`` camera against a 1024-spp reference: std 11.0
-    -> 4.9 8-bit levels, 99th percentile 35 -> 13), for the same time and the same mean image."""
+    gives nearly all the illumination, so sampling it 30x as often roughly halves the noise at
+    the same spp, for the same time and the same mean image."""
     mi, _ = _mitsuba()
     T = mi.ScalarTransform4f
     grey = lambda a: {"type": "diffuse", "reflectance": {"type": "rgb", "value": [a, a, a]}}  # noqa: E731

@@ -58,10 +58,20 @@ CI_SUITE = __import__("pathlib").Path(__file__).resolve().parents[1] / "benchmar
 
 @pytest.fixture(scope="session")
 def ci_bench(tmp_path_factory):
-    """The CI suite run once per session (local process pool): its results folder."""
+    """The CI suite run once per session (local process pool): its results folder.
+
+    For a quicker edit-test loop, ``MHHI_TEST_CI_BENCH=DIR`` starts from a copy of a results
+    folder made earlier by ``mhhi bench benchmark/suites/ci.toml --out DIR`` (the runner then
+    skips every finished job); CI never sets it."""
+    import os
+    import shutil
+
     from mhhi.benchmark.runner import run_suite
 
     out = tmp_path_factory.mktemp("ci_bench")
+    cached = os.environ.get("MHHI_TEST_CI_BENCH")
+    if cached:
+        shutil.copytree(cached, out, dirs_exist_ok=True)
     res = run_suite(CI_SUITE, out, progress=False)
     assert res.ok, res.failures
     return out

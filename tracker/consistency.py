@@ -36,22 +36,20 @@ same grid by taking, per render pixel, the full-resolution pixel that contains i
 (``sampling="nearest"``, exact for ``scale = 1/n``, n odd: 1/3 for 324x243, 1/9 for 1296x972).
 ``sampling="area"`` (``cv2.INTER_AREA`` coverage fractions, ``g = F_i [B_i bg]``,
 ``f_j = [B_i = j] (1 - F_i)``) is available but raises the floor (see below).
-The model is a decimated mesh (:func:`mhhi.tracker.label_raster.coarse_mesh`, ``cell_m``, default
+The model is a decimated mesh (:func:`mhhi.tracker.coarse_mesh.coarse_mesh`, ``cell_m``, default
 :data:`DEFAULT_CELL_M`; skinning the subset is exact).
 
 Threshold. :data:`DEFAULT_THRESHOLD` = 0.03 (mean over views; :func:`needs_global`). On the
 ``small`` test sequence (4 views 324x243, rendered at 108x81) the ground-truth pose scores
 0.005 (A) and 0.014 (B, largely occluded) against the ground-truth labels; a limb DOF off by
-20 degrees scores 0.038-0.23, the body shifted by 10 cm 0.3-0.6 (tests/test_pose_global.py).
+20 degrees scores 0.038-0.23, the body shifted by 10 cm 0.3-0.6 (tests/tracker/test_pose_global.py).
 The nearest-pixel reduction of the labels matters: with area-averaged labels the boundary
 pixels alone give the ground truth ~0.08 (thin limbs at 108x81).
 
 Floor. Against a real segmentation (background-subtracted silhouettes, MRF labels) a pose
-that tracks well does not score near 0: on the 12-view ``small`` martial-arts sequence the
-local fit's poses (MPJPE 10-19 mm) score 0.085-0.122 per frame, median 0.10, because the
-silhouettes' own errors (IoU ~0.93 against the exact masks) count in both terms. A fixed
-threshold is then either below that floor (the global search runs on every frame, 3.6x the
-tracker's time for no gain) or too high to see a lost limb. :func:`needs_global` therefore
+that tracks well does not score near 0, because the silhouettes' own errors count in both
+terms. A fixed threshold is then either below that floor (the global search runs on every
+frame, at several times the tracker's cost, for no gain) or too high to see a lost limb. :func:`needs_global` therefore
 compares the error with ``floor + threshold``, where the tracker's floor is the median of the
 person's recent errors (:func:`error_floor`): stuck means clearly worse than this person's
 usual fit on this sequence, by the margin a limb 20 degrees off adds on clean labels.
@@ -67,7 +65,8 @@ import numpy as np
 from mhhi.actor import Actor
 from mhhi.skeleton import N_PARTS
 
-from .label_raster import CoarseMesh, coarse_mesh, label_code, render_crops, render_labels, scaled_cameras
+from .coarse_mesh import CoarseMesh, coarse_mesh
+from .label_raster import label_code, render_crops, render_labels, scaled_cameras
 
 #: Render scale of the candidates relative to the cameras (324x243 -> 108x81).
 DEFAULT_SCALE = 1.0 / 3.0
@@ -233,7 +232,7 @@ def consistency_errors(model, poses_or_vertices, target: ConsistencyTarget, *, c
     that are not counted are NaN there).
 
     model: an :class:`~mhhi.actor.Actor` (decimated with ``cell_m``) or a
-    :class:`~mhhi.tracker.label_raster.CoarseMesh`; poses_or_vertices: ``(S, 39)`` / ``(39,)`` poses or
+    :class:`~mhhi.tracker.coarse_mesh.CoarseMesh`; poses_or_vertices: ``(S, 39)`` / ``(39,)`` poses or
     ``(S, V', 3)`` / ``(V', 3)`` vertices of that mesh."""
     mesh = _mesh_of(model, cell_m)
     x = np.asarray(poses_or_vertices, np.float64)
@@ -264,9 +263,8 @@ def consistency_errors(model, poses_or_vertices, target: ConsistencyTarget, *, c
 
 
 #: A part is stuck when more than this share of its visible model pixels lies outside the
-#: silhouette (:func:`stuck_parts`). On the 12-view ``small`` martial-arts sequence the worst
-#: part of a well-tracked person (MPJPE 10-19 mm) has 0.10-0.22 outside (feet and hands, thin at
-#: the render resolution); a forearm left 15 cm off its image has 0.67.
+#: silhouette (:func:`stuck_parts`): above what the worst part (feet and hands, thin at the
+#: render resolution) of a well-tracked person has, below what a limb left off its image has.
 DEFAULT_STUCK_FRACTION = 0.4
 
 

@@ -23,10 +23,10 @@ appearance models on that frame; then for every frame ``t``:
    :func:`mhhi.tracker.pose_local.fit_pose`): rim vertices of the projected model are matched to the
    contour pixels labelled for *that* person only, SIFT features of the previous frame lifted
    onto the previous mesh are matched to the current frame's features with the same person
-   label (:mod:`mhhi.tracker.correspondences`), and also (an addition to the paper:
+   label (:mod:`mhhi.tracker.contour_matching`, :mod:`mhhi.tracker.sift_matching`), and also (an addition to the paper:
    ``sift_keyframe``, variant ``liu2011-no-sift-keyframe``) to the first frame's features
    lifted onto its known pose, which hold the pose absolutely where the frame-to-frame matches
-   let errors add up (:func:`mhhi.tracker.correspondences.keyframe_correspondences`); a robust
+   let errors add up (:func:`mhhi.tracker.sift_matching.keyframe_correspondences`); a robust
    Levenberg-Marquardt fit over the 39 pose parameters (skinning Jacobian, joint limits) is
    iterated with re-established correspondences;
 4. **global optimisation** where the local one got stuck: the occlusion-aware consistency
@@ -55,97 +55,83 @@ switches of section 4 (``liu2011-whole-body``, ``-diffusion``, ``-diffusion-occl
 
 Pixel-valued parameters of the pose fit are given for 324-pixel-wide images and scaled with
 the image width. The two persons are optimised one after the other (independently: each sees
-only its own correspondences and the other's previous surface as occluder).
+only its own correspondences and the other's previous surface as occluder). The parameters are
+:class:`mhhi.tracker.liu2011_config.Liu2011Config`, checked when the tracker is built.
+
+Each step above is a method of :class:`Liu2011Tracker`, timed
+(:class:`mhhi.tracker.stage_timer.StageTimer`) as a stage of the run's ``timings.csv``:
+``silhouettes`` (0), ``seg_prior``, ``seg_appearance``, ``seg_graphcut``, ``seg_contours`` (1, 2),
+``sift`` (feature detection and matching), ``depth`` (the previous estimate's depth maps),
+``contours`` (the contour inputs of 3), ``pose_local`` (3), ``consistency`` and ``pose_global``
+(4), ``texture`` (5), ``surface`` (6).
 """
 from __future__ import annotations
 
-import time
-from dataclasses import fields, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from mhhi.raster import depth_crop, depth_map, rasterize
-from mhhi.skeleton import PARTS, dof_index
+from mhhi.skeleton import PARTS
 
-from .consistency import (DEFAULT_FLOOR_WINDOW, DEFAULT_STUCK_FRACTION, DEFAULT_THRESHOLD, ConsistencyEnergy,
-                          error_floor, needs_global, part_outside_fractions, stuck_parts, visible_parts)
+from .consistency import ConsistencyEnergy, error_floor, needs_global, part_outside_fractions, stuck_parts, visible_parts
 from .contour import contour_pixels
-from .correspondences import (contour_normals_from_mask, keyframe_correspondences, keyframe_features, mask_boundary,
-                              select_features, sift_correspondences, sift_features)
+from .contour_matching import contour_normals_from_mask, mask_boundary
 from .interface import FrameEstimate, Tracker, TrackerError
+from .liu2011_config import TRACK_DEFAULTS, Liu2011Config
 from .pose_global import GlobalSearchConfig, global_search, initial_sigma, limb_parts
 from .pose_local import LocalFitConfig, fit_pose
 from .registry import register
 from .segmentation import SWITCHES, SegmentationConfig, Segmenter
+from .sift_matching import keyframe_correspondences, keyframe_features, select_features, sift_correspondences, sift_features
 from .silhouette_refine import background_noise_sigma, complete_silhouette, refine_silhouette
+from .stage_timer import StageTimer
 from .surface import refine_surface
 from .texture_search import learn_vertex_colours, search_rotation
 
-__all__ = ["Liu2011Tracker", "VARIANTS"]
+__all__ = ["Liu2011Tracker", "Liu2011Config", "PersonInputs", "TRACK_DEFAULTS", "VARIANTS"]
 
-_SEG_KEYS = [f.name for f in fields(SegmentationConfig)]
-#: Tracker-level parameters (besides the segmentation's).
-TRACK_DEFAULTS = {
-    "segmentation": True,
-    "use_sift": True,
-    "sift_max_width": 648,
-    # SIFT matches against the first frame's features as well (tracker/correspondences.py's
-    # keyframe_correspondences, an addition to the paper): they hold the pose absolutely where
-    # the frame-to-frame matches let errors add up; a match must lie within sift_keyframe_px (at
-    # 324 px wide) of where the previous estimate puts its key point. 100 frames of every
-    # interaction (small), marker mean without -> with: leapfrog 15.9 -> 14.2 mm, walk-around
-    # 10.13 -> 10.05, handshake 11.7 -> 10.8, hug 12.7 -> 12.3, martial-arts 13.9 -> 12.5, dance
-    # 13.3 -> 12.2 (leaderboards/tracking100)
-    "sift_keyframe": True,
-    "sift_keyframe_px": 8.0,
-    "use_global": True,
-    "use_surface": True,
-    "global_margin": DEFAULT_THRESHOLD,
-    "global_window": DEFAULT_FLOOR_WINDOW,
-    "stuck_fraction": DEFAULT_STUCK_FRACTION,
-    # ISA particles and iterations (tracker/pose_global.py). A bigger search is not better over
-    # 100 frames: 200 x 20 recovers the left arm of tests/test_liu2011.py (50 degrees off at the
-    # shoulder) for each of six seeds (wrist error 17-34 mm, against 20-314 mm at 100 x 10), but
-    # on the 100-frame dance (small) it fired on 60 frames instead of 5 and lost B (marker mean
-    # 32.5 mm, against 13.4): it finds Eq. 11 minima that are not the pose. Elsewhere 200 x 20
-    # vs 100 x 10: leapfrog 15.6 vs 15.9, hug 12.7 vs 12.7, walk-around 10.1 vs 10.2 mm (all
-    # measured before sift_keyframe)
-    "global_particles": 100,
-    "global_iterations": 10,
-    # prior (px^2 per rad^2 at 324 px wide) pulling the head's twist towards the rest pose: the
-    # silhouettes barely constrain it (tests/test_pose_local.py); off by default because it
-    # biases heads that really are turned (100-frame hug at 300: 18.3 -> 16.9 mm, A better, B worse)
-    "neck_twist_prior": 0.0,
-    # colour search (tracker/texture_search.py, an addition to the paper) over these DOFs
-    # (comma-separated names) after the pose estimation; "" or texture_search=False: off
-    "texture_search": True,
-    "texture_dofs": "neck_twist",
-    "outer_iterations": 4,
-    "lm_iterations": 8,
-    # matting of the silhouettes' border pixels against the background plates
-    # (tracker/silhouette_refine.py, an addition to the paper; a sequence without plates: no-op).
-    # The border only shrinks (silhouette_refine's grow=False). 100 frames of every interaction
-    # (small, before sift_keyframe and the completion), marker mean without -> with: walk-around
-    # 10.4 -> 11.2 mm, handshake 13.5 -> 12.0, hug 13.2 -> 12.6, martial-arts 15.8 -> 14.2,
-    # dance 31.5 -> 13.2, leapfrog 19.9 -> 17.3 (mean 17.4 -> 13.4)
-    "refine_silhouettes": True,
-    # completion of the input silhouettes inside the previous estimate's projection, where the
-    # image differs from the plate (tracker/silhouette_refine.py, an addition to the paper: a
-    # background subtraction's shadow test removes grey clothing with the shadows); faces lower
-    # than complete_clearance metres above the floor (the plane z = floor_height) do not count,
-    # so a person's contact shadow cannot be added; the projection is eroded by
-    # complete_erode_px (at 324 px wide); needs plates, like the refinement. On by default
-    # (off: variant liu2011-no-silhouette-completion); its 100-frame numbers, with and without
-    # the erosion, are in tracker/silhouette_refine.py's docstring
-    "complete_silhouettes": True,
-    "complete_clearance": 0.03,
-    "complete_erode_px": 1,
-    "floor_height": 0.0,
-}
+
+@dataclass
+class _Observation:
+    """What one frame's images give, before any pose is fitted: per view the image, the
+    (completed and refined) silhouette, the segmentation's labels and contour labels, and the
+    SIFT features of the foreground (None without SIFT)."""
+
+    frame: int
+    images: list
+    sils: list
+    labels: list
+    contours: list
+    features: list | None
+
+
+@dataclass
+class PersonInputs:
+    """The image evidence one person's pose fit matches in one frame, per view:
+
+    masks : (H, W) bool, the person's pixels (its label, or without the segmentation the
+        unlabelled silhouette);
+    contours : the person's contour pixels ``(pixels (N, 2) float (u, v), outward normals
+        (N, 2))``, or an empty (0, 2) array;
+    sift : ``(face_ids (M,), bary (M, 3), targets (M, 2))`` SIFT correspondences (to the
+        previous frame's features, then to the key frame's), or None (no SIFT, or no previous
+        frame yet).
+    """
+
+    masks: list
+    contours: list
+    sift: list
 
 
 class Liu2011Tracker(Tracker):
-    """Liu et al. 2011: multi-view segmentation, then per-person pose and surface tracking."""
+    """Liu et al. 2011: multi-view segmentation, then per-person pose and surface tracking.
+
+    The parameters are checked when the tracker is built (:class:`Liu2011Config`,
+    ``self.config``): one :class:`TrackerError` names a bad one. After :meth:`start`,
+    ``poses`` (n_actors, 39) is the current estimate, ``errors`` per person the Eq. 11 errors
+    of its accepted poses, ``n_global`` the number of global searches run and ``keyframe`` the
+    first frame's lifted SIFT features (None without ``sift_keyframe``)."""
 
     name = "liu2011"
     defaults = {**SegmentationConfig().to_dict(), **TRACK_DEFAULTS}
@@ -154,8 +140,8 @@ class Liu2011Tracker(Tracker):
     def __init__(self, **params):
         super().__init__(**params)
         try:
-            self.seg_config = SegmentationConfig(**{k: self.params[k] for k in _SEG_KEYS})
-        except (TypeError, ValueError) as e:
+            self.config = Liu2011Config.from_params(self.params)
+        except ValueError as e:
             raise TrackerError(f"tracker {self.name!r}: {e}") from None
 
     # ------------------------------------------------------------------ setup
@@ -164,55 +150,55 @@ class Liu2011Tracker(Tracker):
             raise TrackerError(f"{self.name}: tracks exactly two persons, {seq.path} has {seq.n_actors}")
         if not seq.has_stream("silhouettes"):
             raise TrackerError(f"{seq.path}: the tracker needs the 'silhouettes' stream (foreground masks)")
+        cfg = self.config
         self.seq, self.first = seq, first_frame
         self.cams, self.actors, self.names = seq.cameras, seq.actors, list(seq.camera_names)
         self.poses = np.asarray(first_poses, dtype=np.float64).copy()
         self.verts = [a.skin(p) for a, p in zip(self.actors, self.poses)]
         px = self.cams[0].width / 324.0
-        p = self.params
-        self.fit_config = replace(LocalFitConfig(), outer_iterations=int(p["outer_iterations"]),
-                                  lm_iterations=int(p["lm_iterations"]), use_sift=bool(p["use_sift"]),
+        self.fit_config = replace(LocalFitConfig(), outer_iterations=cfg.outer_iterations,
+                                  lm_iterations=cfg.lm_iterations, use_sift=cfg.use_sift,
                                   huber_px=2.0 * px, max_dist_px=15.0 * px, max_dist_final_px=8.0 * px,
-                                  prior_weight=100.0 * px * px,
-                                  neutral_weight=float(p["neck_twist_prior"]) * px * px)
-        self.segmenter = Segmenter(self.cams, self.actors, self.seg_config)
+                                  prior_weight=100.0 * px * px, neutral_weight=cfg.neck_twist_prior * px * px)
+        self.segmenter = Segmenter(self.cams, self.actors, cfg.seg)
         self.images_prev = [seq.image(c, first_frame) for c in self.names]
         self.plates = [seq.background(c) for c in self.names] \
-            if (p["refine_silhouettes"] or p["complete_silhouettes"]) and seq.has_backgrounds else None
+            if (cfg.refine_silhouettes or cfg.complete_silhouettes) and seq.has_backgrounds else None
         self.noise_sigma = None
-        for key in ("complete_clearance", "floor_height"):
-            if not np.isfinite(float(p[key])):
-                raise TrackerError(f"tracker {self.name!r}: {key} must be finite, got {p[key]}")
-        if not float(p["sift_keyframe_px"]) > 0:
-            raise TrackerError(f"tracker {self.name!r}: sift_keyframe_px must be > 0, got {p['sift_keyframe_px']}")
-        if int(p["complete_erode_px"]) < 0:
-            raise TrackerError(f"tracker {self.name!r}: complete_erode_px must be >= 0, got {p['complete_erode_px']}")
         sils = self._silhouettes(first_frame, self.images_prev)
         self.segmenter.learn(self.images_prev, sils, self.poses)
         self.labels_prev = None
-        #: per person and view the first frame's lifted SIFT features (sift_keyframe), or None
         self.keyframe = None
         self.n_global = 0
-        self.texture_dofs = [d.strip() for d in str(p["texture_dofs"]).split(",") if d.strip()] \
-            if p["texture_search"] else []
-        for d in self.texture_dofs:
-            try:
-                dof_index(d)
-            except (KeyError, ValueError):
-                raise TrackerError(f"tracker {self.name!r}: texture_dofs: unknown DOF {d!r}") from None
+        self.texture_dofs = cfg.texture_dof_names
         self.colours = []
-        #: per view the persons' depths at the first frame (its colours and key frame need them;
-        #: released after the first frame)
-        self.depths_first = self._depths(self.verts) \
-            if self.texture_dofs or (p["use_sift"] and p["sift_keyframe"]) else None
+        # per view the persons' depths at the first frame (its colours and key frame need them;
+        # released after the first frame)
+        self.depths_first = self._depths(self.verts) if self.texture_dofs or (cfg.use_sift and cfg.sift_keyframe) else None
         if self.texture_dofs:
             depths0 = self.depths_first
             self.colours = [learn_vertex_colours(v, a.faces, self.cams, self.images_prev, [d[1 - k] for d in depths0])
                             for k, (a, v) in enumerate(zip(self.actors, self.verts))]
-        if int(p["global_window"]) < 1:
-            raise TrackerError(f"tracker {self.name!r}: global_window must be >= 1, got {p['global_window']}")
-        #: per person the Eq. 11 errors of its accepted poses (the floor of the global trigger)
         self.errors = [[] for _ in self.actors]
+
+    def reset_estimate(self, poses) -> None:
+        """Replace the current estimate, which the next :meth:`step` starts from, by ``poses``
+        (n_actors, 39), with their skinned meshes as the surfaces (e.g. a re-initialisation of
+        a lost track)."""
+        p = np.asarray(poses, dtype=np.float64)
+        if p.shape != self.poses.shape:
+            raise TrackerError(f"tracker {self.name!r}: poses must have shape {self.poses.shape}, got {p.shape}")
+        self.poses = p.copy()
+        self.verts = [a.skin(q) for a, q in zip(self.actors, self.poses)]
+
+    def frame_inputs(self, frame: int) -> list[PersonInputs]:
+        """Per person the image evidence its pose fit at ``frame`` would match
+        (:class:`PersonInputs`), from the current estimate, without changing the tracker:
+        the frame's silhouettes, segmentation and features as :meth:`step` computes them."""
+        timer = StageTimer()
+        obs = self._observe(frame, timer)
+        depths_prev = self._depths(self.verts)
+        return [self._person_inputs(k, obs, depths_prev, timer) for k in range(len(self.actors))]
 
     # ------------------------------------------------------------------ helpers
     def _depths(self, verts) -> list[np.ndarray]:
@@ -223,7 +209,7 @@ class Liu2011Tracker(Tracker):
         """Per view the (H, W) union of the persons' projections at the current estimate
         ``self.verts``, without the faces that reach lower than ``complete_clearance`` above the
         floor (the masks :func:`complete_silhouette` may add pixels in)."""
-        low = float(self.params["floor_height"]) + float(self.params["complete_clearance"])
+        low = self.config.floor_height + self.config.complete_clearance
         faces = [a.faces[v[a.faces][:, :, 2].min(axis=1) > low] for a, v in zip(self.actors, self.verts)]
         masks = []
         for cam in self.cams:
@@ -234,81 +220,15 @@ class Liu2011Tracker(Tracker):
             masks.append(m)
         return masks
 
-    def _silhouettes(self, frame: int, images) -> list[np.ndarray]:
-        """The frame's input silhouettes; where the sequence has plates, completed inside the
-        current estimate's projection (``complete_silhouettes``; for the current frame the
-        estimate is the previous frame's) and then refined by border matting
-        (``refine_silhouettes``); the image noise of each camera is measured on the first frame."""
-        sils = [self.seq.silhouette(c, frame) for c in self.names]
-        if self.plates is None:
-            return sils
-        if self.noise_sigma is None:
-            self.noise_sigma = [background_noise_sigma(i, p, s) for i, p, s in zip(images, self.plates, sils)]
-        if self.params["complete_silhouettes"]:
-            er = int(round(int(self.params["complete_erode_px"]) * self.cams[0].width / 324.0))
-            sils = [complete_silhouette(i, p, s, m, sigma=g, erode_px=er)
-                    for i, p, s, m, g in zip(images, self.plates, sils, self._model_masks(), self.noise_sigma)]
-        if self.params["refine_silhouettes"]:
-            sils = [refine_silhouette(i, p, s, sigma=g) for i, p, s, g in zip(images, self.plates, sils, self.noise_sigma)]
-        return sils
-
-    def _features(self, images, sils):
-        """Per view the SIFT features of the whole foreground, detected once per image: a frame's
-        features serve its own fit and, as the previous frame's, the next one's; each person
-        takes those under its label (:func:`select_features`). Images wider than
-        ``sift_max_width`` are searched at that width (keypoints in full-size pixels)."""
-        if not self.params["use_sift"]:
-            return None
-        scale = min(1.0, float(self.params["sift_max_width"]) / images[0].shape[1])
-        return [sift_features(img, sil, scale=scale) for img, sil in zip(images, sils)]
-
-    def _person_inputs(self, k: int, labels, contours_map, depths_prev, images, sils, features):
-        """Contours (with outward normals) and SIFT correspondences of person k in every view, and
-        the seconds spent on SIFT."""
-        contours, sift = [], []
-        t_sift = 0.0
-        for c in range(len(self.cams)):
-            mask = self._person_mask(k, labels, sils, c)
-            if self.params["segmentation"]:
-                px = contour_pixels(contours_map[c], k + 1)
-            else:
-                px = contour_pixels(mask_boundary(sils[c]).astype(np.uint8), 1)
-            if len(px) == 0:
-                contours.append(np.zeros((0, 2)))
-            else:
-                contours.append((px.astype(np.float64), contour_normals_from_mask(mask, px)))
-            if self.params["use_sift"] and self.labels_prev is not None:
-                ts = time.perf_counter()
-                prev_mask = self._person_mask(k, self.labels_prev, self.sils_prev, c)
-                occ = depths_prev[c][1 - k]
-                cam, faces = self.cams[c], self.actors[k].faces
-                raster = rasterize(cam, self.verts[k], faces)
-                curr = select_features(features[c], mask)
-                max_px = 40.0 * cam.width / 324.0
-                corr = sift_correspondences(cam, self.verts[k], faces, self.images_prev[c], prev_mask, images[c], mask,
-                                            raster_prev=raster, occluder_depth_prev=occ, max_px=max_px,
-                                            features_prev=select_features(self.features_prev[c], prev_mask),
-                                            features_curr=curr)
-                if self.keyframe is not None:
-                    key = keyframe_correspondences(cam, self.keyframe[k][c], self.verts[k], faces, curr,
-                                                   raster_prev=raster,
-                                                   max_px=float(self.params["sift_keyframe_px"]) * cam.width / 324.0)
-                    corr = tuple(np.concatenate([a, b]) for a, b in zip(corr, key))
-                sift.append(corr)
-                t_sift += time.perf_counter() - ts
-            else:
-                sift.append(None)
-        return contours, sift, t_sift
-
     def _person_mask(self, k: int, labels, sils, c: int) -> np.ndarray:
         """Person k's pixels in view c: its label, or without the segmentation (Fig. 7b) the
         unlabelled silhouette."""
-        return labels[c] == k + 1 if self.params["segmentation"] else sils[c]
+        return labels[c] == k + 1 if self.config.segmentation else sils[c]
 
     def _own_labels(self, labels, sils, k: int):
         """The labels person k's Eq. 11 error is measured against: the segmentation, or without
         it (Fig. 7b) the unlabelled silhouette as person k's."""
-        return labels if self.params["segmentation"] else [np.where(s, k + 1, 0) for s in sils]
+        return labels if self.config.segmentation else [np.where(s, k + 1, 0) for s in sils]
 
     def _search_sigma(self, parts) -> np.ndarray:
         """Initial spread of the global search: wide (40 degrees) on the DOFs that move the
@@ -321,106 +241,213 @@ class Liu2011Tracker(Tracker):
             return initial_sigma(stuck_parts=parts, stuck_rot_deg=40.0)
         return initial_sigma(stuck_parts=range(15), stuck_rot_deg=15.0, stuck_global=True, stuck_trans_m=0.05)
 
-    # ------------------------------------------------------------------ one frame
-    def step(self, frame):
-        seq = self.seq
-        t = {}
-        images = [seq.image(c, frame) for c in self.names]
-        t0 = time.perf_counter()
-        sils = self._silhouettes(frame, images)
-        t["silhouettes"] = time.perf_counter() - t0
-        t0 = time.perf_counter()
+    # ------------------------------------------------------------------ stages
+    def _silhouettes(self, frame: int, images) -> list[np.ndarray]:
+        """Stage 0: the frame's input silhouettes; where the sequence has plates, completed
+        inside the current estimate's projection (``complete_silhouettes``; for the current
+        frame the estimate is the previous frame's) and then refined by border matting
+        (``refine_silhouettes``); the image noise of each camera is measured on the first frame."""
+        cfg = self.config
+        sils = [self.seq.silhouette(c, frame) for c in self.names]
+        if self.plates is None:
+            return sils
+        if self.noise_sigma is None:
+            self.noise_sigma = [background_noise_sigma(i, p, s) for i, p, s in zip(images, self.plates, sils)]
+        if cfg.complete_silhouettes:
+            er = int(round(cfg.complete_erode_px * self.cams[0].width / 324.0))
+            sils = [complete_silhouette(i, p, s, m, sigma=g, erode_px=er)
+                    for i, p, s, m, g in zip(images, self.plates, sils, self._model_masks(), self.noise_sigma)]
+        if cfg.refine_silhouettes:
+            sils = [refine_silhouette(i, p, s, sigma=g) for i, p, s, g in zip(images, self.plates, sils, self.noise_sigma)]
+        return sils
+
+    def _features(self, images, sils):
+        """Per view the SIFT features of the whole foreground, detected once per image: a frame's
+        features serve its own fit and, as the previous frame's, the next one's; each person
+        takes those under its label (:func:`select_features`). Images wider than
+        ``sift_max_width`` are searched at that width (keypoints in full-size pixels)."""
+        scale = min(1.0, self.config.sift_max_width / images[0].shape[1])
+        return [sift_features(img, sil, scale=scale) for img, sil in zip(images, sils)]
+
+    def _observe(self, frame: int, timer: StageTimer) -> _Observation:
+        """Stages 0-2 and the feature detection: silhouettes (``silhouettes``), segmentation and
+        contour labels (section 4, ``seg_*``), SIFT features (``sift``)."""
+        images = [self.seq.image(c, frame) for c in self.names]
+        with timer("silhouettes"):
+            sils = self._silhouettes(frame, images)
+        seg = self._segment(images, sils, frame, timer)
+        timer.declare("sift")
+        features = None
+        if self.config.use_sift:
+            with timer("sift"):
+                features = self._features(images, sils)
+        return _Observation(frame, images, sils, seg.labels, seg.contours, features)
+
+    def _segment(self, images, sils, frame: int, timer: StageTimer):
+        """Stages 1-2 (section 4 and the contour labelling): the MRF labels and the contour
+        labels from the previous estimate's poses (the segmenter's own timings as ``seg_*``)."""
         seg = self.segmenter.segment(images, sils, self.poses, frame)
-        for k2, v in seg.timings.items():
-            t[f"seg_{k2}"] = v
-        labels = seg.labels
-        ts = time.perf_counter()
-        features = self._features(images, sils)
-        t["sift"] = time.perf_counter() - ts if features is not None else 0.0
-        if frame == self.first:
-            if self.params["use_global"]:
-                tc = time.perf_counter()
-                vis = visible_parts(self.actors, self.poses, self.cams)
-                for k, actor in enumerate(self.actors):
-                    energy = ConsistencyEnergy(actor, k, self.cams, self._own_labels(labels, sils, k), vis[k])
-                    self.errors[k].append(float(energy(self.poses[k][None])[0]))
-                t["consistency"] = time.perf_counter() - tc
-            if features is not None and self.params["sift_keyframe"]:
-                depths0 = self.depths_first
-                self.keyframe = [[keyframe_features(cam, self.verts[k], a.faces,
-                                                    select_features(features[c], self._person_mask(k, labels, sils, c)),
-                                                    occluder_depth=depths0[c][1 - k])
-                                  for c, cam in enumerate(self.cams)] for k, a in enumerate(self.actors)]
-            self.depths_first = None  # 2 full-size maps per view: not kept for the whole run
-            self.labels_prev, self.sils_prev, self.features_prev = labels, sils, features
-            return FrameEstimate(self.poses.copy(), {a.name: v for a, v in zip(self.actors, self.verts)},
-                                 dict(zip(self.names, labels)), t)
-        t1 = time.perf_counter()
-        depths_prev = self._depths(self.verts)
-        t["depth"] = time.perf_counter() - t1
-        new_poses = self.poses.copy()
-        t["contours"] = t["pose_local"] = t["pose_global"] = t["consistency"] = t["texture"] = 0.0
-        inputs = []
-        # the sets J_v^k of Eq. 11: visible parts of both persons in the previous estimate
-        vis_all = visible_parts(self.actors, self.poses, self.cams) if self.params["use_global"] else None
-        for k, actor in enumerate(self.actors):
-            ts = time.perf_counter()
-            contours, sift, t_sift = self._person_inputs(k, labels, seg.contours, depths_prev, images, sils, features)
-            t["sift"] += t_sift
-            t["contours"] += time.perf_counter() - ts - t_sift
-            inputs.append(contours)
-            occ = [d[1 - k] for d in depths_prev]
-            tl = time.perf_counter()
-            pose, _ = fit_pose(actor, self.poses[k], self.cams, contours, sift, self.fit_config, occluder_depths=occ)
-            t["pose_local"] += time.perf_counter() - tl
-            if self.params["use_global"]:
-                tc = time.perf_counter()
-                energy = ConsistencyEnergy(actor, k, self.cams, self._own_labels(labels, sils, k), vis_all[k])
-                err = float(energy(pose[None])[0])
-                floor = error_floor(self.errors[k], int(self.params["global_window"]))
-                parts = stuck_parts(part_outside_fractions(actor, pose, energy.target),
-                                    float(self.params["stuck_fraction"]))
-                t["consistency"] += time.perf_counter() - tc
-                if parts or needs_global(err, float(self.params["global_margin"]), floor):
-                    tg = time.perf_counter()
-                    self.n_global += 1
-                    cfg = GlobalSearchConfig(n_particles=int(self.params["global_particles"]),
-                                             n_iterations=int(self.params["global_iterations"]),
-                                             initial_sigma=self._search_sigma(parts),
-                                             seed=int(self.params["seed"]) * 100003 + frame * 2 + k)
-                    cand, info = global_search(actor, pose, energy, cfg)
-                    if info["energy"] < err:
-                        pose, _ = fit_pose(actor, cand, self.cams, contours, sift, self.fit_config, occluder_depths=occ)
-                        err = float(energy(pose[None])[0])
-                        if err > info["energy"]:
-                            pose, err = cand, info["energy"]  # the refinement must not undo the global search
-                    t["pose_global"] += time.perf_counter() - tg
-                self.errors[k].append(err)
-            if self.texture_dofs:
-                tt = time.perf_counter()
-                for d in self.texture_dofs:
-                    pose, _ = search_rotation(actor, pose, d, self.colours[k], self.cams, images, occ)
-                t["texture"] += time.perf_counter() - tt
-            new_poses[k] = pose
-        t2 = time.perf_counter()
+        for stage, seconds in seg.timings.items():
+            timer.add(f"seg_{stage}", seconds)
+        return seg
+
+    def _person_inputs(self, k: int, obs: _Observation, depths_prev, timer: StageTimer) -> PersonInputs:
+        """Stage 3's inputs for person k in every view (``contours``, the SIFT matching in it
+        ``sift``): its labelled contour (with outward normals) and its SIFT correspondences to
+        the previous frame and the key frame."""
+        cfg = self.config
+        masks, contours, sift = [], [], []
+        with timer("contours"):
+            for c, cam in enumerate(self.cams):
+                mask = self._person_mask(k, obs.labels, obs.sils, c)
+                masks.append(mask)
+                if cfg.segmentation:
+                    px = contour_pixels(obs.contours[c], k + 1)
+                else:
+                    px = contour_pixels(mask_boundary(obs.sils[c]).astype(np.uint8), 1)
+                if len(px) == 0:
+                    contours.append(np.zeros((0, 2)))
+                else:
+                    contours.append((px.astype(np.float64), contour_normals_from_mask(mask, px)))
+                if not (cfg.use_sift and self.labels_prev is not None):
+                    sift.append(None)
+                    continue
+                with timer("sift"):
+                    sift.append(self._sift_matches(k, c, cam, mask, obs, depths_prev))
+        return PersonInputs(masks, contours, sift)
+
+    def _sift_matches(self, k: int, c: int, cam, mask, obs: _Observation, depths_prev):
+        """Person k's SIFT correspondences in view c: the previous frame's features lifted onto
+        the previous estimate and matched (within 40 px at 324 px wide), then the key frame's
+        (within ``sift_keyframe_px``)."""
+        prev_mask = self._person_mask(k, self.labels_prev, self.sils_prev, c)
+        faces = self.actors[k].faces
+        raster = rasterize(cam, self.verts[k], faces)
+        curr = select_features(obs.features[c], mask)
+        max_px = 40.0 * cam.width / 324.0
+        corr = sift_correspondences(cam, self.verts[k], faces, self.images_prev[c], prev_mask, obs.images[c], mask,
+                                    raster_prev=raster, occluder_depth_prev=depths_prev[c][1 - k], max_px=max_px,
+                                    features_prev=select_features(self.features_prev[c], prev_mask),
+                                    features_curr=curr)
+        if self.keyframe is not None:
+            key = keyframe_correspondences(cam, self.keyframe[k][c], self.verts[k], faces, curr, raster_prev=raster,
+                                           max_px=self.config.sift_keyframe_px * cam.width / 324.0)
+            corr = tuple(np.concatenate([a, b]) for a, b in zip(corr, key))
+        return corr
+
+    def _local_fit(self, k: int, pose0, inputs: PersonInputs, occ) -> np.ndarray:
+        """Stage 3 for person k: the robust LM fit of its pose to its contours and SIFT
+        correspondences from ``pose0``, the other person's depth ``occ`` as occluder."""
+        pose, _ = fit_pose(self.actors[k], pose0, self.cams, inputs.contours, inputs.sift, self.fit_config,
+                           occluder_depths=occ)
+        return pose
+
+    def _global_fit(self, k: int, pose, inputs: PersonInputs, occ, obs: _Observation, visible,
+                    timer: StageTimer) -> np.ndarray:
+        """Stage 4 for person k: its Eq. 11 error and stuck parts (``consistency``); where stuck,
+        the ISA search and a local refinement of its result (``pose_global``). Records the
+        accepted pose's error (the floor of the trigger)."""
+        cfg, actor = self.config, self.actors[k]
+        with timer("consistency"):
+            energy = ConsistencyEnergy(actor, k, self.cams, self._own_labels(obs.labels, obs.sils, k), visible)
+            err = float(energy(pose[None])[0])
+            floor = error_floor(self.errors[k], cfg.global_window)
+            parts = stuck_parts(part_outside_fractions(actor, pose, energy.target), cfg.stuck_fraction)
+        if parts or needs_global(err, cfg.global_margin, floor):
+            with timer("pose_global"):
+                self.n_global += 1
+                search = GlobalSearchConfig(n_particles=cfg.global_particles, n_iterations=cfg.global_iterations,
+                                            initial_sigma=self._search_sigma(parts),
+                                            seed=cfg.seg.seed * 100003 + obs.frame * 2 + k)
+                cand, info = global_search(actor, pose, energy, search)
+                if info["energy"] < err:
+                    pose = self._local_fit(k, cand, inputs, occ)
+                    err = float(energy(pose[None])[0])
+                    if err > info["energy"]:
+                        pose, err = cand, info["energy"]  # the refinement must not undo the global search
+        self.errors[k].append(err)
+        return pose
+
+    def _texture_fit(self, k: int, pose, images, occ) -> np.ndarray:
+        """Stage 5 for person k: the colour search over each of ``texture_dofs``."""
+        for d in self.texture_dofs:
+            pose, _ = search_rotation(self.actors[k], pose, d, self.colours[k], self.cams, images, occ)
+        return pose
+
+    def _surfaces(self, poses, contours) -> list[np.ndarray]:
+        """Stage 6: per person the surface refined towards its contours (``use_surface``), else
+        the skinned pose."""
         verts = []
         for k, actor in enumerate(self.actors):
-            if self.params["use_surface"]:
-                verts.append(refine_surface(actor, new_poses[k], self.cams, [c[0] if isinstance(c, tuple) else c
-                                                                            for c in inputs[k]]))
+            if self.config.use_surface:
+                verts.append(refine_surface(actor, poses[k], self.cams,
+                                            [c[0] if isinstance(c, tuple) else c for c in contours[k]]))
             else:
-                verts.append(actor.skin(new_poses[k]))
-        t["surface"] = time.perf_counter() - t2
+                verts.append(actor.skin(poses[k]))
+        return verts
+
+    def _first_frame(self, obs: _Observation, timer: StageTimer) -> FrameEstimate:
+        """The first frame keeps its given poses: it seeds each person's Eq. 11 error floor
+        (``consistency``) and lifts the key frame's SIFT features onto them."""
+        cfg = self.config
+        if cfg.use_global:
+            with timer("consistency"):
+                vis = visible_parts(self.actors, self.poses, self.cams)
+                for k, actor in enumerate(self.actors):
+                    energy = ConsistencyEnergy(actor, k, self.cams, self._own_labels(obs.labels, obs.sils, k), vis[k])
+                    self.errors[k].append(float(energy(self.poses[k][None])[0]))
+        if obs.features is not None and cfg.sift_keyframe:
+            depths0 = self.depths_first
+            self.keyframe = [[keyframe_features(cam, self.verts[k], a.faces,
+                                                select_features(obs.features[c], self._person_mask(k, obs.labels, obs.sils, c)),
+                                                occluder_depth=depths0[c][1 - k])
+                              for c, cam in enumerate(self.cams)] for k, a in enumerate(self.actors)]
+        self.depths_first = None  # 2 full-size maps per view: not kept for the whole run
+        self.labels_prev, self.sils_prev, self.features_prev = obs.labels, obs.sils, obs.features
+        return FrameEstimate(self.poses.copy(), {a.name: v for a, v in zip(self.actors, self.verts)},
+                             dict(zip(self.names, obs.labels)), timer.seconds)
+
+    # ------------------------------------------------------------------ one frame
+    def step(self, frame):
+        """One frame: the observations (stages 0-2), then per person its correspondences, the
+        local fit, the global search where stuck and the colour search (3-5), then the surfaces
+        (6); the first frame keeps its given poses (:meth:`_first_frame`)."""
+        cfg = self.config
+        timer = StageTimer()
+        obs = self._observe(frame, timer)
+        if frame == self.first:
+            return self._first_frame(obs, timer)
+        with timer("depth"):
+            depths_prev = self._depths(self.verts)
+        timer.declare("contours", "pose_local", "pose_global", "consistency", "texture")
+        new_poses = self.poses.copy()
+        contours = []
+        # the sets J_v^k of Eq. 11: visible parts of both persons in the previous estimate
+        vis_all = visible_parts(self.actors, self.poses, self.cams) if cfg.use_global else None
+        for k in range(len(self.actors)):
+            inputs = self._person_inputs(k, obs, depths_prev, timer)
+            contours.append(inputs.contours)
+            occ = [d[1 - k] for d in depths_prev]
+            with timer("pose_local"):
+                pose = self._local_fit(k, self.poses[k], inputs, occ)
+            if cfg.use_global:
+                pose = self._global_fit(k, pose, inputs, occ, obs, vis_all[k], timer)
+            if self.texture_dofs:
+                with timer("texture"):
+                    pose = self._texture_fit(k, pose, obs.images, occ)
+            new_poses[k] = pose
+        with timer("surface"):
+            verts = self._surfaces(new_poses, contours)
         self.poses, self.verts = new_poses, verts
-        self.images_prev, self.labels_prev, self.sils_prev, self.features_prev = images, labels, sils, features
-        if self.params["segmentation"]:
-            out_labels = labels
+        self.images_prev, self.labels_prev, self.sils_prev, self.features_prev = obs.images, obs.labels, obs.sils, obs.features
+        if cfg.segmentation:
+            out_labels = obs.labels
         else:  # report the projection of the estimates, as the baselines do
             from .baselines import projected_labels
 
-            out_labels = [v for v in projected_labels(seq, frame, verts, use_silhouette=True).values()]
+            out_labels = [v for v in projected_labels(self.seq, frame, verts, use_silhouette=True).values()]
         return FrameEstimate(new_poses.copy(), {a.name: v for a, v in zip(self.actors, verts)},
-                             dict(zip(self.names, out_labels)), t)
+                             dict(zip(self.names, out_labels)), timer.seconds)
 
 
 VARIANTS = {

@@ -3,7 +3,7 @@
 Per view (:func:`draw_estimate`): the image, tinted with the estimated person labels (alpha
 ``tint_alpha``), then for each person the outline of its estimated mesh projected into the view
 (the boundary of the z-buffered mask, :func:`mhhi.raster.depth_crop` and
-:func:`mhhi.tracker.correspondences.mask_boundary`) and its skeleton (the 17
+:func:`mhhi.tracker.contour_matching.mask_boundary`) and its skeleton (the 17
 joints of :meth:`mhhi.actor.Actor.joints` projected, bones to their parents,
 :data:`mhhi.skeleton.PARENTS`), all in the person's colour (:data:`PERSON_TINT`). The outline is
 the whole projected mesh, hidden parts included, so a limb estimated behind the partner is
@@ -17,7 +17,7 @@ import numpy as np
 from mhhi.raster import depth_crop
 from mhhi.skeleton import PARENTS
 
-from .correspondences import mask_boundary
+from .contour_matching import mask_boundary
 
 __all__ = ["PERSON_TINT", "label_tint", "draw_estimate", "tile"]
 

@@ -27,7 +27,7 @@ estimate (rim vertices, nearest contour pixels; the SIFT correspondences are fix
 ``lm_iterations`` Levenberg-Marquardt steps with the correspondences fixed. The vertex Jacobian
 comes from :meth:`mhhi.actor.Actor.jacobian` (exact) and only for the vertices in use, chained
 with the exact projection Jacobian (distortion included,
-:func:`mhhi.tracker.correspondences.projection_jacobian`).
+:meth:`mhhi.camera.Camera.projection_jacobian`).
 
 * **Scaling.** The damping is Marquardt's ``λ diag(JᵀWJ)`` (plus a tiny floor), which is
   invariant to the units of each DOF, so metres of pelvis translation and radians of rotation are
@@ -52,7 +52,7 @@ from mhhi.raster import depth_crop
 from mhhi.skeleton import DOFS, LOWER, UPPER, clamp_to_limits, dof_index
 from mhhi.skinning import skin_vertices
 
-from .correspondences import contour_matches, contour_normals_pca, projection_jacobian, rim_vertices
+from .contour_matching import contour_matches, contour_normals_pca, rim_vertices
 
 _IS_T = np.array([d.kind == "t" for d in DOFS])
 
@@ -147,41 +147,45 @@ class _Problem:
         # SIFT magnitudes are repeated per (u, v) row: halve their contribution
         data = _huber_cost(m, c.huber_px)
         data = np.where(np.arange(len(m)) >= self.n_contour, 0.5 * data, data)
-        return float(np.sum(w * data)) + _prior_cost(pose, pose0, c)
+        return float(np.sum(w * data)) + prior_cost(pose, pose0, c)
 
     def jacobian(self, pose, X):
         """(R, 39) Jacobian of :meth:`residuals`."""
         Jv = self.actor.jacobian(pose, self.U)  # (U, 39, 3)
         rows = []
         for v, li, tg, n in self.cblocks:
-            Jp = projection_jacobian(self.cameras[v], X[li])  # (M, 2, 3)
+            Jp = self.cameras[v].projection_jacobian(X[li])  # (M, 2, 3)
             a = np.einsum("mi,mij->mj", n, Jp)  # (M, 3)
             rows.append(np.einsum("mj,mdj->md", a, Jv[li]))
         for v, li, b, tg in self.sblocks:
             P = np.einsum("mk,mki->mi", b, X[li])
-            Jp = projection_jacobian(self.cameras[v], P)  # (M, 2, 3)
+            Jp = self.cameras[v].projection_jacobian(P)  # (M, 2, 3)
             JP = np.einsum("mk,mkdj->mdj", b, Jv[li])  # (M, 39, 3)
             rows.append(np.einsum("mij,mdj->mid", Jp, JP).reshape(-1, Jv.shape[1]))
         return np.concatenate(rows, 0) if rows else np.zeros((0, Jv.shape[1]))
 
 
-def _prior_diag(cfg) -> np.ndarray:
+def prior_diag(cfg: LocalFitConfig) -> np.ndarray:
+    """(39,) weights ``p_d = prior_weight / sigma_d^2`` of the Tikhonov pull to the start pose
+    (``sigma_d`` = 1 for angles, ``translation_scale`` for the pelvis translation)."""
     s = np.where(_IS_T, cfg.translation_scale, 1.0)
     return cfg.prior_weight / (s * s)
 
 
-def _neutral_diag(cfg) -> np.ndarray:
+def neutral_diag(cfg: LocalFitConfig) -> np.ndarray:
+    """(39,) weights ``n_d`` of the pull to the rest pose: ``neutral_weight`` on
+    ``neutral_dofs``, 0 elsewhere (all 0 when ``neutral_weight`` is 0)."""
     w = np.zeros(len(_IS_T))
     if cfg.neutral_weight > 0:
         w[[dof_index(n) for n in cfg.neutral_dofs]] = cfg.neutral_weight
     return w
 
 
-def _prior_cost(pose, pose0, cfg) -> float:
-    """Tikhonov prior: ``sum_d p_d (theta_d - theta0_d)^2 + sum_d n_d theta_d^2`` (the second
-    only on ``neutral_dofs``)."""
+def prior_cost(pose, pose0, cfg: LocalFitConfig) -> float:
+    """The prior terms of the energy: ``sum_d p_d (theta_d - theta0_d)^2 + sum_d n_d theta_d^2``
+    (:func:`prior_diag`, :func:`neutral_diag`)."""
     d = pose - pose0
-    return float(np.sum(_prior_diag(cfg) * d * d) + np.sum(_neutral_diag(cfg) * pose * pose))
+    return float(np.sum(prior_diag(cfg) * d * d) + np.sum(neutral_diag(cfg) * pose * pose))
 
 
 def _solve(H, g, lam, pose):
@@ -248,11 +252,11 @@ def fit_pose(
     cameras : the views (:class:`mhhi.camera.Camera`).
     contours : per view the contour pixels of *this* person, (N, 2) (u, v) (e.g.
         :func:`mhhi.tracker.contour.contour_pixels`), or a pair ``(pixels, outward normals (N, 2))``
-        (normals from :func:`mhhi.tracker.correspondences.contour_normals_from_mask`), which enables
+        (normals from :func:`mhhi.tracker.contour_matching.contour_normals_from_mask`), which enables
         the signed normal test and the sub-pixel offset. Without normals they are estimated from
         the pixels (unsigned).
     sift : None, or per view ``(face_ids (M,), bary (M, 3), targets (M, 2))`` or None
-        (:func:`mhhi.tracker.correspondences.sift_correspondences`); ignored unless
+        (:func:`mhhi.tracker.sift_matching.sift_correspondences`); ignored unless
         ``config.use_sift``.
     config : :class:`LocalFitConfig`.
     occluder_depths : None or per view the other person's depth map (H, W) (inf where absent);
@@ -304,8 +308,8 @@ def fit_pose(
         cost = prob.cost(pose, pose0, X)
         hist = [cost]
         lam = cfg.lambda_init
-        pd = _prior_diag(cfg)
-        pn = _neutral_diag(cfg)
+        pd = prior_diag(cfg)
+        pn = neutral_diag(cfg)
         J = None
         for _ in range(cfg.lm_iterations):
             info["iterations"] += 1

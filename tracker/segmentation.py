@@ -18,8 +18,8 @@ silhouettes (background subtraction):
    (:mod:`mhhi.tracker.contour`). They are returned as a map of their own
    (:attr:`FrameSegmentation.contours`, the pose fit's contours), not written into the
    segmentation: on an occlusion boundary both sides belong to the front person's *contour*,
-   but the pixels on the far side show the occluded person. (Writing them back cost 0.035 to
-   0.042 of mean IoU on the small hug, dance and martial-arts clips.)
+   but the pixels on the far side show the occluded person (writing them back lowers the
+   segmentation's IoU).
 
 :class:`SegmentationConfig` holds every switch of the paper's comparisons. The prior is
 computed at about ``prior_width`` pixels wide and sampled bilinearly at the foreground
@@ -28,7 +28,6 @@ foreground pixels.
 """
 from __future__ import annotations
 
-import time
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -40,11 +39,14 @@ from .contour import label_contours
 from .label_raster import scaled_cameras
 from .mrf import SegmentParams, segment_view
 from .shape_prior import ShapePriorConfig, diffused_prior, shape_prior
+from .stage_timer import StageTimer
+from .typed_config import check_config, param
 
-__all__ = ["SegmentationConfig", "Segmenter", "FrameSegmentation", "PRIORS", "APPEARANCES", "SWITCHES"]
+__all__ = ["SegmentationConfig", "Segmenter", "FrameSegmentation", "PRIORS", "APPEARANCES", "MODES", "SWITCHES"]
 
 PRIORS = ("posterior", "diffusion", "diffusion-occlusion")
 APPEARANCES = ("parts", "whole-body")
+MODES = ("full", "colour_only", "prior_only")
 
 
 #: The paper's segmentation comparisons (section 4 and 6) as variant-name suffixes: the
@@ -62,9 +64,10 @@ SWITCHES: dict[str, tuple[dict, str]] = {
     "prior-only": ({"mode": "prior_only"}, "segmenting by the shape prior alone (no colour models)"),
 }
 
-@dataclass
+@dataclass(frozen=True)
 class SegmentationConfig:
-    """Switches and parameters of the segmentation step.
+    """Switches and parameters of the segmentation step (typed and range-checked when built,
+    :func:`mhhi.tracker.typed_config.check_config`: ValueError naming a bad one).
 
     prior : ``posterior`` (Eqs. 6-10), ``diffusion`` (2D diffusion of the previous part maps
         of each person rendered alone, Fig. 4b) or ``diffusion-occlusion`` (z-buffered together,
@@ -82,39 +85,30 @@ class SegmentationConfig:
     contour_radius : half-size of the depth window of contour labelling
     """
 
-    prior: str = "posterior"
-    appearance: str = "parts"
-    mode: str = "full"
+    prior: str = param("posterior", choices=PRIORS)
+    appearance: str = param("parts", choices=APPEARANCES)
+    mode: str = param("full", choices=MODES)
     part_weighting: bool = True
     intersection_handling: bool = True
-    n_samples: int = 300
-    sigma_deg: float = 3.0
-    sigma_mm: float = 15.0
-    prior_width: int = 324
-    diffusion_sigma_px: float = 2.0
-    mu: float = 2.0
-    gamma: float = 0.5
-    contour_radius: int = 2
-    seed: int = 0
+    n_samples: int = param(300, ge=1)
+    sigma_deg: float = param(3.0, ge=0)
+    sigma_mm: float = param(15.0, ge=0)
+    prior_width: int = param(324, ge=8)
+    diffusion_sigma_px: float = param(2.0, ge=0)
+    mu: float = param(2.0, ge=0)
+    gamma: float = param(0.5, ge=0)
+    contour_radius: int = param(2, ge=0)
+    seed: int = param(0, ge=0)
 
     def __post_init__(self):
-        if self.prior not in PRIORS:
-            raise ValueError(f"prior must be one of {PRIORS}, got {self.prior!r}")
-        if self.appearance not in APPEARANCES:
-            raise ValueError(f"appearance must be one of {APPEARANCES}, got {self.appearance!r}")
-        if self.mode not in ("full", "colour_only", "prior_only"):
-            raise ValueError(f"mode must be full, colour_only or prior_only, got {self.mode!r}")
-        if int(self.n_samples) < 1:
-            raise ValueError(f"n_samples must be >= 1, got {self.n_samples}")
-        if int(self.prior_width) < 8:
-            raise ValueError(f"prior_width must be >= 8 pixels, got {self.prior_width}")
+        check_config(self)
 
     def prior_config(self, width: int, height: int) -> ShapePriorConfig:
         """The prior at about ``prior_width`` pixels wide, at most half the image resolution."""
-        target = min(int(self.prior_width), width // 2)
-        return ShapePriorConfig(n_samples=int(self.n_samples), sigma_deg=self.sigma_deg, sigma_mm=self.sigma_mm,
+        target = min(self.prior_width, width // 2)
+        return ShapePriorConfig(n_samples=self.n_samples, sigma_deg=self.sigma_deg, sigma_mm=self.sigma_mm,
                                 scale=prior_scale_for(width, height, target), part_weighting=self.part_weighting,
-                                intersection_handling=self.intersection_handling, seed=int(self.seed))
+                                intersection_handling=self.intersection_handling, seed=self.seed)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -147,7 +141,7 @@ def prior_scale_for(width: int, height: int, target_width: int) -> float:
     return min(1.0, m / g)
 
 
-def _bilinear_at(grid: np.ndarray, ys: np.ndarray, xs: np.ndarray, scale: float) -> np.ndarray:
+def bilinear_at(grid: np.ndarray, ys: np.ndarray, xs: np.ndarray, scale: float) -> np.ndarray:
     """``grid (h, w, ...)`` sampled bilinearly at full-resolution pixel centres (ys, xs): a
     pixel centre ``x`` maps to ``(x + 0.5) * scale - 0.5`` (as ``Camera.scaled``)."""
     h, w = grid.shape[:2]
@@ -228,26 +222,22 @@ class Segmenter:
         """Segment every view of one frame (see the module docstring)."""
         if self.appearance is None and self.config.mode != "prior_only":
             raise RuntimeError("Segmenter.learn(first frame) must run before segment()")
-        t = {}
-        t0 = time.perf_counter()
-        sils = [np.asarray(s, bool) for s in silhouettes]
-        pr = self.prior(sils, prev_poses, frame) if self.config.mode != "colour_only" else None
-        t["prior"] = time.perf_counter() - t0
-        t["appearance"] = t["graphcut"] = 0.0
+        timer = StageTimer()
+        with timer("prior"):
+            sils = [np.asarray(s, bool) for s in silhouettes]
+            pr = self.prior(sils, prev_poses, frame) if self.config.mode != "colour_only" else None
+        timer.declare("appearance", "graphcut")
         labels = []
         for c, (img, fg) in enumerate(zip(images, sils)):
-            ta = time.perf_counter()
-            ys, xs = np.nonzero(fg)
-            lik = self.appearance.likelihood_at(img, fg) if self.config.mode != "prior_only" else None
-            prior_fg = None
-            if pr is not None:
-                prior_fg = _bilinear_at(pr.prob[c], ys, xs, pr.scale)
-            tb = time.perf_counter()
-            labels.append(segment_view(img, fg, prior_fg, lik, self.params))
-            t["appearance"] += tb - ta
-            t["graphcut"] += time.perf_counter() - tb
-        tc = time.perf_counter()
-        depths = self.model_depths(prev_poses)
-        contours = [self._contours(lab, d) for lab, d in zip(labels, depths)]
-        t["contours"] = time.perf_counter() - tc
-        return FrameSegmentation(labels, contours, pr, t)
+            with timer("appearance"):
+                ys, xs = np.nonzero(fg)
+                lik = self.appearance.likelihood_at(img, fg) if self.config.mode != "prior_only" else None
+                prior_fg = None
+                if pr is not None:
+                    prior_fg = bilinear_at(pr.prob[c], ys, xs, pr.scale)
+            with timer("graphcut"):
+                labels.append(segment_view(img, fg, prior_fg, lik, self.params))
+        with timer("contours"):
+            depths = self.model_depths(prev_poses)
+            contours = [self._contours(lab, d) for lab, d in zip(labels, depths)]
+        return FrameSegmentation(labels, contours, pr, timer.seconds)

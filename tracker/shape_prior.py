@@ -32,7 +32,7 @@ Choices the paper leaves open (see :class:`ShapePriorConfig`):
 * **Meshes.** Samples are rendered with a vertex-clustered mesh (``mesh_cell_m`` = 7 cm for
   torso, pelvis and thighs, 5.25 cm for head and limbs, 3.5 cm for hands and feet: about 1.8k
   of the 15k faces of a procedural actor; ``None`` = the full mesh), see
-  :func:`mhhi.tracker.label_raster.coarse_mesh`. The raster cost is mostly per face; against the full
+  :func:`mhhi.tracker.coarse_mesh.coarse_mesh`. The raster cost is mostly per face; against the full
   mesh the labels of the previous pose agree on ~92 % of foreground pixels at 324x243 (hands
   ~77 %), the foreground on ~96 %.
 * **Memory.** Label maps are kept as bounding-box crops (a few tens of MB at the paper preset);
@@ -51,6 +51,7 @@ import numpy as np
 from mhhi.skeleton import N_DOFS, N_PARTS, clamp_to_limits, dof_sigma
 
 from . import label_raster as lr
+from .coarse_mesh import coarse_mesh
 
 
 @dataclass
@@ -140,7 +141,7 @@ def downsample_silhouettes(silhouettes, h: int, w: int) -> np.ndarray:
 
 
 def _meshes(actors, config):
-    meshes = [lr.coarse_mesh(a, config.mesh_cell_m) for a in actors]
+    meshes = [coarse_mesh(a, config.mesh_cell_m) for a in actors]
     faces = [m.faces for m in meshes]
     codes = [lr.label_code(k, m.face_parts) for k, m in enumerate(meshes)]
     return meshes, faces, codes

@@ -4,9 +4,8 @@ to the paper, which takes the background subtraction's silhouettes as they are).
 Why: at 324x243 one pixel is 15-30 mm on a limb, and a thresholded background subtraction is
 biased along the border: where the clothing contrasts strongly with the backdrop, pixels that a
 person covers by a third already pass the threshold (the silhouette grows by up to a pixel);
-where it contrasts weakly, pixels covered by two thirds fail it. Tracked against the exact
-silhouettes the 100-frame leapfrog scores 7.4 mm instead of 20.7 mm, so these border errors
-are what limits the tracker.
+where it contrasts weakly, pixels covered by two thirds fail it. The tracker does much better
+on the exact silhouettes, so these border errors are what limits it.
 
 The method (a closed-form matting of the border pixels). A pixel's colour is the compositing
 equation
@@ -29,14 +28,11 @@ robust (MAD) standard deviation of ``I - B`` on the pixels far (> 7 px) from the
 ``grow`` (default False): whether pixels outside the input silhouette may turn foreground.
 Growing also matts the dark contact shadows beside dark shoes as foreground (the shoe is a
 candidate F, and a shadow lies between it and the plate), so by default the refinement only
-removes pixels. On the first 40 frames of 100-frame `small` sequences, marker mean without /
-with growing / shrinking only: hug 12.1 / 15.3 / 11.8 mm, martial-arts 15.5 / 12.0 / 14.3,
-dance 22.4 / 24.4 / 14.5, leapfrog 19.5 / 14.3 / 16.4.
+removes pixels, which tracks better than growing.
 
 ``threshold`` 0.4 rather than 0.5: the plates and images are path traced with a reconstruction
 filter, so a border pixel's colour mixes its neighbours' too; 0.4 balances the missed and the
-extra foreground pixels against the ground truth on the synthetic sequences (leapfrog frame 12:
-missing 2.75 -> 2.94 %, extra 5.71 -> 4.67 % of the true foreground).
+extra foreground pixels against the ground truth on the synthetic sequences.
 
 Completion inside the predicted persons (:func:`complete_silhouette`)
 --------------------------------------------------------------------
@@ -55,22 +51,10 @@ subtraction). Pixels the persons left since the previous frame show the floor ag
 the plate (unless a shadow falls there), so they stay background. It runs before the border
 matting, which then places the completed border by coverage. Faces lower than a clearance above
 the floor are left out of ``model`` by the tracker (:mod:`mhhi.tracker.liu2011`): without that, a
-person's contact shadow, inside the projection of its soles, was added and the person sank into
-it over the frames (a prototype without the clearance, 100-frame leapfrog: B 24.0 mm, against
-19.5 without completion).
-
-Measured on the 100-frame ``small`` leapfrog, where the subtraction loses B's grey shoes (frame 30,
-view 8: 263 of B's pixels missing, 93 after completion, 41 wrongly added): the local fit of B
-started at its true pose (frame 1 / frame 20) ends 16.8 / 14.2 mm (mean vertex error) off the
-truth on the matted input silhouettes, 8.2 / 7.0 mm on the completed and matted ones, and 6.0 mm
-on the exact silhouettes (frame 1). Over 100 frames of every interaction the tracker
-(:mod:`mhhi.tracker.liu2011`, on by default with ``erode_px=1``; off: variant
-``liu2011-no-silhouette-completion``) scored, before the key-frame SIFT matches
-(``sift_keyframe``) existed, marker mean without -> with: leapfrog 17.3 -> 15.9
-mm, walk-around 11.2 -> 10.2, handshake 12.0 -> 11.7, hug 12.6 -> 12.7, martial-arts 14.2 ->
-13.9, dance 13.2 -> 13.4. Without the erosion the model's rim, one pixel wide, may hold the
-other person or a shadow: leapfrog 15.3, walk-around 11.6, hug 13.4 (B sinks by about 1 cm),
-dance 31.6 mm (B's forearm is lost at the raised joined hands, as without the matting).
+person's contact shadow, inside the projection of its soles, is added and the person sinks into
+it over the frames. The tracker completes by default (off: variant
+``liu2011-no-silhouette-completion``), with the projection eroded by one pixel at 324 px wide:
+the model's rim, one pixel wide, may hold the other person or a shadow.
 """
 from __future__ import annotations
 

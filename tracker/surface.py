@@ -58,7 +58,7 @@ from scipy.spatial import cKDTree
 from mhhi.geometry import face_normals, vertex_normals
 from mhhi.raster import depth_crop
 
-from .correspondences import boundary_pixels
+from .contour_matching import boundary_pixels
 
 
 @dataclass

@@ -3,7 +3,7 @@
 The head's twist about its own axis changes the head's silhouette in no view (a head is
 nearly a solid of revolution about that axis), and the frame-to-frame SIFT matches of
 section 5 are too few on a head 8-30 pixels wide to hold it: the twist drifts to its joint
-limit over 100 frames (tests/test_pose_local.py; 100-frame hug: head markers ~90 mm off).
+limit over 100 frames (tests/tracker/test_pose_local.py).
 The colours do constrain it: hair behind, face in front.
 
 * :func:`learn_vertex_colours` learns, on the first frame (whose poses the tracker is given),
@@ -23,9 +23,8 @@ The colours do constrain it: hair behind, face in front.
   neighbours. The tracker (:mod:`mhhi.tracker.liu2011`, parameter ``texture_search``) runs it after
   the local and global pose estimation; the variant ``liu2011-no-texture-search`` leaves it out.
 
-Measured on the 100-frame ``small`` hug (GT pose of frame 50, actor A): s is smallest at the
-true twist, rising from 66.6 to 74.3 at ±30 degrees and 83.4 at -60 (grey levels summed over
-RGB).
+On a rendered sequence ``s`` is smallest at the true twist and rises on both sides
+(tests/tracker/test_texture_search.py).
 """
 from __future__ import annotations
 

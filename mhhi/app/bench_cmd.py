@@ -6,7 +6,7 @@ import sys
 
 
 def run_bench(args: argparse.Namespace) -> int:
-    from mhhi.sequence import SequenceError
+    from mhhi.sequence_meta import SequenceError
 
     from mhhi.benchmark.runner import run_suite
     from mhhi.benchmark.suite import SuiteError

@@ -8,9 +8,12 @@ from __future__ import annotations
 import argparse
 import sys
 
+from . import choices
+from .choices import RegistryChoices
+
 
 def _inspect(args: argparse.Namespace) -> int:
-    from mhhi.sequence import inspect_sequence
+    from mhhi.sequence_validate import inspect_sequence
 
     return inspect_sequence(args.sequence, deep=args.deep)
 
@@ -92,10 +95,11 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=_demo)
 
     s = sub.add_parser("synth", help="render a synthetic two-person sequence with ground truth")
-    s.add_argument("--preset", choices=["paper", "small", "tiny"], default=None,
-                   help="paper: 12 x 1296x972; small: 12 x 324x243; tiny: 4 x 96x72 (default small)")
-    s.add_argument("--interaction", default=None,
-                   help="dance, martial-arts, hug, handshake, leapfrog, walk-around, bvh (default handshake)")
+    s.add_argument("--preset", choices=RegistryChoices(choices.synth_presets), default=None, metavar="PRESET",
+                   help="cameras and resolution: %(choices)s (paper: 12 x 1296x972; small: 12 x 324x243; "
+                        "tiny: 4 x 96x72; default small)")
+    s.add_argument("--interaction", default=None, choices=RegistryChoices(choices.interactions), metavar="NAME",
+                   help="registered interaction: %(choices)s (default handshake)")
     s.add_argument("--seed", type=int, default=None, help="seed of motion, renders and noise (default 0)")
     s.add_argument("--frames", type=int, default=None, help="number of frames (default 44)")
     s.add_argument("--out", required=True, help="output sequence folder (an existing one with the same config resumes)")
@@ -108,7 +112,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("track", help="run a tracker on a sequence and write a run folder")
     s.add_argument("sequence", nargs="?", help="sequence folder")
-    s.add_argument("--tracker", default="liu2011", help="registered tracker name (see --list; default liu2011)")
+    s.add_argument("--tracker", default="liu2011", choices=RegistryChoices(choices.trackers), metavar="NAME",
+                   help="registered tracker (see --list; default liu2011)")
     s.add_argument("--out", help="run folder to write")
     s.add_argument("--param", action="append", metavar="KEY=VALUE", help="tracker parameter (repeatable; VALUE read as JSON)")
     s.add_argument("--first", type=int, default=0, help="first frame to track (default 0)")
@@ -123,8 +128,8 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("segment", help="segment a sequence into the two persons (paper section 4), given ground-truth previous poses")
     s.add_argument("sequence", help="sequence folder (with ground truth and silhouettes)")
     s.add_argument("--out", required=True, help="run folder to write (labels/, overlays/frames/)")
-    s.add_argument("--variant", default="liu2011-seg", help="liu2011-seg (default) or an ablation: -whole-body, -diffusion, "
-                   "-diffusion-occl, -no-part-weight, -no-intersection, -colour-only, -prior-only")
+    s.add_argument("--variant", default="liu2011-seg", choices=RegistryChoices(choices.segmentation_variants),
+                   metavar="NAME", help="liu2011-seg (default) or one of its ablations: %(choices)s")
     s.add_argument("--param", action="append", metavar="KEY=VALUE", help="segmentation parameter, e.g. n_samples=300 (repeatable)")
     s.add_argument("--first", type=int, default=0, help="first frame (default 0)")
     s.add_argument("--frames", type=int, default=None, help="number of frames (default: to the end)")

@@ -8,7 +8,7 @@ import sys
 
 def run_score(args: argparse.Namespace) -> int:
     from mhhi.run import RunError
-    from mhhi.sequence import SequenceError
+    from mhhi.sequence_meta import SequenceError
 
     from mhhi.metrics.score import score_run
 

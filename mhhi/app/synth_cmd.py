@@ -29,7 +29,7 @@ def config_from_args(args: argparse.Namespace):
 
 
 def run_synth(args: argparse.Namespace) -> int:
-    from mhhi.sequence import SequenceError
+    from mhhi.sequence_meta import SequenceError
 
     from mhhi.synth.pipeline import ConfigError, synthesize
 

@@ -23,7 +23,7 @@ def parse_params(items: list[str] | None) -> dict:
 
 def run_track(args: argparse.Namespace) -> int:
     from mhhi.run import RunError
-    from mhhi.sequence import SequenceError
+    from mhhi.sequence_meta import SequenceError
 
     from mhhi.tracker.driver import track_sequence
     from mhhi.tracker.interface import TrackerError
@@ -59,7 +59,7 @@ def run_segment(args: argparse.Namespace) -> int:
     """``mhhi segment SEQ --out RUN [--variant NAME]``: segmentation alone (ground-truth previous
     poses), per-view labels and an overlay picture per frame."""
     from mhhi.run import RunError
-    from mhhi.sequence import SequenceError
+    from mhhi.sequence_meta import SequenceError
 
     from mhhi.tracker.driver import track_sequence
     from mhhi.tracker.interface import TrackerError

@@ -16,13 +16,11 @@ flank above a hip joint belongs to the pelvis and the thigh starts below it. Cal
 which bone each vertex's flesh belongs to (the primitive tags of :mod:`mhhi.synth.actors.body_sdf`) pass it
 as ``bone_hint`` instead.
 
-Leak control (an earlier prototype here saw plain bone heat leak up to 43% weight across the
-crotch and from the thighs onto the chest; on these meshes, without the controls, about 4% of
-thigh weight reached the chest and 20-24% of the opposite thigh's weight the groin): after the
-solve a vertex keeps weight only on the bones of the family of its nearest bone (that bone, its
-parent and its children) that lie at most ``cap`` (6 cm) farther than the nearest bone, the
-bones of one side fade out within ``cross_midline`` (3 cm) beyond the body's mid-plane, and the
-``max_influences`` largest weights are kept and renormalised.
+Leak control (plain bone heat leaks weight across the crotch and from the thighs onto the
+chest): after the solve a vertex keeps weight only on the bones of the family of its nearest
+bone (that bone, its parent and its children) that lie at most ``cap`` (6 cm) farther than the
+nearest bone, the bones of one side fade out within ``cross_midline`` (3 cm) beyond the body's
+mid-plane, and the ``max_influences`` largest weights are kept and renormalised.
 
 Bones are segments: each joint to its child, wrists and ankles to their end sites (the foot also
 back to the heel), the neck to the head top, the spine joint to the neck, each clavicle joint to
@@ -145,7 +143,7 @@ def skinning_weights(
         as heat source and family root. Negative entries fall back to the nearest visible bone.
     cross_midline : metres; the weight of a left-side bone (clavicle, arm, leg) fades linearly to
         zero from the mid-sagittal plane (x of the pelvis) to this far into the right side, and
-        vice versa (the crotch and groin otherwise took ~20-24% weight from the opposite thigh).
+        vice versa (the crotch and groin otherwise take weight from the opposite thigh).
 
     Returns
     -------

@@ -7,7 +7,8 @@ from mhhi.benchmark.suite import SuiteError, load_suite, parse_suite
 from mhhi.metrics.registry import METRICS
 
 
-def test_ci_suite_results_are_tidy(ci_bench):
+@pytest.mark.slow
+def test_ci_suite_results_are_tidy_and_hold_the_expected_runs(ci_bench):
     df = pd.read_csv(ci_bench / "results.csv")
     assert list(df.columns) == ["sequence", "tracker", "actor", "metric", "value", "unit"]
     assert not df.duplicated(["sequence", "tracker", "actor", "metric"]).any()
@@ -25,7 +26,7 @@ def test_ci_suite_results_are_tidy(ci_bench):
         assert len(pd.read_csv(ci_bench / f"{t}.csv")) > 0
 
 
-def test_suite_errors_name_the_file_and_entry(tmp_path):
+def test_suite_errors_name_the_file_and_the_entry(tmp_path):
     p = tmp_path / "s.toml"
     p.write_text('name = "x"\n[[sequences]]\nname = "a"\npath = "p"\nsynth = {preset = "tiny"}\n[[trackers]]\nname = "oracle"\n')
     with pytest.raises(SuiteError, match=r"s.toml: sequences\[0\] \(a\): give exactly one"):
@@ -59,6 +60,7 @@ def no_gt_sequence(tmp_path):
     return tmp_path / "real"
 
 
+@pytest.mark.slow
 def test_failed_jobs_are_reported_others_kept_and_reruns_skip(ci_bench, no_gt_sequence, tmp_path):
     suite = parse_suite({
         "name": "mixed",
@@ -78,6 +80,7 @@ def test_failed_jobs_are_reported_others_kept_and_reruns_skip(ci_bench, no_gt_se
     pd.testing.assert_frame_equal(pd.read_csv(tmp_path / "out" / "results.csv"), df)
 
 
+@pytest.mark.slow
 def test_suite_runs_on_a_dask_local_cluster(ci_bench, tmp_path):
     distributed = pytest.importorskip("dask.distributed")
     suite = parse_suite({
@@ -98,12 +101,12 @@ def test_suite_runs_on_a_dask_local_cluster(ci_bench, tmp_path):
 
 
 @pytest.mark.parametrize("path", sorted((__import__("pathlib").Path(__file__).resolve().parents[2] / "benchmark" / "suites").glob("*.toml")))
-def test_committed_suites_parse(path):
+def test_committed_suites_parse_and_name_sequences_and_trackers(path):
     suite = load_suite(path)
     assert suite.sequences and suite.trackers
 
 
-def test_suite_rank_by_is_checked_and_kept():
+def test_suite_rank_by_must_be_a_registered_metric_and_is_kept():
     base = {"name": "x", "sequences": [{"name": "a", "path": "p"}], "trackers": [{"name": "oracle"}]}
     assert parse_suite(base).rank_by == "marker_mean_mm"
     s = parse_suite({**base, "rank_by": "iou"})
@@ -112,32 +115,69 @@ def test_suite_rank_by_is_checked_and_kept():
         parse_suite({**base, "rank_by": "speed"})
 
 
-def test_a_synthesized_sequence_is_reused_by_the_entry_named_as_its_default_name():
+def _synthesized_looking_sequence(path, config: dict):
+    """A 2-frame, actor-less sequence whose meta.json records ``config`` as its generator's
+    configuration, as ``mhhi synth`` writes it, without rendering anything."""
+    import numpy as np
+
+    from mhhi.camera import rig_preset
+    from mhhi.sequence import GeneratorInfo, SequenceMeta
+    from mhhi.sequence_writer import SequenceWriter
+
+    rig = rig_preset("tiny", n_cameras=2)
+    meta = SequenceMeta(name=path.name, fps=44, n_frames=2, cameras=rig.names, actors=[],
+                        generator=GeneratorInfo("mhhi.synth", "3", config, config.get("seed")))
+    w = SequenceWriter(path, meta, rig)
+    for f in range(2):
+        for c, cam in enumerate(rig):
+            w.write_image(c, f, np.zeros((cam.height, cam.width, 3), np.uint8))
+    w.finalize()
+    return path
+
+
+def test_a_synthesized_sequence_is_reused_by_the_entry_named_as_its_default_name(tmp_path, monkeypatch):
     """`mhhi synth` without --name records name=None; a suite entry named like the default
-    sequence name (<interaction>-<preset>-s<seed>) makes the same sequence, any other name or
-    field does not."""
-    from mhhi.benchmark.runner import _same_sequence
+    sequence name (<interaction>-<preset>-s<seed>) with the same fields reuses the sequence,
+    any other name or field synthesizes anew."""
+    import mhhi.synth.pipeline
+    from mhhi.benchmark.runner import prepare_sequence
+    from mhhi.benchmark.suite import SequenceEntry
     from mhhi.synth.pipeline import SynthConfig
 
-    made = SynthConfig(preset="tiny", interaction="hug", seed=1, n_frames=12)
-    assert _same_sequence(made, SynthConfig(preset="tiny", interaction="hug", seed=1, n_frames=12, name="hug-tiny-s1"))
-    assert not _same_sequence(made, SynthConfig(preset="tiny", interaction="hug", seed=1, n_frames=12, name="other"))
-    assert not _same_sequence(made, SynthConfig(preset="tiny", interaction="hug", seed=2, n_frames=12, name="hug-tiny-s1"))
-    assert not _same_sequence(made, SynthConfig(preset="tiny", interaction="hug", seed=1, n_frames=13, name="hug-tiny-s1"))
+    made = SynthConfig(preset="tiny", interaction="hug", seed=1, n_frames=12).to_dict()
+    assert made["name"] is None
+    root = tmp_path / "sequences"
+    for folder in ("hug-tiny-s1", "other"):
+        _synthesized_looking_sequence(root / folder, made)
+    synthesized = []
+    monkeypatch.setattr(mhhi.synth.pipeline, "synthesize", lambda cfg, out, **kw: synthesized.append((cfg.name, cfg.seed)))
+    fields = {"preset": "tiny", "interaction": "hug", "seed": 1, "n_frames": 12}
+    assert prepare_sequence(SequenceEntry("hug-tiny-s1", synth=fields), root, progress=False) == root / "hug-tiny-s1"
+    assert synthesized == []
+    prepare_sequence(SequenceEntry("other", synth=fields), root, progress=False)
+    prepare_sequence(SequenceEntry("hug-tiny-s1", synth={**fields, "seed": 2}), root, progress=False)
+    prepare_sequence(SequenceEntry("hug-tiny-s1", synth={**fields, "n_frames": 13}), root, progress=False)
+    assert synthesized == [("other", 1), ("hug-tiny-s1", 2), ("hug-tiny-s1", 1)]
 
 
-def test_a_changed_tracker_default_makes_a_new_job(tiny_sequence, monkeypatch):
-    """The job identity holds the tracker's parameters with its defaults resolved: changing a
-    default (not only a suite's explicit parameter) reruns the jobs that relied on it."""
-    from mhhi.benchmark.runner import _job_spec
-    from mhhi.benchmark.suite import TrackerSpec
+@pytest.mark.slow
+def test_a_changed_tracker_default_reruns_the_jobs_that_relied_on_it(tiny_sequence, tmp_path, monkeypatch):
+    """The job identity holds the tracker's parameters with its defaults resolved: a rerun
+    skips an unchanged job, and changing a default (not only a suite's explicit parameter)
+    reruns the job that relied on it."""
+    import json
+
     from mhhi.tracker.registry import tracker_entry
 
-    spec = TrackerSpec("noisy", "noisy-oracle", {"seed": 1})
-    before = _job_spec("tiny", str(tiny_sequence), spec)
-    assert before["resolved_params"]["seed"] == 1
-    assert before == _job_spec("tiny", str(tiny_sequence), spec)  # deterministic
+    suite = parse_suite({"name": "defaults", "sequences": [{"name": "tiny", "path": str(tiny_sequence)}],
+                         "trackers": [{"name": "noisy", "tracker": "noisy-oracle", "frames": 2, "params": {"seed": 1}}]})
+    out = tmp_path / "out"
+    assert run_suite(suite, out, workers=1, progress=False).ran == 1
+    again = run_suite(suite, out, workers=1, progress=False)
+    assert (again.ran, again.skipped) == (0, 1)
     cls = tracker_entry("noisy-oracle").cls
     monkeypatch.setattr(cls, "defaults", {**cls.defaults, "sigma_deg": cls.defaults["sigma_deg"] + 1.0})
-    after = _job_spec("tiny", str(tiny_sequence), spec)
-    assert after != before and after["params"] == before["params"]
+    changed = run_suite(suite, out, workers=1, progress=False)
+    assert (changed.ran, changed.skipped) == (1, 0)
+    job = json.loads((out / "jobs" / "tiny" / "noisy" / "score.json").read_text())["job"]
+    assert job["resolved_params"]["sigma_deg"] == cls.defaults["sigma_deg"] and job["params"] == {"seed": 1}

@@ -5,9 +5,16 @@ import numpy as np
 import pytest
 
 from mhhi.actor import Actor, ActorError
-from mhhi.synth.actors.clothing import random_clothing
 from mhhi.markers import N_MARKERS, MarkerSet
-from mhhi.skeleton import JOINT_PART, N_JOINTS
+from mhhi.outfit import PATTERNS, Clothing, PartClothing
+from mhhi.skeleton import JOINT_PART, N_JOINTS, PARTS
+
+
+def some_clothing(rng) -> Clothing:
+    """A clothing description with random colours, patterns and seeds on every part."""
+    parts = {p: PartClothing("tshirt", tuple(rng.random(3)), tuple(rng.random(3)), str(rng.choice(PATTERNS)),
+                             float(rng.uniform(0.04, 0.14)), int(rng.integers(2**31))) for p in PARTS}
+    return Clothing(parts, top="longsleeve", bottom="shorts")
 
 
 @pytest.fixture
@@ -15,7 +22,7 @@ def dressed(capsule_actor, rng):
     a = capsule_actor
     a.uv = rng.random((len(a.faces), 3, 2))
     a.texture = rng.integers(0, 256, (64, 64, 3), dtype=np.uint8)
-    a.clothing = random_clothing(rng)
+    a.clothing = some_clothing(rng)
     a.markers = MarkerSet(rng.integers(0, a.n_vertices, N_MARKERS), np.full(N_MARKERS, 0.01))
     a.meta = {"source": "test", "seed": 7}
     return a

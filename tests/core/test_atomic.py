@@ -19,7 +19,7 @@ from mhhi.atomic import (
     write_json_atomic,
     write_npz_atomic,
 )
-from mhhi.sequence import parse_frame_file
+from mhhi.sequence_meta import parse_frame_file
 
 
 def listing(d) -> list[str]:
@@ -90,7 +90,7 @@ def test_nothing_written_is_an_error(tmp_path):
     assert listing(tmp_path) == []
 
 
-def test_missing_parent_directory(tmp_path):
+def test_missing_parent_directory_is_an_error_not_created(tmp_path):
     with pytest.raises(FileNotFoundError, match="does not exist"):
         atomic_write_bytes(tmp_path / "no" / "f", b"x")
 

@@ -177,7 +177,7 @@ def test_easymocap_image_size_conflict(tmp_path, rig):
         read_easymocap(tmp_path, image_size=(640, 480))
 
 
-def test_easymocap_missing_file(tmp_path):
+def test_easymocap_missing_file_is_an_error_naming_it(tmp_path):
     folder = _write_pair(tmp_path, extri=None)
     with pytest.raises(CalibrationFileNotFoundError, match=r"extri\.yml does not exist") as info:
         read_easymocap(folder, image_size=(1024, 768))
@@ -186,7 +186,7 @@ def test_easymocap_missing_file(tmp_path):
         read_easymocap(tmp_path / "nowhere")
 
 
-def test_easymocap_wrong_shape(tmp_path):
+def test_easymocap_matrix_of_wrong_shape_is_an_error_naming_the_key(tmp_path):
     bad = EASYMOCAP_INTRI.replace(
         "K_02: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: [ 900., 0., 511.5, 0., 900., 383.5, 0., 0., 1. ]",
         "K_02: !!opencv-matrix\n   rows: 2\n   cols: 3\n   dt: d\n   data: [ 900., 0., 511.5, 0., 900., 383.5 ]",
@@ -307,7 +307,7 @@ def test_panoptic_roundtrip(tmp_path, rig):
     assert read_panoptic(path, camera_type="vga", convert_world=False) == rig
 
 
-def test_panoptic_errors(tmp_path):
+def test_panoptic_errors_name_the_file_and_the_key(tmp_path):
     p = tmp_path / "calibration_bad.json"
     p.write_text(json.dumps({"calibDataSource": "x", "cams": []}))
     with pytest.raises(CalibrationError, match=r"calibration_bad\.json.*key 'cameras'"):
@@ -345,7 +345,7 @@ def test_suite_json_roundtrip(tmp_path, rig):
     assert read_json(path) == rig
 
 
-def test_suite_json_errors(tmp_path, rig):
+def test_suite_json_errors_name_the_file_and_the_key(tmp_path, rig):
     path = tmp_path / "calibration.json"
     write_json(rig, path)
     data = json.loads(path.read_text())

@@ -48,7 +48,7 @@ def test_scheduler_address_connects(cluster):
         assert _check(ex.map(math.sqrt, ITEMS))
 
 
-def test_bad_worker_count():
+def test_bad_worker_count_is_refused_naming_workers():
     for bad in (0, -2, 1.5, True):
         with pytest.raises(ValueError, match="workers"):
             make_executor(workers=bad)

@@ -15,27 +15,16 @@ import cv2
 import numpy as np
 import pytest
 
+from mhhi.actor import Actor
 from mhhi.calibration_io import write_easymocap
 from mhhi.camera import rig_preset
-from mhhi.sequence import (
-    FrameIndexError,
-    GeneratorInfo,
-    Sequence,
-    SequenceError,
-    SequenceMeta,
-    open_sequence,
-)
+from mhhi.markers import N_MARKERS, MarkerSet
+from mhhi.sequence import Sequence, open_sequence
+from mhhi.sequence_meta import FrameIndexError, GeneratorInfo, SequenceError, SequenceMeta
 from mhhi.sequence_validate import inspect_sequence, validate_sequence
 from mhhi.sequence_writer import SequenceWriter
 from mhhi.skeleton import N_DOFS, N_JOINTS, N_PARTS
-
-try:  # the actor module is written by another engineer; test it when it is there
-    from mhhi.actor import Actor
-    from mhhi.markers import MarkerSet, N_MARKERS
-    from mhhi.synth.actors.proportions import ShapeParams, skeleton_from_shape
-except ImportError:  # pragma: no cover
-    Actor = None
-    N_MARKERS = 38
+from mhhi.synth.actors.proportions import ShapeParams, skeleton_from_shape
 
 N_FRAMES = 3
 ACTORS = ("A", "B")
@@ -122,11 +111,10 @@ def write_synthetic(path: Path, seed: int = 0):
         bg = rng.integers(0, 256, (cam.height, cam.width, 3), dtype=np.uint8)
         w.write_background(cam.name, bg)
         data["backgrounds"].append(bg)
-    if Actor is not None:
-        data["actors"] = [make_actor(n, i) for i, n in enumerate(ACTORS)]
-        for a in data["actors"]:
-            w.write_actor(a)
-        w.write_markers_json({a.name: a.markers for a in data["actors"]})
+    data["actors"] = [make_actor(n, i) for i, n in enumerate(ACTORS)]
+    for a in data["actors"]:
+        w.write_actor(a)
+    w.write_markers_json({a.name: a.markers for a in data["actors"]})
     data["report"] = w.finalize(deep=True)
     data["rig"], data["meta"] = rig, w.meta
     return data
@@ -155,7 +143,7 @@ def snapshot(root: Path) -> dict[str, bytes]:
 # --------------------------------------------------------------------------- round trip
 
 
-def test_round_trip_is_exact(synthetic):
+def test_reader_returns_exactly_what_the_writer_wrote(synthetic):
     path, data = synthetic
     seq = Sequence.open(path)
     assert seq.n_frames == N_FRAMES and seq.fps == 44.0 and seq.name == "unit"
@@ -198,7 +186,7 @@ def test_round_trip_is_exact(synthetic):
     assert seq.camera(name) is seq.rig[2]
 
 
-def test_meta_json_round_trip(synthetic):
+def test_written_meta_json_is_the_documented_object(synthetic):
     path, data = synthetic
     d = json.loads((path / "meta.json").read_text())
     assert list(d)[:3] == ["format", "format_version", "name"]
@@ -210,8 +198,7 @@ def test_meta_json_round_trip(synthetic):
     assert m.duration == pytest.approx(N_FRAMES / 44.0)
 
 
-@pytest.mark.skipif(Actor is None, reason="mhhi.actor not available")
-def test_actor_round_trip(synthetic):
+def test_actors_and_marker_sets_read_back_as_written(synthetic):
     path, data = synthetic
     seq = Sequence.open(path)
     actors = seq.actors
@@ -227,7 +214,7 @@ def test_actor_round_trip(synthetic):
     assert np.array_equal(ms.offsets, data["actors"][1].markers.offsets)
 
 
-def test_validation_and_inspect(synthetic, capsys):
+def test_written_sequence_validates_and_inspect_summarises_it(synthetic, capsys):
     path, data = synthetic
     rep = data["report"]
     assert rep.ok and rep.deep and not rep.problems, rep.format()
@@ -245,7 +232,7 @@ def test_validation_and_inspect(synthetic, capsys):
 # --------------------------------------------------------------------------- laziness
 
 
-def test_access_is_lazy(synthetic, monkeypatch):
+def test_open_reads_meta_and_calibration_only_and_each_accessor_one_file(synthetic, monkeypatch):
     path, _ = synthetic
     opened: list[str] = []
     real_open, real_io_open = builtins.open, io.open
@@ -304,7 +291,7 @@ def _rewrite_meta(path: Path, **changes):
     return p
 
 
-def test_missing_meta(copy):
+def test_missing_meta_json_is_an_error_naming_it(copy):
     path, _ = copy
     (path / "meta.json").unlink()
     with pytest.raises(SequenceError, match=esc(path / "meta.json")):
@@ -314,14 +301,14 @@ def test_missing_meta(copy):
         open_sequence(path / "nope")
 
 
-def test_bad_format_version(copy):
+def test_unsupported_format_version_is_an_error_naming_meta_json(copy):
     path, _ = copy
     p = _rewrite_meta(path, format_version=2)
     with pytest.raises(SequenceError, match=esc(p) + ".*unsupported format_version 2"):
         Sequence.open(path)
 
 
-def test_unknown_meta_key(copy):
+def test_unknown_meta_key_is_an_error_naming_it(copy):
     path, data = copy
     p = _rewrite_meta(path, colour_space="sRGB")
     with pytest.raises(SequenceError, match=esc(p) + ".*unknown key 'colour_space'"):
@@ -334,26 +321,7 @@ def test_unknown_meta_key(copy):
     assert not rep.ok and "colour_space" in rep.errors[0].message
 
 
-@pytest.mark.parametrize(
-    "kw, msg",
-    [
-        (dict(fps=0), "fps"),
-        (dict(n_frames=0), "n_frames"),
-        (dict(cameras=["c0", "c0"]), "duplicated"),
-        (dict(cameras=["bad/name"]), "cameras\\[0\\]"),
-        (dict(image_ext="tiff"), "image_ext"),
-        (dict(streams=["images", "depth"]), "unknown stream 'depth'"),
-        (dict(has_ground_truth=False, streams=["images", "gt/depth"]), "has_ground_truth is false"),
-        (dict(units="mm"), "units"),
-        (dict(created="yesterday"), "created"),
-    ],
-)
-def test_meta_values_are_checked(kw, msg):
-    with pytest.raises(SequenceError, match=msg):
-        make_meta(make_rig(), **kw)
-
-
-def test_missing_camera_folder(copy):
+def test_missing_camera_folder_is_an_error_naming_it(copy):
     path, _ = copy
     cam = "cam01"
     shutil.rmtree(path / "images" / cam)
@@ -364,7 +332,7 @@ def test_missing_camera_folder(copy):
 
 
 @pytest.mark.parametrize("change", ["fewer", "more"])
-def test_frame_count_mismatch(copy, change):
+def test_frame_count_mismatch_is_an_error_naming_the_folder(copy, change):
     path, _ = copy
     folder = path / "gt" / "part_labels" / "cam02"
     if change == "fewer":
@@ -380,7 +348,7 @@ def test_frame_count_mismatch(copy, change):
     assert seq.image(0, 0).shape == (72, 96, 3)
 
 
-def test_frames_file_count_mismatch(copy):
+def test_missing_ground_truth_frame_file_is_an_error_naming_it(copy):
     path, _ = copy
     (path / "gt" / "frames" / "000002.npz").unlink()
     with pytest.raises(SequenceError, match=esc(path / "gt" / "frames") + ".*missing 000002.npz"):
@@ -403,7 +371,7 @@ def _write_intri(path: Path, rig, K_override=None):
     fs.release()
 
 
-def test_calibration_of_wrong_shape(copy):
+def test_calibration_of_wrong_shape_is_an_error_naming_the_key(copy):
     path, data = copy
     intri = path / "calibration" / "intri.yml"
     _write_intri(intri, data["rig"], K_override=np.zeros((2, 3)))
@@ -413,7 +381,7 @@ def test_calibration_of_wrong_shape(copy):
     assert not rep.ok and str(intri) in rep.errors[0].message
 
 
-def test_calibration_names_disagree_with_meta(copy):
+def test_calibration_cameras_must_be_the_meta_cameras_in_any_order(copy):
     path, data = copy
     rig = data["rig"]
     other = type(rig)([rig[0], rig[1], rig[2].renamed("camX")])
@@ -425,14 +393,14 @@ def test_calibration_names_disagree_with_meta(copy):
     assert Sequence.open(path).rig.names == rig.names
 
 
-def test_missing_calibration_file(copy):
+def test_missing_calibration_file_is_an_error_naming_it(copy):
     path, _ = copy
     (path / "calibration" / "extri.yml").unlink()
     with pytest.raises(SequenceError, match=esc(path / "calibration" / "extri.yml")):
         Sequence.open(path)
 
 
-def test_image_size_disagrees_with_calibration(copy):
+def test_image_size_other_than_the_calibration_is_an_error_naming_the_file(copy):
     path, _ = copy
     p = path / "images" / "cam01" / "000001.png"
     cv2.imwrite(str(p), np.zeros((40, 50, 3), np.uint8))
@@ -450,7 +418,7 @@ def test_image_size_disagrees_with_calibration(copy):
 
 @pytest.mark.parametrize("damage", ["garbage", "truncated", "empty"])
 @pytest.mark.parametrize("stream", ["images", "gt/part_labels", "gt/depth"])
-def test_corrupt_image(copy, damage, stream):
+def test_corrupt_image_is_an_error_naming_the_file(copy, damage, stream):
     path, _ = copy
     p = path / stream / "cam00" / "000001.png"
     raw = p.read_bytes()
@@ -463,7 +431,7 @@ def test_corrupt_image(copy, damage, stream):
     assert [e.path for e in rep.errors] == [str(p)]
 
 
-def test_wrong_label_dtype(copy):
+def test_label_image_of_wrong_dtype_is_an_error_naming_the_file(copy):
     path, _ = copy
     p = path / "gt" / "person_labels" / "cam00" / "000000.png"
     cv2.imwrite(str(p), np.zeros((72, 96, 3), np.uint8))
@@ -471,7 +439,7 @@ def test_wrong_label_dtype(copy):
         Sequence.open(path).gt.person_labels(0, 0)
 
 
-def test_corrupt_frame_npz(copy):
+def test_corrupt_frame_npz_is_an_error_naming_the_file(copy):
     path, _ = copy
     p = path / "gt" / "frames" / "000001.npz"
     p.write_bytes(p.read_bytes()[:40])
@@ -483,7 +451,7 @@ def test_corrupt_frame_npz(copy):
     assert [e.path for e in validate_sequence(path, deep=True).errors] == [str(p)]
 
 
-def test_frame_npz_of_wrong_shape(copy):
+def test_frame_npz_of_wrong_shape_is_an_error_naming_the_array(copy):
     path, data = copy
     p = path / "gt" / "frames" / "000000.npz"
     np.savez(p, poses=np.zeros((3, N_DOFS)), joints=np.zeros((2, N_JOINTS, 3)))
@@ -492,7 +460,7 @@ def test_frame_npz_of_wrong_shape(copy):
     assert not validate_sequence(path).ok
 
 
-def test_label_values_checked_deep(copy):
+def test_deep_validation_checks_label_and_mask_values(copy):
     path, _ = copy
     p = path / "gt" / "person_labels" / "cam02" / "000002.png"
     lab = cv2.imread(str(p), cv2.IMREAD_UNCHANGED)
@@ -508,7 +476,7 @@ def test_label_values_checked_deep(copy):
     assert any(str(q) in e.message and "0 or 255" in e.message for e in validate_sequence(path, deep=True).errors)
 
 
-def test_frame_and_camera_out_of_range(synthetic):
+def test_frame_and_camera_out_of_range_name_the_valid_range(synthetic):
     path, _ = synthetic
     seq = Sequence.open(path)
     for bad in (3, -1, 100):
@@ -657,12 +625,11 @@ def test_resume_lists_exactly_the_missing_frames(tmp_path):
     assert w2.missing_frames() == [2]
     write_frame(w2, 2, cams2, make_truth(rng, 3))
     assert w2.missing_frames() == [] and w2.frame_complete(2)
-    if Actor is not None:
-        for i, n in enumerate(ACTORS):
-            w2.write_actor(make_actor(n, i))
-        with pytest.raises(SequenceError, match="has_ground_truth|invalid"):
-            w2.finalize()  # frames store markers but gt/markers.json is missing
-        w2.write_markers_json([make_actor(n, i).markers for i, n in enumerate(ACTORS)])
+    for i, n in enumerate(ACTORS):
+        w2.write_actor(make_actor(n, i))
+    with pytest.raises(SequenceError, match="has_ground_truth|invalid"):
+        w2.finalize()  # frames store markers but gt/markers.json is missing
+    w2.write_markers_json([make_actor(n, i).markers for i, n in enumerate(ACTORS)])
     assert w2.finalize(deep=True).ok
 
 

@@ -1,4 +1,5 @@
-"""Metric functions (metrics/*.py): hand-computed answers, invariants, argument checks."""
+"""Metric functions (mhhi.metrics.*), called as (gt, estimate, *, options): hand-computed
+answers, invariants, argument checks."""
 import math
 
 import numpy as np
@@ -7,9 +8,10 @@ import trimesh
 
 from mhhi.metrics.contact import penetration_depth_mm
 from mhhi.metrics.identity import identity_swaps
-from mhhi.metrics.joints import PCP_LIMBS, mpjpe, pa_mpjpe, pck, pcp, procrustes_align
-from mhhi.metrics.markers import error_summary, marker_errors, pair_markers
-from mhhi.metrics.segmentation import boundary_fscore, boundary_mask, iou, segmentation_scores
+from mhhi.metrics.joints import (PCP_LIMBS, joint_errors, mpjpe, pa_mpjpe, pck, pck_correct, pcp, pcp_correct,
+                                 procrustes_align)
+from mhhi.metrics.markers import error_summary, marker_errors, marker_errors_mm, pair_markers
+from mhhi.metrics.segmentation import boundary_fscore, boundary_mask, iou, person_boundary_f, segmentation_scores
 from mhhi.skeleton import JOINTS
 
 
@@ -46,21 +48,22 @@ def test_marker_errors_pair_on_first_frame_then_fixed():
     assert e.shape == (2, 1)
     np.testing.assert_allclose(e, [[0.0], [0.05]], atol=1e-12)
     # explicit pairing to vertex 3: distances sqrt(2) and |(1,0,0)-(0,0,1)| = sqrt(2)
-    np.testing.assert_allclose(marker_errors(markers, verts, np.array([3])), [[math.sqrt(2)]] * 2)
+    np.testing.assert_allclose(marker_errors(markers, verts, pairing=np.array([3])), [[math.sqrt(2)]] * 2)
+    np.testing.assert_allclose(marker_errors_mm(markers, verts), [[0.0], [50.0]], atol=1e-9)
 
 
-def test_marker_errors_nan_and_frame_permutation(rng):
+def test_marker_errors_match_a_loop_nan_stays_missing_and_frame_order_does_not_matter(rng):
     T, M, V = 6, 5, 40
     verts = rng.normal(size=(T, V, 3))
     markers = verts[:, :M] + rng.normal(scale=0.01, size=(T, M, 3))
     markers[3, 2] = np.nan
     pairing = pair_markers(markers[0], verts[0])
-    e = marker_errors(markers, verts, pairing)
+    e = marker_errors(markers, verts, pairing=pairing)
     ref = np.array([[np.linalg.norm(markers[t, m] - verts[t, pairing[m]]) for m in range(M)] for t in range(T)])
     np.testing.assert_allclose(e, ref)
     assert np.isnan(e[3, 2]) and np.isfinite(np.delete(e.ravel(), 3 * M + 2)).all()
     perm = rng.permutation(T)
-    np.testing.assert_allclose(marker_errors(markers[perm], verts[perm], pairing), e[perm])
+    np.testing.assert_allclose(marker_errors(markers[perm], verts[perm], pairing=pairing), e[perm])
     s = error_summary(1000 * e)
     sp = error_summary(1000 * e[perm])
     assert s == pytest.approx(sp)
@@ -94,9 +97,11 @@ def test_marker_argument_errors():
     with pytest.raises(ValueError, match="frames"):
         marker_errors(np.zeros((2, 3, 3)), np.zeros((3, 4, 3)))
     with pytest.raises(ValueError, match="pairing"):
-        marker_errors(np.zeros((2, 3, 3)), np.zeros((2, 4, 3)), np.array([0, 1]))
+        marker_errors(np.zeros((2, 3, 3)), np.zeros((2, 4, 3)), pairing=np.array([0, 1]))
     with pytest.raises(ValueError, match="pairing"):
-        marker_errors(np.zeros((2, 3, 3)), np.zeros((2, 4, 3)), np.array([0, 1, 4]))
+        marker_errors(np.zeros((2, 3, 3)), np.zeros((2, 4, 3)), pairing=np.array([0, 1, 4]))
+    with pytest.raises(ValueError, match="infinite"):
+        error_summary(np.array([1.0, np.inf]))
 
 
 # ------------------------------------------------------------------------------------- joints
@@ -105,28 +110,29 @@ def test_mpjpe_hand_computed():
     pred = gt.copy()
     pred[0] += [3.0, 4.0, 0.0]            # every joint off by 5
     pred[1, :, 2] = [1.0, 2.0, 3.0]       # errors 1, 2, 3 -> mean 2
-    np.testing.assert_allclose(mpjpe(pred, gt), [5.0, 2.0])
+    np.testing.assert_allclose(mpjpe(gt, pred), [5.0, 2.0])
+    np.testing.assert_allclose(joint_errors(gt, pred), [[5.0] * 3, [1.0, 2.0, 3.0]])
 
 
-def test_mpjpe_frame_permutation_and_nan(rng):
+def test_mpjpe_frame_order_does_not_matter_and_a_nan_joint_spoils_only_its_frame(rng):
     gt = rng.normal(size=(5, 17, 3))
     pred = gt + rng.normal(scale=0.05, size=gt.shape)
     perm = rng.permutation(5)
-    np.testing.assert_allclose(mpjpe(pred[perm], gt[perm]), mpjpe(pred, gt)[perm])
+    np.testing.assert_allclose(mpjpe(gt[perm], pred[perm]), mpjpe(gt, pred)[perm])
     pred[2, 4] = np.nan
-    m = mpjpe(pred, gt)
+    m = mpjpe(gt, pred)
     assert np.isnan(m[2]) and np.isfinite(np.delete(m, 2)).all()
 
 
 def test_procrustes_recovers_similarity_copy(rng):
     gt = rng.normal(size=(17, 3))
     pred = 1.7 * gt @ _rot([1, 2, 3], 0.9).T + [0.3, -2.0, 5.0]
-    np.testing.assert_allclose(procrustes_align(pred, gt), gt, atol=1e-10)
+    np.testing.assert_allclose(procrustes_align(gt, pred), gt, atol=1e-10)
     # without scale the rotation and translation are still found, the size is not
-    al = procrustes_align(pred, gt, scale=False)
+    al = procrustes_align(gt, pred, scale=False)
     np.testing.assert_allclose(al - al.mean(0), 1.7 * (gt - gt.mean(0)), atol=1e-10)
     frames = np.stack([pred, gt, 0.5 * gt @ _rot([0, 0, 1], 2.5).T])
-    np.testing.assert_allclose(pa_mpjpe(frames, np.stack([gt] * 3)), 0.0, atol=1e-10)
+    np.testing.assert_allclose(pa_mpjpe(np.stack([gt] * 3), frames), 0.0, atol=1e-10)
 
 
 def test_procrustes_hand_computed_scale():
@@ -135,40 +141,41 @@ def test_procrustes_hand_computed_scale():
     # aligned (+-1.2,0,0), (0,+-0.6,0), errors 0.2, 0.2, 0.4, 0.4 -> PA-MPJPE 0.3
     gt = np.array([[1.0, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0]])
     pred = gt * [2.0, 1.0, 1.0]
-    np.testing.assert_allclose(procrustes_align(pred, gt), pred * 0.6, atol=1e-12)
+    np.testing.assert_allclose(procrustes_align(gt, pred), pred * 0.6, atol=1e-12)
     moved = pred @ _rot([1, 1, 0], 1.1).T * 3 + 7
-    np.testing.assert_allclose(pa_mpjpe(np.stack([pred, moved]), np.stack([gt, gt])), [0.3, 0.3], atol=1e-12)
+    np.testing.assert_allclose(pa_mpjpe(np.stack([gt, gt]), np.stack([pred, moved])), [0.3, 0.3], atol=1e-12)
 
 
 def test_procrustes_excludes_reflection(rng):
     gt = rng.normal(size=(17, 3))
     mirrored = gt * [-1.0, 1.0, 1.0]
-    assert pa_mpjpe(mirrored[None], gt[None])[0] > 0.1
-    al = procrustes_align(mirrored, gt)
+    assert pa_mpjpe(gt[None], mirrored[None])[0] > 0.1
+    al = procrustes_align(gt, mirrored)
     # the fitted map is a proper rotation: orientation of any 4 points is preserved
     a, b = al[:4] - al[0], mirrored[:4] - mirrored[0]
     assert np.sign(np.linalg.det(a[1:])) == np.sign(np.linalg.det(b[1:]))
 
 
-def test_pa_mpjpe_not_above_mpjpe_and_permutation(rng):
+def test_pa_mpjpe_is_at_most_mpjpe_and_equals_the_aligned_error_frame_by_frame(rng):
     gt = rng.normal(size=(8, 17, 3))
     pred = gt + rng.normal(scale=0.1, size=gt.shape) + [0.2, 0.0, 0.0]
-    pa = pa_mpjpe(pred, gt)
-    assert (pa <= mpjpe(pred, gt) + 1e-12).all()
+    pa = pa_mpjpe(gt, pred)
+    assert (pa <= mpjpe(gt, pred) + 1e-12).all()
     perm = rng.permutation(8)
-    np.testing.assert_allclose(pa_mpjpe(pred[perm], gt[perm]), pa[perm])
+    np.testing.assert_allclose(pa_mpjpe(gt[perm], pred[perm]), pa[perm])
     for t in range(8):
-        np.testing.assert_allclose(pa[t], np.linalg.norm(procrustes_align(pred[t], gt[t]) - gt[t], axis=1).mean())
+        np.testing.assert_allclose(pa[t], np.linalg.norm(procrustes_align(gt[t], pred[t]) - gt[t], axis=1).mean())
 
 
 def test_pck_hand_computed():
     gt = np.zeros((1, 5, 3))
     pred = np.zeros((1, 5, 3))
     pred[0, :, 0] = [0.03, 0.05, 0.12, 0.2, np.nan]  # exact errors; the NaN one is incorrect
-    r = pck(pred, gt)
+    r = pck(gt, pred)
     assert list(r) == [0.05, 0.10, 0.15]
     assert r == {0.05: 0.4, 0.10: 0.4, 0.15: 0.6}
-    assert pck(pred, gt, thresholds=(0.2,)) == {0.2: 0.8}
+    assert pck(gt, pred, thresholds=(0.2,)) == {0.2: 0.8}
+    np.testing.assert_array_equal(pck_correct(gt, pred, threshold=0.12), [[True, True, True, False, False]])
 
 
 def _pcp_frames(torso_end_error):
@@ -187,29 +194,30 @@ def _pcp_frames(torso_end_error):
 def test_pcp_alpha_rule_inside_and_outside():
     p_in, g = _pcp_frames(0.625)       # (0.375 + 0.625) / 2 = 0.5 <= 0.5 * 1: correct
     p_out, _ = _pcp_frames(0.6875)     # (0.375 + 0.6875) / 2 = 0.53125 > 0.5: incorrect
-    overall, per = pcp(p_in[None], g[None])
+    overall, per = pcp(g[None], p_in[None])
     assert overall == 1.0 and per.shape == (9,) and (per == 1).all()
-    overall, per = pcp(p_out[None], g[None])
+    overall, per = pcp(g[None], p_out[None])
     assert overall == pytest.approx(8 / 9)
     assert per[PCP_LIMBS.index(("pelvis", "neck"))] == 0.0
-    overall, per = pcp(np.stack([p_in, p_out]), np.stack([g, g]))
+    overall, per = pcp(np.stack([g, g]), np.stack([p_in, p_out]))
     assert overall == pytest.approx(17 / 18)
     assert per[-1] == 0.5 and (per[:-1] == 1).all()
+    np.testing.assert_array_equal(pcp_correct(np.stack([g, g]), np.stack([p_in, p_out])), [[True] * 9, [True] * 8 + [False]])
     # frame order does not matter; a stricter alpha makes the torso wrong
-    assert pcp(np.stack([p_out, p_in]), np.stack([g, g]))[0] == pytest.approx(17 / 18)
-    assert pcp(p_in[None], g[None], alpha=0.4)[1][-1] == 0.0
+    assert pcp(np.stack([g, g]), np.stack([p_out, p_in]))[0] == pytest.approx(17 / 18)
+    assert pcp(g[None], p_in[None], alpha=0.4)[1][-1] == 0.0
 
 
-def test_pcp_limbs_definition():
+def test_pcp_limbs_are_the_nine_shelf_campus_parts_without_the_head():
     assert len(PCP_LIMBS) == 9
     assert all(a in JOINTS and b in JOINTS for a, b in PCP_LIMBS)
     assert ("pelvis", "neck") in PCP_LIMBS and ("knee_r", "ankle_r") in PCP_LIMBS
 
 
-def test_pcp_matches_loop(rng):
+def test_pcp_matches_a_loop_over_frames_and_limbs(rng):
     gt = rng.normal(size=(4, 17, 3))
     pred = gt + rng.normal(scale=0.3, size=gt.shape)
-    overall, per = pcp(pred, gt)
+    overall, per = pcp(gt, pred)
     ok = np.zeros((4, 9))
     for t in range(4):
         for k, (a, b) in enumerate(PCP_LIMBS):
@@ -222,21 +230,25 @@ def test_pcp_matches_loop(rng):
 
 def test_joint_argument_errors():
     a = np.zeros((2, 17, 3))
-    for fn in (mpjpe, pa_mpjpe, pck, pcp):
-        with pytest.raises(ValueError, match="pred"):
+    for fn in (joint_errors, mpjpe, pa_mpjpe, pck, pcp, pcp_correct):
+        with pytest.raises(ValueError, match=f"{fn.__name__}: gt must"):
             fn(np.zeros((17, 3)), a)
-        with pytest.raises(ValueError, match="gt"):
+        with pytest.raises(ValueError, match=f"{fn.__name__}: estimate must"):
             fn(a, np.zeros((2, 17, 2)))
-        with pytest.raises(ValueError, match="pred and gt"):
+        with pytest.raises(ValueError, match="gt and estimate shapes differ"):
             fn(a, np.zeros((3, 17, 3)))
-    with pytest.raises(ValueError, match="pred"):
+    with pytest.raises(ValueError, match="gt must"):
         procrustes_align(np.zeros((2, 17, 3)), np.zeros((17, 3)))
-    with pytest.raises(ValueError, match="gt"):
+    with pytest.raises(ValueError, match="estimate must"):
         procrustes_align(np.zeros((17, 3)), np.zeros((16, 3)))
     with pytest.raises(ValueError, match="17 joints"):
         pcp(np.zeros((2, 5, 3)), np.zeros((2, 5, 3)))
     with pytest.raises(ValueError, match="limbs"):
         pcp(a, a, limbs=(("pelvis", "head"),))
+    with pytest.raises(ValueError, match="threshold"):
+        pck_correct(a, a, threshold=-0.1)
+    with pytest.raises(TypeError):
+        mpjpe(a, a, 0.1)  # options are keyword-only
 
 
 # ------------------------------------------------------------------------------- segmentation
@@ -246,14 +258,14 @@ def test_iou_rectangles_hand_computed():
     pred[0:4, 0:6] = 1     # 24 px
     gt[2:6, 3:9] = 1       # 24 px; overlap rows 2-3, cols 3-5 = 6 px; union 42
     gt[8:, 8:] = 2         # another person: ignored for person 1
-    assert iou(pred, gt, 1) == pytest.approx(6 / 42)
-    assert iou(gt, pred, 1) == pytest.approx(6 / 42)
-    assert iou(pred, gt, 2) == 0.0
-    assert math.isnan(iou(pred, gt, 3))
-    assert iou(gt, gt, 2) == 1.0
+    assert iou(gt, pred, person=1) == pytest.approx(6 / 42)
+    assert iou(pred, gt, person=1) == pytest.approx(6 / 42)
+    assert iou(gt, pred, person=2) == 0.0
+    assert math.isnan(iou(gt, pred, person=3))
+    assert iou(gt, gt, person=2) == 1.0
 
 
-def test_boundary_mask_definition():
+def test_boundary_mask_is_the_inner_ring_and_ignores_the_image_border():
     m = np.zeros((5, 5), bool)
     m[1:4, 1:4] = True
     b = boundary_mask(m)
@@ -275,7 +287,7 @@ def _square(x0, y0=5, n=10, shape=(30, 40)):
     return m
 
 
-def _brute_f(pm, gm, tol):
+def _brute_f(gm, pm, tol):
     def bnd(m):
         out = np.zeros_like(m)
         H, W = m.shape
@@ -292,75 +304,78 @@ def _brute_f(pm, gm, tol):
     return 0.0 if P + R == 0 else 2 * P * R / (P + R)
 
 
-def test_boundary_fscore_shifted_squares():
+def test_boundary_fscore_of_shifted_squares_by_hand_and_by_brute_force():
     gt = _square(5)
     assert boundary_fscore(gt, gt) == 1.0
-    assert boundary_fscore(_square(6), gt, 2.0) == 1.0   # every boundary pixel within 1 px
+    assert boundary_fscore(gt, _square(6), tolerance_px=2.0) == 1.0   # every boundary pixel within 1 px
     # 5 px shift, tolerance 2 (by hand): of the 36 ring pixels of the shifted square, the top
     # and bottom rows match at x = 10..16 (7 + 7) and the left column at rows 6, 7, 12, 13
     # (4); the right column does not: 18 / 36 = 0.5; recall the same by symmetry -> F = 0.5
-    assert boundary_fscore(_square(10), gt, 2.0) == pytest.approx(0.5)
+    assert boundary_fscore(gt, _square(10), tolerance_px=2.0) == pytest.approx(0.5)
     for x0, tol in ((10, 2.0), (6, 0.0), (7, 1.0), (8, 1.5), (9, 3.0)):
-        assert boundary_fscore(_square(x0), gt, tol) == pytest.approx(_brute_f(_square(x0), gt, tol)), (x0, tol)
+        assert boundary_fscore(gt, _square(x0), tolerance_px=tol) == pytest.approx(_brute_f(gt, _square(x0), tol)), (x0, tol)
     blob = np.zeros((30, 40), bool)
     blob[3:20, 20:26] = True
     blob[10:14, 15:30] = True
-    assert boundary_fscore(blob, gt, 2.0) == pytest.approx(_brute_f(blob, gt, 2.0))
-    assert boundary_fscore(blob, gt, 2.0) == pytest.approx(boundary_fscore(gt, blob, 2.0))
+    assert boundary_fscore(gt, blob, tolerance_px=2.0) == pytest.approx(_brute_f(gt, blob, 2.0))
+    assert boundary_fscore(gt, blob, tolerance_px=2.0) == pytest.approx(boundary_fscore(blob, gt, tolerance_px=2.0))
 
 
-def test_boundary_fscore_empty_masks():
+def test_boundary_fscore_is_nan_for_two_empty_masks_and_0_for_one():
     empty = np.zeros((30, 40), bool)
     assert math.isnan(boundary_fscore(empty, empty))
     assert boundary_fscore(_square(5), empty) == 0.0
     assert boundary_fscore(empty, _square(5)) == 0.0
 
 
-def test_segmentation_scores():
+def test_segmentation_scores_per_person_hand_computed():
     pred = np.zeros((30, 40), int)
     gt = np.zeros((30, 40), int)
     pred[_square(6)] = 1
     gt[_square(5)] = 1
     pred[_square(25, y0=15)] = 2
     gt[_square(25, y0=15)] = 2
-    s = segmentation_scores(pred, gt, 3)
+    s = segmentation_scores(gt, pred, n_persons=3)
     assert list(s) == [1, 2, 3]
     assert s[1] == (pytest.approx(90 / 110), 1.0)   # overlap 10 x 9, union 110
     assert s[2] == (1.0, 1.0)
     assert all(math.isnan(v) for v in s[3])
+    assert person_boundary_f(gt, pred, person=1) == boundary_fscore(gt == 1, pred == 1) == 1.0
 
 
 def test_segmentation_argument_errors():
     a = np.zeros((4, 5), int)
+    with pytest.raises(ValueError, match="gt_labels"):
+        iou(np.zeros((4, 5, 1), int), a, person=1)
     with pytest.raises(ValueError, match="pred_labels"):
-        iou(np.zeros((4, 5, 1), int), a, 1)
-    with pytest.raises(ValueError, match="gt_labels"):
-        iou(a, np.zeros((4, 5)), 1)            # float labels
-    with pytest.raises(ValueError, match="pred_labels and gt_labels"):
-        iou(a, np.zeros((5, 4), int), 1)
-    with pytest.raises(ValueError, match="pred_mask"):
+        iou(a, np.zeros((4, 5)), person=1)            # float labels
+    with pytest.raises(ValueError, match="gt_labels and pred_labels"):
+        iou(a, np.zeros((5, 4), int), person=1)
+    with pytest.raises(ValueError, match="gt_mask"):
         boundary_fscore(np.zeros(5, bool), np.zeros((4, 5), bool))
-    with pytest.raises(ValueError, match="pred_mask and gt_mask"):
+    with pytest.raises(ValueError, match="gt_mask and pred_mask"):
         boundary_fscore(np.zeros((4, 5), bool), np.zeros((5, 4), bool))
-    with pytest.raises(ValueError, match="gt_labels"):
-        segmentation_scores(a, np.zeros((5, 4), int), 2)
+    with pytest.raises(ValueError, match="pred_labels"):
+        segmentation_scores(a, np.zeros((5, 4), int), n_persons=2)
+    with pytest.raises(ValueError, match="person_boundary_f: gt_labels and pred_labels"):
+        person_boundary_f(a, np.zeros((5, 4), int), person=1)
 
 
 # ----------------------------------------------------------------------------------- identity
-def test_identity_swaps_exchanged_estimates(rng):
+def test_identity_swaps_flag_exchanged_estimates_but_not_missing_ones(rng):
     T, J = 4, 17
     gt = np.stack([rng.normal(size=(T, J, 3)), rng.normal(size=(T, J, 3)) + [3.0, 0, 0]], axis=1)
     pred = gt + rng.normal(scale=0.02, size=gt.shape)
     pred[2] = pred[2, ::-1]                       # frame 2: the two estimates exchanged
-    np.testing.assert_array_equal(identity_swaps(pred, gt), [False, False, True, False])
+    np.testing.assert_array_equal(identity_swaps(gt, pred), [False, False, True, False])
     perm = rng.permutation(T)
-    np.testing.assert_array_equal(identity_swaps(pred[perm], gt[perm]), identity_swaps(pred, gt)[perm])
+    np.testing.assert_array_equal(identity_swaps(gt[perm], pred[perm]), identity_swaps(gt, pred)[perm])
     # only one estimate jumping onto the other actor is a swap too
     pred[1, 0] = gt[1, 1]
-    assert identity_swaps(pred, gt)[1]
+    assert identity_swaps(gt, pred)[1]
     # a missing estimate (NaN) is not a swap
     pred[3, 0] = np.nan
-    assert not identity_swaps(pred, gt)[3]
+    assert not identity_swaps(gt, pred)[3]
 
 
 def test_identity_swaps_hand_computed_three_actors():
@@ -369,24 +384,24 @@ def test_identity_swaps_hand_computed_three_actors():
     pred = gt.copy()
     pred[0, 0, 0, 0] = 0.49          # 0.49 from own gt, 0.51 from actor 1: no swap
     pred[1, 2, 0, 0] = 1.4           # 0.6 from own gt (2.0), 0.4 from actor 1: swap
-    np.testing.assert_array_equal(identity_swaps(pred, gt), [False, True])
+    np.testing.assert_array_equal(identity_swaps(gt, pred), [False, True])
     pred[0, 0, 0, 0] = 0.5           # a tie is not a swap
-    assert not identity_swaps(pred, gt)[0]
-    assert not identity_swaps(pred[:, :1], gt[:, :1]).any()   # one actor: never a swap
+    assert not identity_swaps(gt, pred)[0]
+    assert not identity_swaps(gt[:, :1], pred[:, :1]).any()   # one actor: never a swap
 
 
 def test_identity_argument_errors():
     a = np.zeros((2, 2, 17, 3))
-    with pytest.raises(ValueError, match="pred_joints"):
-        identity_swaps(np.zeros((2, 17, 3)), a)
     with pytest.raises(ValueError, match="gt_joints"):
+        identity_swaps(np.zeros((2, 17, 3)), a)
+    with pytest.raises(ValueError, match="est_joints"):
         identity_swaps(a, np.zeros((2, 2, 17)))
-    with pytest.raises(ValueError, match="pred_joints and gt_joints"):
+    with pytest.raises(ValueError, match="gt_joints and est_joints"):
         identity_swaps(a, np.zeros((2, 3, 17, 3)))
 
 
 # ------------------------------------------------------------------------------------ contact
-def test_penetration_depth_of_overlapping_icospheres():
+def test_penetration_depth_of_overlapping_icospheres_is_their_overlap():
     s = trimesh.creation.icosphere(subdivisions=3, radius=0.1)
     v = np.asarray(s.vertices)
     # frame 0: centres 0.15 apart -> deepest vertex (a pole) 0.05 m inside the other sphere;
@@ -394,22 +409,22 @@ def test_penetration_depth_of_overlapping_icospheres():
     offsets = [0.15, 0.18, 0.25]
     va = np.stack([v] * 3)
     vb = np.stack([v + [d, 0, 0] for d in offsets])
-    depth = penetration_depth_mm(s.faces, va, s.faces, vb)
+    depth = penetration_depth_mm(va, vb, faces_a=s.faces, faces_b=s.faces)
     assert depth.shape == (3,)
     np.testing.assert_allclose(depth[:2], [50.0, 20.0], atol=3.0)
     assert depth[2] == 0.0
     # symmetric in the two meshes
-    np.testing.assert_allclose(penetration_depth_mm(s.faces, vb, s.faces, va), depth)
+    np.testing.assert_allclose(penetration_depth_mm(vb, va, faces_a=s.faces, faces_b=s.faces), depth)
 
 
 def test_contact_argument_errors():
     s = trimesh.creation.icosphere(subdivisions=1, radius=0.1)
     v = np.asarray(s.vertices)[None]
     with pytest.raises(ValueError, match="verts_a"):
-        penetration_depth_mm(s.faces, v[0], s.faces, v)
+        penetration_depth_mm(v[0], v, faces_a=s.faces, faces_b=s.faces)
     with pytest.raises(ValueError, match="faces_b"):
-        penetration_depth_mm(s.faces, v, s.faces[:, :2], v)
+        penetration_depth_mm(v, v, faces_a=s.faces, faces_b=s.faces[:, :2])
     with pytest.raises(ValueError, match="faces_b"):
-        penetration_depth_mm(s.faces, v, s.faces + 1000, v)
+        penetration_depth_mm(v, v, faces_a=s.faces, faces_b=s.faces + 1000)
     with pytest.raises(ValueError, match="frames"):
-        penetration_depth_mm(s.faces, v, s.faces, np.concatenate([v, v]))
+        penetration_depth_mm(v, np.concatenate([v, v]), faces_a=s.faces, faces_b=s.faces)

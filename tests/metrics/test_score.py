@@ -1,15 +1,20 @@
-"""mhhi.metrics.score.score_run on real runs, with answers known by construction."""
+"""mhhi.metrics.score.score_run on real runs, with answers known by construction; the rows
+it writes follow the registry (every metric on a run with all inputs, the stated order)."""
 import json
 import subprocess
 import sys
 
 import numpy as np
+import pandas as pd
 import pytest
 
+from mhhi.metrics.registry import GROUPS, INPUTS, METRICS, PAIR
 from mhhi.metrics.score import score_run
 from mhhi.run import RunWriter
 from mhhi.sequence import Sequence
 from mhhi.skeleton import dof_index
+
+pytestmark = pytest.mark.slow  # every test scores a CI sequence (the ci_bench fixture)
 
 
 def _write_run(seq, path, poses, tracker="test"):
@@ -38,16 +43,17 @@ def test_a_rigid_shift_of_10_mm_gives_10_mm_everywhere(tiny_sequence, tmp_path):
     assert "iou" not in set(s.summary.metric)  # no labels, no segmentation metrics
 
 
-def test_swapped_estimates_are_identity_swaps(tiny_sequence, tmp_path):
+def test_swapped_estimates_are_identity_swaps_and_penetration_off_skips_its_rows(tiny_sequence, tmp_path):
     seq = Sequence.open(tiny_sequence)
     gt = seq.gt.poses()
     swapped = gt[:, ::-1].copy()
     s = score_run(seq, _write_run(seq, tmp_path / "run", swapped), penetration=False)
     assert s.value("identity_swaps") == seq.n_frames
     assert s.value("mpjpe_mm") > 200
+    assert not {"penetration_mean_mm", "penetration_max_mm"} & set(s.summary.metric)
 
 
-def test_score_cli_table_and_json(tiny_sequence, tmp_path):
+def test_score_cli_prints_the_table_and_the_json_summary(tiny_sequence, tmp_path):
     seq = Sequence.open(tiny_sequence)
     _write_run(seq, tmp_path / "run", seq.gt.poses(), tracker="exact")
     r = subprocess.run([sys.executable, "-m", "mhhi", "score", str(tiny_sequence), str(tmp_path / "run")],
@@ -69,3 +75,50 @@ def test_score_refuses_a_run_of_another_sequence(tiny_sequence, tmp_path, ci_ben
     run.meta.frames = list(range(40))  # pretend it ran past the sequence's end
     with pytest.raises(ValueError, match="frames go to 39"):
         score_run(other, run)
+
+
+@pytest.fixture(scope="module")
+def liu2011_score(ci_bench):
+    """The CI suite's liu2011 run on small4-dance scored here: it has every input (markers,
+    labels, two actors, timings)."""
+    run = ci_bench / "jobs" / "small4-dance" / "liu2011" / "run"
+    return score_run(ci_bench / "sequences" / "small4-dance", run).to_dict()
+
+
+def test_a_run_with_every_input_is_scored_on_every_registered_metric(liu2011_score):
+    summary = pd.DataFrame(liu2011_score["summary"])
+    assert set(summary.metric) == set(METRICS)
+    for name, m in METRICS.items():
+        rows = summary[summary.metric == name]
+        assert set(rows.actor) == ({"A", "B", PAIR} if m.per_actor else {PAIR}), name
+        assert set(rows.unit) == {m.unit}, name
+    assert not summary.duplicated(["actor", "metric"]).any()
+
+
+def test_summary_rows_are_ordered_by_group_then_actor_then_registry(liu2011_score):
+    summary = pd.DataFrame(liu2011_score["summary"])
+    order = list(METRICS)
+    actors = ["A", "B", PAIR]
+    key = [(GROUPS.index(INPUTS[METRICS[m].inputs].group), actors.index(a), order.index(m))
+           for a, m in zip(summary.actor, summary.metric)]
+    assert key == sorted(key)
+
+
+def test_detail_rows_come_from_the_breakdowns(liu2011_score):
+    """per_frame: marker_mm and mpjpe_mm per actor, iou per actor and pair; per_marker:
+    marker_mean_mm per actor; per_view: iou (actors and pair), boundary_f (actors); the
+    per-frame rows of an actor average to its summary value where that is a plain mean."""
+    d = liu2011_score
+    actors, with_pair = ("A", "B"), ("A", "B", PAIR)
+    want = {(t, m, a) for t, m, who in (("per_frame", "marker_mm", actors), ("per_frame", "mpjpe_mm", actors),
+                                        ("per_frame", "iou", with_pair), ("per_marker", "marker_mean_mm", actors),
+                                        ("per_view", "iou", with_pair), ("per_view", "boundary_f", actors))
+            for a in who}
+    got = {(t, r["metric"], r["actor"]) for t in ("per_frame", "per_marker", "per_view") for r in d[t]}
+    assert got == want
+    pf = pd.DataFrame(d["per_frame"])
+    summary = pd.DataFrame(d["summary"]).set_index(["actor", "metric"]).value
+    for actor in ("A", "B"):
+        mpjpe_rows = pf[(pf.actor == actor) & (pf.metric == "mpjpe_mm")].value
+        assert len(mpjpe_rows) == pf.frame.nunique()
+        assert mpjpe_rows.mean() == pytest.approx(summary[actor, "mpjpe_mm"])

@@ -1,4 +1,5 @@
-"""Procedural body meshes (mhhi.synth.actors.body_sdf, mhhi.synth.actors.body_mesh) and bone-heat weights (mhhi.synth.actors.bone_heat).
+"""Procedural body meshes (mhhi.synth.actors.sdf, .body_sdf, .remesh, .body_mesh) and bone-heat
+weights (mhhi.synth.actors.bone_heat).
 
 Each mesh is built once per module (a default male and a random female with another seed);
 checks cover topology, stature, joints inside, seed variation, weights and a DQS elbow.
@@ -11,14 +12,15 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from mhhi.synth.actors.body_mesh import (MIN_ANGLE, BodyMeshError, build_body, build_body_mesh, face_angles, mesh_gates,
-                            signed_volume, winding_numbers)
-from mhhi.synth.actors.body_sdf import body_sdf
-from mhhi.synth.actors.bone_heat import bone_segments, skinning_weights
+from mhhi.geometry import winding_numbers
 from mhhi.kinematics import forward_kinematics
-from mhhi.synth.actors.proportions import ShapeParams, skeleton_from_shape
 from mhhi.skeleton import DOFS, JOINT_PART, JOINTS, N_JOINTS, N_PARTS, PARTS, dof_index
 from mhhi.skinning import skin_vertices
+from mhhi.synth.actors.body_mesh import BodyMeshError, build_body, build_body_mesh, mesh_gates, signed_volume
+from mhhi.synth.actors.body_sdf import body_sdf
+from mhhi.synth.actors.bone_heat import bone_segments, skinning_weights
+from mhhi.synth.actors.proportions import ShapeParams, skeleton_from_shape
+from mhhi.synth.actors.remesh import MIN_ANGLE, face_angles
 
 J = {n: i for i, n in enumerate(JOINTS)}
 
@@ -210,8 +212,8 @@ def test_no_leak_across_trunk(body):
     R = sk.rest_joints
     legs = [J[n] for n in ("hip_l", "knee_l", "ankle_l", "hip_r", "knee_r", "ankle_r")]
     arms = [J[n] for n in ("shoulder_l", "elbow_l", "wrist_l", "shoulder_r", "elbow_r", "wrist_r")]
-    # measured: up to ~15% thigh weight on the lower belly just above the spine joint (the
-    # spine joint sits at the waist), none on the chest
+    # some thigh weight may reach the lower belly just above the spine joint (the spine joint
+    # sits at the waist), none the chest
     belly = v[:, 2] > R[J["spine"], 2]
     assert w[belly][:, legs].max() < 0.25
     chest = v[:, 2] > R[J["spine"], 2] + 0.1
@@ -272,6 +274,5 @@ def test_elbow_flexion_keeps_forearm_volume_with_dqs(body):
     print("elbow at 90 deg, radius kept (joint ring, in bending plane, forearm ring): "
           f"DQS {np.round(dqs, 3)}, LBS {np.round(lbs, 3)}")
     assert min(dqs) >= 0.9, dqs
-    # linear blend skinning collapses the elbow in the bending plane (measured here: about
-    # 20-28% of the radius lost there, 10-15% averaged over the whole ring)
+    # linear blend skinning collapses the elbow in the bending plane
     assert lbs[1] < 0.85 and lbs[1] < dqs[1] - 0.1, (lbs, dqs)

@@ -1,13 +1,12 @@
-"""Two-person interaction generators (synth/interactions.py) and body contact (synth/contact.py)."""
-from types import SimpleNamespace
-
+"""The procedural two-person interactions (mhhi.synth.interactions): shape, joint limits,
+floor contact, smoothness, interpenetration within tolerance, determinism, and each
+interaction's own choreography (the hug's hold, the strikes, the vault)."""
 import numpy as np
 import pytest
-import trimesh
 
 from mhhi.skeleton import JOINTS, within_limits
-from mhhi.synth.contact import PENETRATION_TOLERANCE, interpenetration, resolve_by_separation
-from mhhi.synth.interactions import INTERACTIONS, MotionClip, generate_interaction
+from mhhi.synth.contact import PENETRATION_TOLERANCE, interpenetration
+from mhhi.synth.interactions import INTERACTIONS, MotionClip, generate_interaction, interaction_names
 
 FPS = 44.0
 N = 40
@@ -15,70 +14,9 @@ N = 40
 N_LONG = 120
 #: joint speed bound (m/s) between consecutive frames; fast arm moves stay below ~4 m/s
 MAX_JOINT_SPEED = 5.0
-CONTACT = [n for n in INTERACTIONS if INTERACTIONS[n].contact]
-
-
-# ----------------------------------------------------------------------------- interpenetration
-def _sphere(centre, r=0.1, sub=3):
-    s = trimesh.creation.icosphere(subdivisions=sub, radius=r)
-    return SimpleNamespace(faces=s.faces), s.vertices + np.asarray(centre)
-
-
-def test_spheres_overlapping_depth():
-    a, va = _sphere([0, 0, 0])
-    b, vb = _sphere([0.15, 0, 0])
-    depth, dist = interpenetration(a, va, b, vb)
-    # deepest vertex: A's pole at x = 0.1 lies 0.05 inside B (and B's pole inside A)
-    assert depth.shape == (1,)
-    assert abs(depth[0] - 0.05) < 0.003
-    assert dist[0] == pytest.approx(-depth[0])
-
-
-def test_spheres_apart_zero_depth_and_gap():
-    a, va = _sphere([0, 0, 0])
-    b, vb = _sphere([0.0, 0.0, 0.35])
-    depth, dist = interpenetration(a, va, b, vb)
-    assert depth[0] == 0.0
-    assert dist[0] == pytest.approx(0.15, abs=1e-6)  # both poles are vertices
-    # batched frames: a second frame touching at 0.02 m gap, a third overlapping by 0.03
-    vb2 = np.stack([vb, vb - [0, 0, 0.13], vb - [0, 0, 0.2]])
-    va2 = np.stack([va] * 3)
-    depth, dist = interpenetration(a, va2, b, vb2)
-    np.testing.assert_allclose(depth, [0, 0, 0.05], atol=0.003)
-    np.testing.assert_allclose(dist[:2], [0.15, 0.02], atol=1e-6)
-
-
-def test_resolution_pushes_overlapping_bodies_apart(actors):
-    a, b = actors
-    pa, pb = a.rest_pose(), b.rest_pose()
-    pa[:2], pb[:2] = (0.0, -0.05), (0.0, 0.05)  # one T-pose 10 cm behind the other: deep overlap
-    poses = np.stack([np.stack([pa, pb])] * 3)
-    before, _ = interpenetration(a, a.skin(poses[:, 0]), b, b.skin(poses[:, 1]))
-    assert before.min() > 0.05
-    out, depth, dist = resolve_by_separation(actors, poses)
-    assert np.all(depth <= PENETRATION_TOLERANCE)
-    again, _ = interpenetration(a, a.skin(out[:, 0]), b, b.skin(out[:, 1]))
-    np.testing.assert_allclose(again, depth)
-    assert np.all(out[:, 1, 1] - out[:, 0, 1] > 0.15)  # moved apart along y
-    np.testing.assert_allclose(out[:, :, 0], poses[:, :, 0])
-
-
-def test_crumpled_patch_is_not_read_as_deep_inside():
-    """A patch of A's surface turned inside out (its faces' winding reversed, as a crumpled
-    patch of a refined mesh) makes the nearest-sample normal test call a sphere hovering 5 cm
-    above it "inside"; the winding-number check rejects that."""
-    a, va = _sphere([0, 0, 0])
-    top = va[a.faces].mean(1)[:, 2] > 0.085
-    faces = a.faces.copy()
-    faces[top] = faces[top][:, ::-1]
-    bad = SimpleNamespace(faces=faces)
-    b, vb = _sphere([0, 0, 0.2], r=0.05)  # 5 cm above A's pole, not touching
-    depth, dist = interpenetration(bad, va, b, vb)
-    assert depth[0] == 0.0
-    assert dist[0] == pytest.approx(0.05, abs=0.003)
-    # and a real overlap with the same crumpled mesh is still measured (away from the patch)
-    depth, _ = interpenetration(bad, va, b, vb + [0.12, 0, -0.2])  # 3 cm into A from the side
-    assert depth[0] == pytest.approx(0.03, abs=0.004)
+#: the interactions generated from their defaults alone (``bvh`` needs recorded files)
+GENERATED = [n for n in interaction_names() if not INTERACTIONS[n].required]
+CONTACT = [n for n in GENERATED if INTERACTIONS[n].contact]
 
 
 # ----------------------------------------------------------------------------- generators
@@ -93,28 +31,16 @@ def actors():
 
 @pytest.fixture(scope="module")
 def clips(actors):
-    return {n: generate_interaction(n, actors, N, fps=FPS, seed=0) for n in INTERACTIONS}
+    return {n: generate_interaction(n, actors, N, fps=FPS, seed=0) for n in GENERATED}
 
 
 @pytest.fixture(scope="module")
 def long_clips(actors):
-    return {n: generate_interaction(n, actors, N_LONG, fps=FPS, seed=1) for n in INTERACTIONS}
+    return {n: generate_interaction(n, actors, N_LONG, fps=FPS, seed=1) for n in GENERATED}
 
 
-def test_registry_names():
-    assert {"handshake", "dance", "walk-around", "hug", "martial-arts", "leapfrog"} <= set(INTERACTIONS)
-    assert all(INTERACTIONS[n].doc for n in INTERACTIONS)
-
-
-def test_unknown_name_and_param(actors):
-    with pytest.raises(ValueError, match="valid names:.*handshake"):
-        generate_interaction("tango", actors, 4)
-    with pytest.raises(ValueError, match="'wobble'"):
-        generate_interaction("handshake", actors, 4, wobble=1)
-
-
-@pytest.mark.parametrize("name", sorted(INTERACTIONS))
-def test_clip_shape_limits_floor(name, clips, actors):
+@pytest.mark.parametrize("name", GENERATED)
+def test_clip_shape_within_limits_and_on_the_floor(name, clips, actors):
     c = clips[name]
     assert isinstance(c, MotionClip) and c.name == name and c.fps == FPS and c.seed == 0
     assert c.poses.shape == (N, 2, 39) and c.poses.dtype == np.float64
@@ -141,8 +67,8 @@ def _check_limits_floor(name, c, actors):
         assert zmin[grounded].max() <= 0.02, f"{name}: actor {k} floats ({zmin[grounded].max():.3f} m)"
 
 
-@pytest.mark.parametrize("name", sorted(INTERACTIONS))
-def test_clip_smooth(name, clips, actors):
+@pytest.mark.parametrize("name", GENERATED)
+def test_clip_moves_below_the_joint_speed_bound(name, clips, actors):
     c = clips[name]
     _check_speed(name, c, actors)
     # the generated motion actually moves
@@ -157,8 +83,8 @@ def _check_speed(name, c, actors):
         assert speed.max() < MAX_JOINT_SPEED, f"{name}: actor {k} {JOINTS[j]} at {speed.max():.2f} m/s (frame {f})"
 
 
-@pytest.mark.parametrize("name", sorted(INTERACTIONS))
-def test_penetration_within_tolerance_and_recorded(name, clips, actors):
+@pytest.mark.parametrize("name", GENERATED)
+def test_recorded_penetration_is_the_measured_one_within_tolerance(name, clips, actors):
     c = clips[name]
     a, b = actors
     depth, dist = interpenetration(a, a.skin(c.poses[:, 0]), b, b.skin(c.poses[:, 1]))
@@ -167,8 +93,8 @@ def test_penetration_within_tolerance_and_recorded(name, clips, actors):
     assert np.all(c.penetration_mm <= PENETRATION_TOLERANCE * 1000 + 1e-9)
 
 
-@pytest.mark.parametrize("name", sorted(INTERACTIONS))
-def test_long_clip_limits_speed_penetration(name, long_clips, actors):
+@pytest.mark.parametrize("name", GENERATED)
+def test_long_clip_every_phase_within_limits_speed_and_tolerance(name, long_clips, actors):
     """120 frames: every phase (the releases, B's full turn in the dance, the leapfrog's
     landing) within the limits, on the floor, below the joint speed bound, within tolerance."""
     c = long_clips[name]
@@ -194,40 +120,13 @@ def test_walk_around_keeps_distance(clips):
     assert 0.4 < v.mean() < 1.5
 
 
-@pytest.mark.parametrize("name", sorted(INTERACTIONS))
-def test_deterministic_and_seeded(name, actors):
+@pytest.mark.parametrize("name", GENERATED)
+def test_same_seed_same_clip_other_seed_other_clip(name, actors):
     x = generate_interaction(name, actors, 8, seed=3)
     y = generate_interaction(name, actors, 8, seed=3)
     z = generate_interaction(name, actors, 8, seed=4)
     np.testing.assert_array_equal(x.poses, y.poses)
     assert not np.allclose(x.poses, z.poses)
-
-
-def test_bvh_interaction_keeps_the_recorded_relation(tmp_path):
-    """Two copies of the CMU file, the second shifted 1 m along BVH x: the retargeted pelvises
-    stay exactly that far apart (one shared world transform), and poses respect the limits."""
-    from pathlib import Path
-
-    from mhhi.synth.actors.generator import generate_actor
-    from mhhi.skeleton import within_limits
-    from mhhi.synth.bvh import read_bvh, write_bvh
-    from mhhi.synth.interactions import generate_interaction
-
-    from conftest import shared_fixture
-
-    src = shared_fixture("mocap/cmu_19_01.bvh")
-    m = read_bvh(src)
-    root_x = m.channels[0].index("Xposition")  # the root's channels come first in a motion line
-    m.motion[:, root_x] += 1.0 / 0.056444  # one metre in CMU units
-    shifted = tmp_path / "shifted.bvh"
-    write_bvh(shifted, m)
-    actors = [generate_actor("A", seed=11, target_faces=5000), generate_actor("B", seed=12, target_faces=5000)]
-    clip = generate_interaction("bvh", actors, 12, fps=44.0, files=[src, shifted])
-    assert clip.poses.shape == (12, 2, 39) and np.all(within_limits(clip.poses))
-    d = clip.poses[:, 1, :2] - clip.poses[:, 0, :2]
-    np.testing.assert_allclose(np.linalg.norm(d, axis=1), 1.0, atol=1e-4)
-    with pytest.raises(ValueError, match="files"):
-        generate_interaction("bvh", actors, 12)
 
 
 # ----------------------------------------------------------------------------- hug, martial arts, leapfrog

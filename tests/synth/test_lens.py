@@ -99,6 +99,7 @@ def distorted_scene(actors):
     return {"actors": actors, "verts": verts, "rig": rig, "renderer": r, "labels": r.render_all_labels()}
 
 
+@pytest.mark.slow
 def test_distorted_labels_agree_with_cv2_projection(distorted_scene):
     """>= 97 % of the visible vertices (camera z within 1.5 cm of the rendered depth at their
     pixel) projected by cv2.projectPoints with the distortion land on their own person label."""
@@ -124,6 +125,7 @@ def test_distorted_labels_agree_with_cv2_projection(distorted_scene):
         assert n_ok / n_all >= 0.97, (cam.name, n_ok / n_all)
 
 
+@pytest.mark.slow
 def test_distortion_moves_the_silhouette(distorted_scene):
     """The warp is really applied: the pinhole render's silhouette differs from the distorted one,
     and the distorted one matches the rasteriser of mhhi.raster with the distorted camera
@@ -150,6 +152,7 @@ def test_distortion_moves_the_silhouette(distorted_scene):
     assert (sil ^ ref).sum() < 0.1 * sil.sum(), ((sil ^ ref).sum(), sil.sum())
 
 
+@pytest.mark.slow
 def test_distorted_colour_and_batching(distorted_scene):
     r = distorted_scene["renderer"]
     imgs = r.render_colors(spp=4, seed=1)
@@ -159,6 +162,7 @@ def test_distorted_colour_and_batching(distorted_scene):
     assert 40 < imgs[0][~sil].mean() < 220  # lit, and no black border from sampling outside
 
 
+@pytest.mark.slow
 def test_pipeline_with_distortion_end_to_end(tmp_path, actors, monkeypatch):
     from mhhi.sequence import Sequence
     from mhhi.sequence_validate import validate_sequence

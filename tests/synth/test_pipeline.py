@@ -1,11 +1,9 @@
 """mhhi.synth.pipeline: a tiny synthetic sequence end to end — validation, determinism, resume,
-background subtraction against the exact silhouette, marker visibility, config round trip.
+background subtraction against the exact silhouette, marker visibility, sensor and marker noise.
 
 Actors are small (5000 faces, 256 px atlas); the motion is an explicit array of real poses
 (mhhi.app.synth_cmd.wave_motion), so these tests do not depend on mhhi.synth.interactions.
 """
-import json
-
 import numpy as np
 import pytest
 
@@ -16,7 +14,7 @@ from mhhi.sequence_validate import validate_sequence  # noqa: E402
 from mhhi.sequence_writer import SequenceWriter  # noqa: E402
 from mhhi.synth import pipeline  # noqa: E402
 from mhhi.app.synth_cmd import wave_motion  # noqa: E402
-from mhhi.synth.pipeline import ConfigError, SynthConfig, synthesize  # noqa: E402
+from mhhi.synth.pipeline import SynthConfig, synthesize  # noqa: E402
 
 CFG = dict(preset="tiny", n_frames=3, spp=4, seed=7, actor_faces=5000, texture_size=256, interaction="wave")
 
@@ -73,6 +71,7 @@ def _assert_same(a, b):
         assert np.array_equal(da[k], db[k], equal_nan=da[k].dtype.kind == "f"), k
 
 
+@pytest.mark.slow
 def test_sequence_validates_and_saves_its_config(clean):
     rep = validate_sequence(clean, deep=True)
     assert rep.ok, rep.format()
@@ -89,11 +88,13 @@ def test_sequence_validates_and_saves_its_config(clean):
     assert seq.background(0).shape == (72, 96, 3)
 
 
+@pytest.mark.slow
 def test_same_config_gives_identical_sequence(clean, tmp_path, poses, cached_actors):
     synthesize(SynthConfig(**CFG), tmp_path / "again", poses=poses, penetration_mm=np.zeros(3), workers=1, progress=False)
     _assert_same(clean, tmp_path / "again")
 
 
+@pytest.mark.slow
 def test_other_seed_changes_images_not_labels(clean, tmp_path, poses, cached_actors):
     synthesize(SynthConfig(**{**CFG, "seed": 8}), tmp_path / "s8", poses=poses, penetration_mm=np.zeros(3), workers=1, progress=False)
     a, b = Sequence.open(clean), Sequence.open(tmp_path / "s8")
@@ -116,6 +117,7 @@ def _count_color_renders(monkeypatch):
     return calls
 
 
+@pytest.mark.slow
 def test_resume_after_deleting_a_frame_renders_only_that_frame(clean, tmp_path, poses, cached_actors, monkeypatch):
     import shutil
 
@@ -131,6 +133,7 @@ def test_resume_after_deleting_a_frame_renders_only_that_frame(clean, tmp_path, 
     _assert_same(clean, out)
 
 
+@pytest.mark.slow
 def test_interrupted_run_resumes_to_the_clean_result(clean, tmp_path, poses, cached_actors, monkeypatch):
     out = tmp_path / "interrupted"
     orig = SequenceWriter.write_gt_frame
@@ -151,6 +154,7 @@ def test_interrupted_run_resumes_to_the_clean_result(clean, tmp_path, poses, cac
     _assert_same(clean, out)
 
 
+@pytest.mark.slow
 def test_resume_with_other_poses_is_refused(clean, tmp_path, poses, cached_actors):
     import shutil
 
@@ -160,6 +164,7 @@ def test_resume_with_other_poses_is_refused(clean, tmp_path, poses, cached_actor
         synthesize(SynthConfig(**CFG), out, poses=poses + 0.01, penetration_mm=np.zeros(3), workers=1, progress=False)
 
 
+@pytest.mark.slow
 def test_dask_cluster_renders_the_same_sequence(clean, tmp_path, poses, cached_actors):
     distributed = pytest.importorskip("dask.distributed")
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None) as cluster:
@@ -168,6 +173,7 @@ def test_dask_cluster_renders_the_same_sequence(clean, tmp_path, poses, cached_a
     _assert_same(clean, tmp_path / "dask")
 
 
+@pytest.mark.slow
 def test_marker_visibility_is_consistent_with_labels(clean):
     seq = Sequence.open(clean)
     n_vis = n_on_own = 0
@@ -185,6 +191,7 @@ def test_marker_visibility_is_consistent_with_labels(clean):
     assert n_on_own >= 0.97 * n_vis, (n_on_own, n_vis)
 
 
+@pytest.mark.slow
 def test_background_subtraction_matches_the_exact_silhouette(tmp_path, actors, cached_actors):
     # 324x243 (the small rig, 2 cameras): at 96x72 a forearm is 2 pixels wide and the
     # anti-aliased boundary alone costs ~0.3 IoU
@@ -219,37 +226,6 @@ def test_background_subtraction_function():
         pipeline.background_subtraction(img, plate[:, :20], 28)
 
 
-def test_config_round_trip_json_file_and_unknown_key(tmp_path):
-    cfg = SynthConfig(preset="tiny", interaction="hug", interaction_params={"strength": 0.5}, seed=3,
-                      actor_shapes=({"height": 1.7}, None), sensor_noise_sigma=2.0)
-    assert SynthConfig.from_dict(cfg.to_dict()) == cfg
-    p = tmp_path / "c.json"
-    cfg.save(p)
-    assert SynthConfig.load(p) == cfg
-    assert SynthConfig.load(p, seed=9, spp=None).seed == 9
-    with pytest.raises(ConfigError, match="'frames'"):
-        SynthConfig.from_dict({"preset": "tiny", "frames": 3})
-    p.write_text(json.dumps({"colour": 1}))
-    with pytest.raises(ConfigError, match="c.json.*'colour'"):
-        SynthConfig.load(p)
-    with pytest.raises(ConfigError, match="preset"):
-        SynthConfig(preset="huge")
-    assert SynthConfig(preset="paper").rig()[0].width == 1296 and SynthConfig(preset="small").fps == 44
-
-
-def test_cli_arguments_become_a_config(tmp_path):
-    from mhhi.app.cli import build_parser
-    from mhhi.app.synth_cmd import config_from_args
-
-    p = tmp_path / "c.json"
-    SynthConfig(preset="tiny", spp=2, seed=1).save(p)
-    args = build_parser().parse_args(["synth", "--out", "x", "--config", str(p), "--seed", "5", "--frames", "4",
-                                      "--bvh", "a.bvh", "b.bvh"])
-    cfg = config_from_args(args)
-    assert (cfg.preset, cfg.spp, cfg.seed, cfg.n_frames, cfg.interaction) == ("tiny", 2, 5, 4, "bvh")
-    assert cfg.interaction_params["files"] == ["a.bvh", "b.bvh"]
-
-
 # --------------------------------------------------------------------------- sensor and marker noise
 
 
@@ -266,6 +242,7 @@ def noisy(tmp_path_factory, poses, actors):
     return out
 
 
+@pytest.mark.slow
 def test_noise_is_off_by_default_images_and_markers_exact(clean, actors, poses):
     from mhhi.synth.render import Renderer
 
@@ -282,6 +259,7 @@ def test_noise_is_off_by_default_images_and_markers_exact(clean, actors, poses):
         assert np.array_equal(seq.image(c, 1), imgs[c]), c
 
 
+@pytest.mark.slow
 def test_sensor_noise_statistics_match_sigma(clean, noisy):
     a, b = Sequence.open(clean), Sequence.open(noisy)
     diffs = []
@@ -305,6 +283,7 @@ def test_sensor_noise_statistics_match_sigma(clean, noisy):
     assert abs(np.corrcoef(n0.ravel(), n1.ravel())[0, 1]) < 0.05
 
 
+@pytest.mark.slow
 def test_marker_noise_statistics_match_sigma(clean, noisy):
     a, b = Sequence.open(clean), Sequence.open(noisy)
     d = np.concatenate([(b.gt.frame(f).markers - a.gt.frame(f).markers).ravel() for f in range(a.n_frames)])
@@ -316,6 +295,7 @@ def test_marker_noise_statistics_match_sigma(clean, noisy):
         assert np.array_equal(fa.joints, fb.joints) and np.array_equal(fa.poses, fb.poses)
 
 
+@pytest.mark.slow
 def test_noise_is_deterministic_per_seed(noisy, tmp_path, poses, cached_actors):
     cfg = dict(CFG, sensor_noise_sigma=3.0, marker_noise_mm=2.0)
     synthesize(SynthConfig(**cfg), tmp_path / "again", poses=poses, penetration_mm=np.zeros(3), workers=1, progress=False)

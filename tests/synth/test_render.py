@@ -98,6 +98,7 @@ def test_distortion_raises_naming_camera():
 # --------------------------------------------------------------------------- labels
 
 
+@pytest.mark.slow
 def test_labels_are_exact_integers(scene):
     for lab in scene["labels"]:
         assert lab["person"].dtype == np.uint8 and lab["part"].dtype == np.uint8
@@ -109,6 +110,7 @@ def test_labels_are_exact_integers(scene):
     assert seen == {0, 1, 2}
 
 
+@pytest.mark.slow
 def test_projected_vertices_land_on_their_labels(scene):
     """The acceptance test: >= 99 % of the visible vertices of each camera hit a pixel with their
     own person and part label. A part-border vertex touches two parts, and the centre of its
@@ -131,6 +133,7 @@ def test_projected_vertices_land_on_their_labels(scene):
         assert n_ok / n_all >= 0.99, (cam.name, n_ok / n_all)
 
 
+@pytest.mark.slow
 def test_silhouette_matches_rasterizer(scene):
     V, F = _joined(scene["actors"], scene["verts"])
     for cam, lab in zip(scene["rig"], scene["labels"]):
@@ -149,6 +152,7 @@ def test_silhouette_matches_rasterizer(scene):
         assert np.mean(lab["part"][both] == parts[fid]) > 0.995
 
 
+@pytest.mark.slow
 def test_off_centre_principal_point_and_set_poses(scene):
     """A camera whose principal point is off the image centre by a non-integer number of pixels,
     and a pose change through set_poses: still exactly the rasterizer's silhouette."""
@@ -172,6 +176,7 @@ def test_off_centre_principal_point_and_set_poses(scene):
     assert np.mean(lab["part"][both] == F_parts[ref.face_id[both]]) > 0.99
 
 
+@pytest.mark.slow
 def test_depth_is_camera_z(scene):
     """Rendered depth against Camera.depth of the vertices the (independent) rasterizer sees,
     and against the rasterizer's depth image."""
@@ -189,6 +194,7 @@ def test_depth_is_camera_z(scene):
         assert np.nanmin(lab["depth"]) > 3.0 and np.nanmax(lab["depth"]) < 6.5
 
 
+@pytest.mark.slow
 def test_batched_labels_equal_per_camera_labels(scene):
     for i, lab in enumerate(scene["labels"]):
         one = scene["renderer"].render_labels(i)
@@ -205,6 +211,7 @@ def colour(scene):
     return scene["renderer"].render_color(1, spp=16, seed=3)
 
 
+@pytest.mark.slow
 def test_colour_is_deterministic(scene, colour):
     again = scene["renderer"].render_color(1, spp=16, seed=3)
     assert colour.dtype == np.uint8 and colour.shape == (243, 324, 3)
@@ -213,6 +220,7 @@ def test_colour_is_deterministic(scene, colour):
     assert not np.array_equal(colour, other)
 
 
+@pytest.mark.slow
 def test_colour_is_identical_across_renderer_instances(scene, colour):
     """A new Renderer of the same scene gives the same image for the same seed (Mitsuba's
     shape order varies between loads; the single-emitter studio keeps sampling fixed)."""
@@ -221,6 +229,7 @@ def test_colour_is_identical_across_renderer_instances(scene, colour):
     assert np.array_equal(fresh.render_color(1, spp=16, seed=3), colour)
 
 
+@pytest.mark.slow
 def test_batched_colour_is_deterministic_and_matches_single_renders(scene, colour):
     r = scene["renderer"]
     a = r.render_colors(spp=16, seed=3)
@@ -234,6 +243,7 @@ def test_batched_colour_is_deterministic_and_matches_single_renders(scene, colou
     assert abs(diff.mean()) < 1.0 and np.abs(diff).mean() < 1.15 * noise, (diff.mean(), np.abs(diff).mean(), noise)
 
 
+@pytest.mark.slow
 def test_colour_shows_textured_actors(scene, colour):
     import cv2
 
@@ -249,6 +259,7 @@ def test_colour_shows_textured_actors(scene, colour):
     assert 40 < img[~sil].mean() < 220
 
 
+@pytest.mark.slow
 def test_contact_sheet(scene):
     import cv2
 

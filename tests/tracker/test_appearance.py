@@ -115,6 +115,7 @@ def seq_models(small_sequence):
     return seq, list(codes0), list(depths0)
 
 
+@pytest.mark.slow
 def test_model_part_codes_match_ground_truth(seq_models):
     seq, codes0, depths0 = seq_models
     for c in range(seq.n_cameras):
@@ -131,6 +132,7 @@ def test_model_part_codes_match_ground_truth(seq_models):
         assert np.all(d[k, np.arange(len(k))] <= d[1 - k, np.arange(len(k))] + 1e-9)
 
 
+@pytest.mark.slow
 def test_segmentation_of_the_sequence(seq_models):
     seq, codes0, _ = seq_models
     imgs = [seq.image(c, 0) for c in range(seq.n_cameras)]

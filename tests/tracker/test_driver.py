@@ -52,6 +52,7 @@ def test_variants_fix_parameters_and_names_are_unique():
 
 
 # ----------------------------------------------------------------------------- baselines
+@pytest.mark.slow
 def test_oracle_reproduces_ground_truth(tiny_sequence, tmp_path):
     seq = Sequence.open(tiny_sequence)
     run = track_sequence(seq, "oracle", tmp_path / "run", progress=False)
@@ -68,6 +69,7 @@ def test_oracle_reproduces_ground_truth(tiny_sequence, tmp_path):
     assert (tmp_path / "run" / "overlays" / "last_frame.png").is_file()
 
 
+@pytest.mark.slow
 def test_frozen_holds_the_first_pose_and_is_worse(tiny_sequence, tmp_path):
     seq = Sequence.open(tiny_sequence)
     run = track_sequence(seq, "frozen", tmp_path / "run", frames=range(2, 12), progress=False)
@@ -79,6 +81,7 @@ def test_frozen_holds_the_first_pose_and_is_worse(tiny_sequence, tmp_path):
     assert s.value("marker_mean_mm") > 1.0 and s.value("iou") < 1.0
 
 
+@pytest.mark.slow
 def test_noisy_oracle_error_grows_with_noise_and_is_seeded(tiny_sequence, tmp_path):
     seq = Sequence.open(tiny_sequence)
     errs = []
@@ -97,6 +100,7 @@ def test_noisy_oracle_error_grows_with_noise_and_is_seeded(tiny_sequence, tmp_pa
 
 
 # ----------------------------------------------------------------------------- driver and run format
+@pytest.mark.slow
 def test_driver_init_from_file_and_timings(tiny_sequence, tmp_path):
     seq = Sequence.open(tiny_sequence)
     init = seq.gt.frame(0).poses + 0.01
@@ -113,6 +117,7 @@ def test_driver_init_from_file_and_timings(tiny_sequence, tmp_path):
         track_sequence(seq, _Const(), tmp_path / "run3", frames=range(5, 40), progress=False)
 
 
+@pytest.mark.slow
 def test_run_refuses_overwrite_and_unfinished_runs(tiny_sequence, tmp_path):
     seq = Sequence.open(tiny_sequence)
     track_sequence(seq, "frozen", tmp_path / "run", frames=range(0, 3), progress=False)
@@ -133,6 +138,7 @@ def test_run_refuses_overwrite_and_unfinished_runs(tiny_sequence, tmp_path):
         w.write_labels("cam00", 1, np.full((4, 4), 3))
 
 
+@pytest.mark.slow
 def test_run_json_is_documented_and_strict(tiny_sequence, tmp_path):
     seq = Sequence.open(tiny_sequence)
     run = track_sequence(seq, "frozen", tmp_path / "run", frames=range(0, 2), progress=False)

@@ -1,4 +1,5 @@
-"""The full reference tracker liu2011 (tracker/liu2011.py) and its variants, end to end."""
+"""The full reference tracker liu2011 (tracker/liu2011.py) and its variants, end to end (its
+config: test_liu2011_config.py)."""
 import cv2
 import numpy as np
 import pytest
@@ -13,6 +14,9 @@ from mhhi.skeleton import JOINTS
 
 JOINT_WRIST_L = JOINTS.index("wrist_l")
 FAST = {"n_samples": 60, "global_particles": 40, "global_iterations": 5}
+#: the stages of timings.csv, in their order (frame 0 reports the first six and consistency)
+STAGES = ["silhouettes", "seg_prior", "seg_appearance", "seg_graphcut", "seg_contours", "sift", "consistency", "other",
+          "depth", "contours", "pose_local", "pose_global", "texture", "surface"]
 
 
 def test_variants_are_registered_with_their_switches():
@@ -30,17 +34,20 @@ def liu_run(small_sequence, tmp_path_factory):
     return track_sequence(small_sequence, "liu2011", tmp_path_factory.mktemp("liu") / "run", params=FAST, progress=False)
 
 
+@pytest.mark.slow
 def test_full_tracker_writes_a_complete_run(small_sequence, liu_run):
     seq = Sequence.open(small_sequence)
     assert liu_run.meta.has_labels and liu_run.meta.has_vertices
     np.testing.assert_allclose(liu_run.poses[0], seq.gt.frame(0).poses)  # initialised from the first frame
-    stages = set(liu_run.timings().stage)
-    assert {"seg_prior", "seg_graphcut", "pose_local", "surface", "sift"} <= stages
+    assert liu_run.meta.stages == STAGES
+    assert list(dict.fromkeys(liu_run.timings().stage)) == STAGES
+    assert (liu_run.timings().seconds >= 0).all()
     v = liu_run.vertices("A")
     assert v.shape == (seq.n_frames, seq.actors[0].n_vertices, 3) and np.isfinite(v).all()
     assert (liu_run.path / "overlays" / "last_frame.png").is_file()
 
 
+@pytest.mark.slow
 def test_full_tracker_follows_both_persons(small_sequence, liu_run, tmp_path):
     """Measured on this fixture (4 views at 324x243, background-subtraction silhouettes):
     MPJPE about 10-40 mm per person; the bounds leave room for machine differences but
@@ -70,6 +77,7 @@ def two_frame_runs(small_sequence, tmp_path_factory):
     return runs
 
 
+@pytest.mark.slow
 def test_each_switch_changes_what_it_says(small_sequence, two_frame_runs):
     seq = Sequence.open(small_sequence)
     t = {k: r.timings().pivot(index="frame", columns="stage", values="seconds") for k, r in two_frame_runs.items()}
@@ -111,24 +119,30 @@ def test_each_switch_changes_what_it_says(small_sequence, two_frame_runs):
     assert matted > 0 and added > 0
 
 
+@pytest.mark.slow
 def test_no_segmentation_fits_both_persons_to_the_same_silhouette(small_sequence):
+    """Fig. 7b: without the segmentation both persons' masks are the silhouette and their
+    contours its one boundary; with it each person has its label as mask and its own contour."""
     seq = Sequence.open(small_sequence)
     out = {}
     for name in ("liu2011", "liu2011-no-segmentation"):
         trk = make_tracker(name, **FAST)
         trk.start(seq, 0, seq.gt.frame(0).poses)
-        images = [seq.image(c, 1) for c in seq.camera_names]
-        sils = [seq.silhouette(c, 1) for c in seq.camera_names]
-        seg = trk.segmenter.segment(images, sils, trk.poses, 1)
-        depths = trk._depths(trk.verts)
-        out[name] = [trk._person_inputs(k, seg.labels, seg.contours, depths, images, sils, trk._features(images, sils))[0] for k in range(2)]
+        out[name] = trk.frame_inputs(1)
+        assert all(s is None for p in out[name] for s in p.sift)  # no previous frame yet: no SIFT matches
     for c in range(seq.n_cameras):
-        a, b = (set(map(tuple, out["liu2011-no-segmentation"][k][c][0].astype(int))) for k in range(2))
+        a, b = (set(map(tuple, out["liu2011-no-segmentation"][k].contours[c][0].astype(int))) for k in range(2))
         assert a == b and len(a) > 50  # one unlabelled silhouette contour for both
-        sa, sb = (set(map(tuple, out["liu2011"][k][c][0].astype(int))) for k in range(2))
+        ma, mb = (out["liu2011-no-segmentation"][k].masks[c] for k in range(2))
+        np.testing.assert_array_equal(ma, mb)
+        sa, sb = (set(map(tuple, out["liu2011"][k].contours[c][0].astype(int))) for k in range(2))
         assert len(sa & sb) < 0.1 * min(len(sa), len(sb))  # labelled contours: each person its own
+        la, lb = (out["liu2011"][k].masks[c] for k in range(2))
+        assert not (la & lb).any() and la.any() and lb.any()  # the labels: disjoint person masks
+        assert ((la | lb) == ma).mean() > 0.999  # ... of the same (refined) foreground
 
 
+@pytest.mark.slow
 def test_keyframe_switch_adds_the_first_frames_matches(small_sequence):
     """``liu2011`` matches the current features to the previous frame's and to the first
     frame's (lifted once onto its known pose); ``liu2011-no-sift-keyframe`` to the previous
@@ -141,11 +155,7 @@ def test_keyframe_switch_adds_the_first_frames_matches(small_sequence):
         trk.start(seq, 0, seq.gt.frame(0).poses)
         trk.step(0)
         assert (trk.keyframe is not None) == (name == "liu2011")
-        images = [seq.image(c, 1) for c in seq.camera_names]
-        sils = [seq.silhouette(c, 1) for c in seq.camera_names]
-        seg = trk.segmenter.segment(images, sils, trk.poses, 1)
-        depths = trk._depths(trk.verts)
-        out[name] = trk._person_inputs(0, seg.labels, seg.contours, depths, images, sils, trk._features(images, sils))[1]
+        out[name] = trk.frame_inputs(1)[0].sift
     n_on = n_off = 0
     for on, off in zip(out["liu2011"], out["liu2011-no-sift-keyframe"]):
         m = len(off[0])
@@ -155,6 +165,7 @@ def test_keyframe_switch_adds_the_first_frames_matches(small_sequence):
     assert n_on > n_off > 0
 
 
+@pytest.mark.slow
 def test_a_lost_arm_triggers_the_global_search_and_is_recovered(small_sequence):
     """The adaptive trigger (error above the person's floor by ``global_margin``) stays quiet
     while the fit is good and fires when the previous pose has lost an arm: the first frame
@@ -162,10 +173,8 @@ def test_a_lost_arm_triggers_the_global_search_and_is_recovered(small_sequence):
     the left arm 50 degrees off at the shoulder, which the local fit cannot pull back from
     contours alone. The search is stochastic, so this is a rate over the seeds 0-5 of the
     search: with 200 particles x 20 iterations at least 5 of 6 must bring the wrist within 60 mm
-    (median under 45). Measured (wrist mm, seeds 0-11): 173 34 58 27 27 16 48 20 49 39 21 11;
-    before the segmentation kept its own labels (046646a) 33 34 28 31 21 17 36 36 37 32 44 62:
-    about one miss in twelve either way. The tracker's default, 100 x 10, recovers for some seeds
-    only: a bigger search lost a person on the 100-frame dance, see tracker/liu2011.py."""
+    (median under 45; about one miss in twelve seeds). The tracker's default, 100 x 10, recovers
+    for some seeds only (a bigger search tracks worse over long runs, docs/experiments.md)."""
     from mhhi.skeleton import dof_index
 
     seq = Sequence.open(small_sequence)
@@ -180,7 +189,7 @@ def test_a_lost_arm_triggers_the_global_search_and_is_recovered(small_sequence):
         assert len(trk.errors[0]) == 1 and 0 < floor < 0.15  # the ground truth scores ~0.08 on real silhouettes
         bad = trk.poses.copy()
         bad[0, dof_index("shoulder_l_raise")] += np.radians(50)
-        trk.poses, trk.verts = bad, [a.skin(p) for a, p in zip(seq.actors, bad)]
+        trk.reset_estimate(bad)
         est = trk.step(1)
         wrist = seq.actors[0].joints(est.poses[0])[JOINT_WRIST_L]
         errs.append(1000 * np.linalg.norm(wrist - seq.actors[0].joints(gt[0])[JOINT_WRIST_L]))
@@ -191,12 +200,17 @@ def test_a_lost_arm_triggers_the_global_search_and_is_recovered(small_sequence):
     assert sum(e < 60 for e in errs) >= 5 and np.median(errs) < 45, errs
 
 
-@pytest.mark.parametrize("param, value", [("complete_erode_px", -1), ("complete_clearance", float("nan")),
-                                          ("floor_height", float("inf")), ("sift_keyframe_px", 0.0)])
-def test_bad_completion_parameters_are_one_error_naming_them(small_sequence, param, value):
+@pytest.mark.slow
+def test_reset_estimate_replaces_the_poses_and_surfaces(small_sequence):
+    seq = Sequence.open(small_sequence)
+    trk = make_tracker("liu2011", **FAST)
+    trk.start(seq, 0, seq.gt.frame(0).poses)
+    p = seq.gt.frame(2).poses
+    trk.reset_estimate(p)
+    np.testing.assert_array_equal(trk.poses, p)
+    for k, a in enumerate(seq.actors):
+        np.testing.assert_array_equal(trk.verts[k], a.skin(p[k]))  # the surfaces the next step starts from
     from mhhi.tracker.interface import TrackerError
 
-    seq = Sequence.open(small_sequence)
-    trk = make_tracker("liu2011", **{param: value})
-    with pytest.raises(TrackerError, match=param):
-        trk.start(seq, 0, seq.gt.frame(0).poses)
+    with pytest.raises(TrackerError, match="shape"):
+        trk.reset_estimate(p[:1])

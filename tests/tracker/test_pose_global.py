@@ -31,6 +31,7 @@ def _perturbed(pose, **deg):
     return clamp_to_limits(p)
 
 
+@pytest.mark.slow
 def test_visible_parts(data):
     vis = data["vis"]
     assert vis.shape == (2, 4, N_PARTS)
@@ -38,6 +39,7 @@ def test_visible_parts(data):
     assert not vis.all()  # some parts are hidden (the other person, self-occlusion)
 
 
+@pytest.mark.slow
 def test_gt_pose_is_consistent(data):
     for k in (0, 1):
         for f in (1, 2, 3):
@@ -52,6 +54,7 @@ def test_gt_pose_is_consistent(data):
             assert not needs_global(e)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("k", [0, 1])
 def test_wrong_poses_exceed_threshold(data, k):
     gt = data["poses"][k]
@@ -72,6 +75,7 @@ def test_wrong_poses_exceed_threshold(data, k):
     assert np.all(e[4:] > 0.2)  # 10 cm of the whole body is far off
 
 
+@pytest.mark.slow
 def test_batch_matches_single_and_vertices(data):
     A = data["actors"][0]
     gt = data["poses"][0]
@@ -109,6 +113,7 @@ def _arm_err(actor, p, gt):
     return 1000 * np.linalg.norm(actor.joints(p)[ARM_R] - actor.joints(gt)[ARM_R], axis=1).max()
 
 
+@pytest.mark.slow
 def test_global_search_recovers_arm(data):
     A, gt = data["actors"][0], data["poses"][0]
     bad = _perturbed(gt, elbow_r_flex=50, shoulder_r_raise=-40)
@@ -123,6 +128,7 @@ def test_global_search_recovers_arm(data):
     assert np.isclose(en(pose[None])[0], e1)
 
 
+@pytest.mark.slow
 def test_global_search_recovers_shift(data):
     A, gt = data["actors"][0], data["poses"][0]
     bad = gt.copy()
@@ -136,6 +142,7 @@ def test_global_search_recovers_shift(data):
     assert d < 30
 
 
+@pytest.mark.slow
 def test_global_search_deterministic(data):
     A, gt = data["actors"][0], data["poses"][0]
     bad = _perturbed(gt, elbow_r_flex=30)
@@ -170,6 +177,7 @@ def test_floor_is_the_median_of_recent_errors_and_lifts_the_trigger():
     assert needs_global(0.0, threshold=-1.0, floor=f)  # a negative margin forces the search
 
 
+@pytest.mark.slow
 def test_part_outside_fractions_name_the_lost_limb(data):
     A, gt = data["actors"][0], data["poses"][0]
     en = ConsistencyEnergy(A, 0, data["cams"], data["labels"], data["vis"][0])

@@ -1,5 +1,6 @@
-"""Local pose fit of one person (mhhi.tracker.pose_local, mhhi.tracker.correspondences): rim vertices,
-contour and SIFT correspondences, pose recovery from a perturbed start on `small_sequence`."""
+"""Local pose fit of one person (mhhi.tracker.pose_local, mhhi.tracker.contour_matching,
+mhhi.tracker.sift_matching, Camera.projection_jacobian): rim vertices, contour and SIFT
+correspondences, pose recovery from a perturbed start on `small_sequence`."""
 import numpy as np
 import pytest
 from scipy.spatial import cKDTree
@@ -7,20 +8,18 @@ from scipy.spatial import cKDTree
 from mhhi.raster import rasterize
 from mhhi.sequence import Sequence
 from mhhi.skeleton import DOFS, clamp_to_limits, dof_index, within_limits
+from mhhi.camera import Camera
 from mhhi.tracker.contour import contour_pixels, label_contours
-from mhhi.tracker.correspondences import (
-    contour_normals_from_mask,
+from mhhi.tracker.contour_matching import contour_normals_from_mask, mask_boundary, projected_normals, rim_vertices
+from mhhi.tracker.pose_local import LocalFitConfig, fit_pose, neutral_diag, prior_cost, prior_diag
+from mhhi.tracker.sift_matching import (
     keyframe_correspondences,
     keyframe_features,
     lift_to_mesh,
-    mask_boundary,
     match_features,
-    projection_jacobian,
-    rim_vertices,
     sift_correspondences,
     sift_features,
 )
-from mhhi.tracker.pose_local import LocalFitConfig, fit_pose
 
 FRAME = 1
 IS_ROT = np.array([d.kind == "r" for d in DOFS])
@@ -59,18 +58,40 @@ def errors_mm(actor, pose, pose_gt, v_gt):
     return ve, je
 
 
-def test_projection_jacobian_matches_finite_differences(scene):
-    cam = scene["cams"][0]
-    X = scene["Vgt"][0][::500]
-    J = projection_jacobian(cam, X)
+@pytest.mark.parametrize("dist", [None, (-0.2, 0.05, 0.003, -0.002, 0.01)])
+def test_projection_jacobian_matches_finite_differences(dist):
+    """Camera.projection_jacobian against central differences of Camera.project, with and
+    without lens distortion (all five coefficients) and with skew."""
+    cam = Camera.look_at("c", (3.0, -2.0, 1.5), (0.0, 0.0, 1.0), width=324, height=243, fov_x_deg=60.0, dist=dist)
+    K = cam.K.copy()
+    K[0, 1] = 2.0
+    cam = Camera("c", K, cam.dist, cam.R, cam.t, cam.width, cam.height)
+    X = np.random.default_rng(0).uniform([-0.8, -0.8, 0.0], [0.8, 0.8, 2.0], (50, 3))
+    J = cam.projection_jacobian(X)
+    assert J.shape == (50, 2, 3)
     h = 1e-6
     for i in range(3):
         e = np.zeros(3)
         e[i] = h
         fd = (cam.project(X + e) - cam.project(X - e)) / (2 * h)
-        np.testing.assert_allclose(J[:, :, i], fd, rtol=1e-5, atol=1e-4)
+        np.testing.assert_allclose(J[:, :, i], fd, rtol=1e-5, atol=1e-3)
+    # a displacement along the viewing ray does not move the pixel
+    ray = X - cam.center
+    np.testing.assert_allclose(np.einsum("nij,nj->ni", J, ray), 0.0, atol=1e-8)
 
 
+def test_projected_normals_are_unit_image_directions():
+    """A normal along the world x axis seen by a camera looking down y: the image direction is
+    +u (the camera's x axis is world x)."""
+    cam = Camera.look_at("c", (0.0, -3.0, 1.0), (0.0, 0.0, 1.0), width=100, height=80, fov_x_deg=50.0)
+    X = np.array([[0.0, 0.0, 1.0], [0.3, 0.2, 1.2]])
+    n2 = projected_normals(cam, X, np.array([[1.0, 0.0, 0.0], [1.0, 0.0, 0.0]]))
+    np.testing.assert_allclose(np.linalg.norm(n2, axis=1), 1.0)
+    np.testing.assert_allclose(n2[0], [1.0, 0.0], atol=1e-12)
+    assert n2[1, 0] > 0.9
+
+
+@pytest.mark.slow
 def test_rim_vertices_lie_on_mask_boundary(scene):
     for k, actor in enumerate(scene["actors"]):
         for ci, cam in enumerate(scene["cams"]):
@@ -87,6 +108,7 @@ def test_rim_vertices_lie_on_mask_boundary(scene):
             assert (dc <= 4.0).mean() >= 0.8
 
 
+@pytest.mark.slow
 def test_rim_vertices_from_a_depth_window_equal_those_from_the_whole_map(scene):
     from mhhi.raster import depth_crop
 
@@ -101,6 +123,7 @@ def test_rim_vertices_from_a_depth_window_equal_those_from_the_whole_map(scene):
             np.testing.assert_array_equal(rim_vertices(cam, V, actor.faces, occluder_depth=scene["occ"][k][ci]), full)
 
 
+@pytest.mark.slow
 def test_rim_vertices_drop_vertices_behind_the_other_person(scene):
     # camera with the largest overlap: some rim vertices of the back person get dropped
     dropped = 0
@@ -114,6 +137,7 @@ def test_rim_vertices_drop_vertices_behind_the_other_person(scene):
     assert dropped > 0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("k", [0, 1])
 def test_fit_recovers_perturbed_pose(scene, k):
     actor, P, Vgt = scene["actors"][k], scene["P"], scene["Vgt"][k]
@@ -128,6 +152,7 @@ def test_fit_recovers_perturbed_pose(scene, k):
     assert info["rms_px"][-1] < info["rms_px"][0]
 
 
+@pytest.mark.slow
 def test_fit_respects_joint_limits_when_start_is_at_the_limit(scene):
     actor, P = scene["actors"][0], scene["P"]
     p0 = P[0].copy()
@@ -138,6 +163,7 @@ def test_fit_respects_joint_limits_when_start_is_at_the_limit(scene):
     assert within_limits(p, tol=0.0)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("k", [0, 1])
 def test_perfect_start_stays_put(scene, k):
     actor, P, Vgt = scene["actors"][k], scene["P"], scene["Vgt"][k]
@@ -162,6 +188,7 @@ def _sift_terms(scene, k):
     return out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("k", [0, 1])
 def test_sift_correspondences_are_accurate(scene, k):
     actor, Vgt = scene["actors"][k], scene["Vgt"][k]
@@ -175,6 +202,7 @@ def test_sift_correspondences_are_accurate(scene, k):
     assert np.mean(e <= 3.0) >= 0.7
 
 
+@pytest.mark.slow
 def test_sift_helpers_basic(scene):
     seq = scene["seq"]
     lab = seq.gt.person_labels(0, FRAME)
@@ -189,6 +217,7 @@ def test_sift_helpers_basic(scene):
     assert ok.any() and np.allclose(bary[ok].sum(1), 1.0) and np.all(bary[ok] >= 0)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("k", [0, 1])
 def test_sift_does_not_hurt_the_fit(scene, k):
     actor, P, Vgt = scene["actors"][k], scene["P"], scene["Vgt"][k]
@@ -218,6 +247,7 @@ def _keyframe(scene, k):
     return out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("k", [0, 1])
 def test_keyframe_correspondences_do_not_inherit_the_previous_error(scene, k):
     """Invariant: a key-frame correspondence names a mesh point of the key frame's known pose,
@@ -247,6 +277,7 @@ def test_keyframe_correspondences_do_not_inherit_the_previous_error(scene, k):
     assert np.median(ek) < np.median(ec)
 
 
+@pytest.mark.slow
 def test_keyframe_points_far_from_their_prediction_or_hidden_are_not_matched(scene):
     """The gates: the previous estimate 1 m to the camera's right puts every prediction beyond ``max_px``; the
     previous estimate turned by 180 degrees about the vertical hides the key frame's points
@@ -280,6 +311,7 @@ def test_keyframe_points_far_from_their_prediction_or_hidden_are_not_matched(sce
     assert n90 >= 10 and n30 <= 0.2 * n90
 
 
+@pytest.mark.slow
 def test_sift_at_reduced_scale_reports_full_size_pixels(scene):
     """Known answer: an image blown up 2x by pixel repetition, searched at scale 0.5 (area
     averaging gives back the original exactly), yields the original's features with keypoints
@@ -305,13 +337,11 @@ def test_neutral_prior_pulls_the_head_twist_back():
     t0 p / (p + n); the cost and its LM quantities are built from the same diagonal."""
     from dataclasses import replace as _replace
 
-    from mhhi.tracker.pose_local import _neutral_diag, _prior_cost, _prior_diag
-
     cfg = _replace(LocalFitConfig(), neutral_weight=300.0)
     d = dof_index("neck_twist")
-    n, p = _neutral_diag(cfg), _prior_diag(cfg)
+    n, p = neutral_diag(cfg), prior_diag(cfg)
     assert n[d] == 300.0 and np.count_nonzero(n) == 1
-    assert not np.any(_neutral_diag(LocalFitConfig()))  # off by default
+    assert not np.any(neutral_diag(LocalFitConfig()))  # off by default
     pose0 = np.zeros(39)
     pose0[d] = np.radians(60)
     t = np.linspace(-1, 2, 3001)
@@ -319,10 +349,11 @@ def test_neutral_prior_pulls_the_head_twist_back():
     for v in t:
         q = pose0.copy()
         q[d] = v
-        costs.append(_prior_cost(q, pose0, cfg))
+        costs.append(prior_cost(q, pose0, cfg))
     assert t[int(np.argmin(costs))] == pytest.approx(pose0[d] * p[d] / (p[d] + n[d]), abs=1e-3)
 
 
+@pytest.mark.slow
 def test_neutral_prior_acts_in_the_fit(scene):
     """In the LM fit the silhouettes barely constrain the head's twist: started 50 degrees off,
     the fit leaves it far off without the neutral prior and brings it towards 0 with it."""

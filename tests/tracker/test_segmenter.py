@@ -10,7 +10,7 @@ from mhhi.sequence import Sequence
 from mhhi.tracker.driver import track_sequence
 from mhhi.tracker.registry import make_tracker, tracker_names
 from mhhi.tracker.segment_tracker import VARIANTS
-from mhhi.tracker.segmentation import SegmentationConfig, Segmenter, _bilinear_at, prior_scale_for
+from mhhi.tracker.segmentation import SegmentationConfig, Segmenter, bilinear_at, prior_scale_for
 
 
 def test_prior_scale_gives_integer_sizes():
@@ -24,7 +24,7 @@ def test_prior_scale_gives_integer_sizes():
 def test_bilinear_sampling_matches_pixel_centres():
     grid = np.arange(12, dtype=np.float32).reshape(3, 4)[..., None]  # value = 4 * row + col
     ys, xs = np.array([0, 2, 5, 11]), np.array([0, 3, 7, 15])      # full resolution 12x16, scale 0.25
-    got = _bilinear_at(grid, ys, xs, 0.25)[:, 0]
+    got = bilinear_at(grid, ys, xs, 0.25)[:, 0]
     fy = np.clip((ys + 0.5) * 0.25 - 0.5, 0, 2)
     fx = np.clip((xs + 0.5) * 0.25 - 0.5, 0, 3)
     np.testing.assert_allclose(got, 4 * fy + fx, atol=1e-6)  # the grid is linear, so bilinear is exact
@@ -49,6 +49,7 @@ def seg_runs(small_sequence, tmp_path_factory):
     return runs
 
 
+@pytest.mark.slow
 def test_segmentation_separates_the_two_persons(small_sequence, seg_runs):
     seq = Sequence.open(small_sequence)
     s = score_run(seq, seg_runs["liu2011-seg"], penetration=False)
@@ -65,6 +66,7 @@ def test_segmentation_separates_the_two_persons(small_sequence, seg_runs):
     assert {"prior", "appearance", "graphcut", "contours"} <= set(t.stage)
 
 
+@pytest.mark.slow
 def test_switches_change_the_result_and_per_part_colour_helps(small_sequence, seg_runs):
     seq = Sequence.open(small_sequence)
     full = score_run(seq, seg_runs["liu2011-seg"], penetration=False).value("iou_fg")
@@ -77,6 +79,7 @@ def test_switches_change_the_result_and_per_part_colour_helps(small_sequence, se
     assert whole <= full + 0.01   # per-part colour is at least as good as whole-body (Fig. 3)
 
 
+@pytest.mark.slow
 def test_contour_labels_stay_apart_from_the_segmentation(small_sequence):
     """Contour labelling (section 5) says whose *contour* a boundary pixel is: on an occlusion
     boundary both sides go to the front person. It is returned as its own map and not written
@@ -102,6 +105,7 @@ def test_contour_labels_stay_apart_from_the_segmentation(small_sequence):
     assert seg_right > own_right, (seg_right, own_right, disagree)
 
 
+@pytest.mark.slow
 def test_segmenter_requires_learning_first(small_sequence):
     seq = Sequence.open(small_sequence)
     seg = Segmenter(seq.cameras, seq.actors, SegmentationConfig(n_samples=10))
@@ -110,6 +114,7 @@ def test_segmenter_requires_learning_first(small_sequence):
                     seq.gt.frame(0).poses, 1)
 
 
+@pytest.mark.slow
 def test_segment_cli_writes_labels_and_overlays(small_sequence, tmp_path):
     r = subprocess.run([sys.executable, "-m", "mhhi", "segment", str(small_sequence), "--out", str(tmp_path / "run"),
                         "--frames", "2", "--param", "n_samples=30"], capture_output=True, text=True, timeout=600)
@@ -124,6 +129,7 @@ def test_segment_cli_writes_labels_and_overlays(small_sequence, tmp_path):
     assert r.returncode == 2 and "unknown variant 'nope'" in r.stderr
 
 
+@pytest.mark.slow
 def test_previous_poses_are_exact_by_default_and_perturbed_as_asked(small_sequence):
     """prev_sigma_* perturbs the ground-truth previous poses: seeded, the first frame exact, the
     per-DOF spread the asked sigma, the joint limits kept."""

@@ -49,6 +49,7 @@ def test_label_codes():
     assert lr.code_part(np.array([0, 1, 15, 16, 30])).tolist() == [-1, 0, 14, 0, 14]
 
 
+@pytest.mark.slow
 def test_raster_matches_mhhi_raster(seq, scene):
     cams, actors = scene
     poses = seq.gt.frame(0).poses
@@ -104,6 +105,7 @@ def _hand_in_chest(seq, actors):
     return poses
 
 
+@pytest.mark.slow
 def test_front_face_culling_shows_hand_inside_chest(seq, scene):
     cams, actors = scene
     poses = _hand_in_chest(seq, actors)
@@ -126,6 +128,7 @@ def test_front_face_culling_shows_hand_inside_chest(seq, scene):
     assert (with_h[far] == without[far]).mean() > 0.95
 
 
+@pytest.mark.slow
 def test_prior_person_agrees_with_ground_truth(seq, prior1):
     pp = prior1.person_prob()
     C, h, w = pp.shape[:3]
@@ -139,6 +142,7 @@ def test_prior_person_agrees_with_ground_truth(seq, prior1):
     assert min(agree) >= 0.9, agree
 
 
+@pytest.mark.slow
 def test_prior_probabilities_are_normalised(seq, prior1):
     import cv2
 
@@ -155,6 +159,7 @@ def test_prior_probabilities_are_normalised(seq, prior1):
     assert abs(up.sum() / (9 * prior1.prob[0].sum()) - 1) < 0.05
 
 
+@pytest.mark.slow
 def test_weights_determinism_and_sample_zero(seq, scene, prior1):
     cams, actors = scene
     prev = seq.gt.frame(0).poses
@@ -177,6 +182,7 @@ def test_weights_determinism_and_sample_zero(seq, scene, prior1):
     assert np.all(np.diff(a.weights[order]) <= 1e-12)
 
 
+@pytest.mark.slow
 def test_part_weighting_lambdas(seq, scene, prior1):
     lam = prior1.lambdas
     assert lam.shape == (2, 15) and abs(lam.mean() - 1) < 1e-9
@@ -190,6 +196,7 @@ def test_part_weighting_lambdas(seq, scene, prior1):
     assert not np.allclose(off.distances, prior1.distances[:40])
 
 
+@pytest.mark.slow
 def test_occlusion_removal_2d_prior_misses_hidden_part(seq, scene, prior1):
     """Fig. 4: a part hidden (by the other person) in the previous frame has zero probability
     in the occlusion-removed 2D prior; the 3D posterior still gives it probability."""
@@ -216,6 +223,7 @@ def test_occlusion_removal_2d_prior_misses_hidden_part(seq, scene, prior1):
         assert prior1.prob[c, ..., k, j][gt].mean() > occl.prob[c, ..., k, j][gt].mean() == 0
 
 
+@pytest.mark.slow
 def test_intersection_handling_switch_in_prior(seq, scene):
     cams, actors = scene
     poses = _hand_in_chest(seq, actors)
@@ -231,6 +239,7 @@ def test_intersection_handling_switch_in_prior(seq, scene):
     assert res[True][..., hand].sum() > 1.5 * res[False][..., hand].sum()
 
 
+@pytest.mark.slow
 def test_two_pass_chunked_prior_equals_single_pass(seq, scene):
     """Above the label-memory budget the prior renders twice in chunks: same result."""
     cams, actors = scene

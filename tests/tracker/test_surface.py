@@ -8,7 +8,7 @@ from mhhi.raster import rasterize
 from mhhi.sequence import Sequence
 from mhhi.skeleton import PARTS
 from mhhi.tracker.contour import contour_pixels, label_contours
-from mhhi.tracker.correspondences import boundary_pixels
+from mhhi.tracker.contour_matching import boundary_pixels
 from mhhi.tracker.surface import SurfaceConfig, laplacian, refine_surface, unfold, vertex_normals
 
 
@@ -25,6 +25,7 @@ def _contours(cams, V, faces):
     return [boundary_pixels(rasterize(c, V, faces).mask) for c in cams]
 
 
+@pytest.mark.slow
 def test_boundary_pixels_match_contour_module(scene):
     A, cams, pose, V = scene
     m = rasterize(cams[0], V, A.faces).mask
@@ -35,7 +36,7 @@ def test_boundary_pixels_match_contour_module(scene):
 
 
 def test_boundary_pixels_in_the_bounding_box_equal_the_whole_image():
-    from mhhi.tracker.correspondences import mask_boundary
+    from mhhi.tracker.contour_matching import mask_boundary
 
     rng = np.random.default_rng(3)
     for _ in range(5):
@@ -58,6 +59,7 @@ def test_laplacian_rows():
         np.testing.assert_allclose(L.diagonal(), 1)
 
 
+@pytest.mark.slow
 def test_identity(scene):
     A, cams, pose, V = scene
     info = {}
@@ -66,6 +68,7 @@ def test_identity(scene):
     assert np.linalg.norm(R - V, axis=1).max() < 1e-3
 
 
+@pytest.mark.slow
 def test_inflated_torso(scene):
     A, cams, pose, V = scene
     vp = A.vertex_parts
@@ -99,6 +102,7 @@ def test_inflated_torso(scene):
     assert d.max() <= SurfaceConfig().max_offset_mm + 1e-6
 
 
+@pytest.mark.slow
 def test_offset_is_limited(scene):
     A, cams, pose, V = scene
     G = V + np.array([0.0, 0.0, 0.2])  # contours 20 cm off: mostly unmatched, the rest clipped
@@ -132,6 +136,7 @@ def test_unfold_two_triangles():
     assert n0 == 0 and np.allclose(same, S + 0.01)
 
 
+@pytest.mark.slow
 def test_refined_hand_does_not_fold(scene):
     """Contours of a hand 25 mm thinner than the model from some views and 25 mm thicker from
     the others pull its two sides through each other; the result has no turned-over triangle."""

@@ -87,6 +87,7 @@ def rendered(small_sequence):
     return dict(seq=seq, P=P, cams=cams, actors=actors, images=images, occ=occ, models=models)
 
 
+@pytest.mark.slow
 def test_the_true_twist_has_the_lowest_colour_cost_on_a_mitsuba_render(rendered):
     """On the Mitsuba-rendered fixture (4 views at 324x243), colours learned on frame 0 from
     the true poses score the true twist of frame 3 lower than twists 30 degrees off."""
@@ -104,10 +105,10 @@ def test_the_true_twist_has_the_lowest_colour_cost_on_a_mitsuba_render(rendered)
         assert info["samples"] >= 30
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("offset_deg", [-35.0, 30.0])
 def test_search_recovers_a_twisted_head(rendered, offset_deg):
-    """Started 30-35 degrees off the true twist, the search lands within 8 degrees of it
-    (measured: 0.3-2 degrees on the 12-view 100-frame sequences)."""
+    """Started 30-35 degrees off the true twist, the search lands within 8 degrees of it."""
     r = rendered
     j = dof_index("neck_twist")
     for k in range(2):
@@ -119,6 +120,7 @@ def test_search_recovers_a_twisted_head(rendered, offset_deg):
         np.testing.assert_array_equal(np.delete(out, j), np.delete(start, j))  # only the searched DOF moves
 
 
+@pytest.mark.slow
 def test_a_hidden_head_keeps_its_pose(rendered):
     r = rendered
     wall = [np.full((c.height, c.width), 0.01) for c in r["cams"]]  # something in front of everything
@@ -129,11 +131,9 @@ def test_a_hidden_head_keeps_its_pose(rendered):
     np.testing.assert_array_equal(out, start)
 
 
-def test_tracker_names_an_unknown_texture_dof(small_sequence):
+def test_tracker_names_an_unknown_texture_dof():
     from mhhi.tracker.interface import TrackerError
     from mhhi.tracker.registry import make_tracker
 
-    seq = Sequence.open(small_sequence)
-    trk = make_tracker("liu2011", texture_dofs="neck_twist, nose_wiggle", n_samples=20)
-    with pytest.raises(TrackerError, match="nose_wiggle"):
-        trk.start(seq, 0, seq.gt.frame(0).poses)
+    with pytest.raises(TrackerError, match="texture_dofs: unknown DOF 'nose_wiggle'"):
+        make_tracker("liu2011", texture_dofs="neck_twist, nose_wiggle", n_samples=20)

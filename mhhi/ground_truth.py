@@ -1,0 +1,284 @@
+"""Ground truth of a sequence: the ``gt/`` folder (docs/format.md, "Ground truth").
+
+::
+
+    SEQ/gt/frames/<frame:06d>.npz               FrameTruth: poses, joints, markers, marker_visible, extra
+    SEQ/gt/markers.json                         marker names and vertex ids per actor
+    SEQ/gt/person_labels|part_labels/<cam>/     uint8 label images (0 background, index + 1)
+    SEQ/gt/depth/<cam>/                         uint16 millimetres, 0 = no surface
+    SEQ/gt/silhouettes/<cam>/                   exact foreground masks
+
+:class:`GroundTruth` (``Sequence.gt``) reads these lazily, one file per call; the array
+checks (:func:`check_frame_arrays`, :func:`check_markers_dict`) are shared with the writer
+(:mod:`mhhi.sequence_writer`) and the validator (:mod:`mhhi.sequence_validate`), so what is
+written is what is read. Depth z (metres) is stored as ``clip(rint(z * DEPTH_SCALE), 1, 65535)``
+millimetres, 0 where there is no surface.
+"""
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Iterable, Mapping
+
+import numpy as np
+
+from .sequence_meta import SequenceError, SequenceMeta, mask_to_bool
+from .skeleton import N_DOFS, N_JOINTS
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .markers import MarkerSet
+    from .sequence import Sequence
+
+MARKERS_FILE = "gt/markers.json"
+DEPTH_SCALE = 1000.0  # stored units per metre (millimetres)
+DEPTH_MAX_M = 65535 / DEPTH_SCALE
+#: Reserved array names of gt/frames/<frame>.npz.
+GT_FRAME_KEYS: tuple[str, ...] = ("poses", "joints", "markers", "marker_visible")
+
+
+
+def depth_to_metres(arr: np.ndarray) -> np.ndarray:
+    """Stored depth (uint16 mm, 0 = none) -> float32 metres with NaN where 0."""
+    d = arr.astype(np.float32) / np.float32(DEPTH_SCALE)
+    d[arr == 0] = np.nan
+    return d
+
+
+@dataclass
+class FrameTruth:
+    """Ground truth of one frame (``gt/frames/<frame>.npz``).
+
+    poses : (n_actors, 39) float64, pose vectors (skeleton.DOFS order; metres/radians)
+    joints : (n_actors, 17, 3) float64, world joint positions, metres (skeleton.JOINTS)
+    markers : (n_actors, n_markers, 3) float64 world marker positions, metres, or None
+    marker_visible : (n_cameras, n_actors, n_markers) bool, or None
+    extra : any other arrays stored in the file, by name
+    """
+
+    frame: int
+    poses: np.ndarray
+    joints: np.ndarray
+    markers: np.ndarray | None = None
+    marker_visible: np.ndarray | None = None
+    extra: dict[str, np.ndarray] = field(default_factory=dict)
+
+    def __getitem__(self, key: str) -> np.ndarray:
+        if key in GT_FRAME_KEYS:
+            v = getattr(self, key)
+            if v is None:
+                raise KeyError(key)
+            return v
+        return self.extra[key]
+
+    def to_dict(self) -> dict[str, np.ndarray]:
+        d = {k: getattr(self, k) for k in GT_FRAME_KEYS if getattr(self, k) is not None}
+        d.update(self.extra)
+        return d
+
+
+def check_frame_arrays(arrays: Mapping[str, np.ndarray], n_actors: int, n_cameras: int, where: str,
+                       n_markers: int | None = None) -> None:
+    """Raise SequenceError (prefixed ``where``) unless the arrays of a gt frame have the
+    documented shapes and dtypes."""
+    def need(key: str, shape: tuple, kinds: str) -> None:
+        a = arrays[key]
+        if a.shape != shape:
+            raise SequenceError(f"{where}: {key} must have shape {shape}, got {a.shape}")
+        if a.dtype.kind not in kinds:
+            raise SequenceError(f"{where}: {key} has dtype {a.dtype}, expected {'bool' if kinds == 'b' else 'float'}")
+
+    for key in ("poses", "joints"):
+        if key not in arrays:
+            raise SequenceError(f"{where}: missing array {key!r} (has {sorted(arrays)})")
+    need("poses", (n_actors, N_DOFS), "f")
+    need("joints", (n_actors, N_JOINTS, 3), "f")
+    m = n_markers
+    if "markers" in arrays:
+        mk = arrays["markers"]
+        if mk.ndim != 3:
+            raise SequenceError(f"{where}: markers must have shape (n_actors, n_markers, 3), got {mk.shape}")
+        if m is None:
+            m = mk.shape[1]
+        need("markers", (n_actors, m, 3), "f")
+    if "marker_visible" in arrays:
+        if "markers" not in arrays:
+            raise SequenceError(f"{where}: marker_visible is stored without markers")
+        need("marker_visible", (n_cameras, n_actors, m), "b")
+
+
+class GroundTruth:
+    """Lazy access to ``gt/`` of a sequence (``seq.gt``). Every call reads one file."""
+
+    def __init__(self, seq: "Sequence") -> None:
+        self._seq = seq
+        self._markers_info: dict | None = None
+
+    def _labels(self, stream: str, cam: int | str, frame: int) -> np.ndarray:
+        return self._seq.read_stream(stream, cam, frame)
+
+    def person_labels(self, cam: int | str, frame: int) -> np.ndarray:
+        """(H, W) uint8: 0 background, ``i + 1`` where actor ``i`` is the visible surface."""
+        return self._labels("gt/person_labels", cam, frame)
+
+    def part_labels(self, cam: int | str, frame: int) -> np.ndarray:
+        """(H, W) uint8: 0 background, ``p + 1`` for body part ``p`` (skeleton.PARTS) of the
+        person given by :meth:`person_labels` at the same pixel."""
+        return self._labels("gt/part_labels", cam, frame)
+
+    def depth(self, cam: int | str, frame: int) -> np.ndarray:
+        """(H, W) float32 camera-frame z of the visible surface, metres; NaN = no surface."""
+        return depth_to_metres(self._labels("gt/depth", cam, frame))
+
+    def depth_mm(self, cam: int | str, frame: int) -> np.ndarray:
+        """(H, W) uint16 depth as stored: millimetres, 0 = no surface."""
+        return self._labels("gt/depth", cam, frame)
+
+    def silhouette(self, cam: int | str, frame: int) -> np.ndarray:
+        """(H, W) bool exact foreground of all actors."""
+        return mask_to_bool(self._labels("gt/silhouettes", cam, frame))
+
+    def frame_path(self, frame: int) -> Path:
+        return self._seq.path_of("gt/frames", None, frame)
+
+    def frame_arrays(self, frame: int, keys: Iterable[str] | None = None) -> dict[str, np.ndarray]:
+        """The arrays of ``gt/frames/<frame>.npz`` as stored (all, or those of ``keys``
+        present; ``poses`` and ``joints`` must be there when asked for), unchecked shapes."""
+        self._seq.require_stream("gt/frames")
+        p = self.frame_path(frame)
+        if not p.is_file():
+            raise SequenceError(f"{p}: missing ground-truth frame file")
+        try:
+            with np.load(p, allow_pickle=False) as z:
+                names = list(z.files)
+                want = names if keys is None else [k for k in keys if k in names]
+                out = {k: z[k] for k in want}
+        except SequenceError:
+            raise
+        except Exception as exc:  # noqa: BLE001 - zipfile/ValueError/OSError on corrupt files
+            raise SequenceError(f"{p}: corrupt ground-truth file: {exc}") from None
+        if keys is not None:
+            for k in keys:
+                if k in ("poses", "joints") and k not in out:
+                    raise SequenceError(f"{p}: missing array {k!r} (has {sorted(names)})")
+        return out
+
+    def frame(self, frame: int) -> FrameTruth:
+        """Ground truth of one frame (reads one npz file)."""
+        seq = self._seq
+        f = seq.frame_index(frame)
+        arrays = self.frame_arrays(f)
+        check_frame_arrays(arrays, seq.meta.n_actors, seq.meta.n_cameras, str(self.frame_path(f)))
+        extra = {k: v for k, v in arrays.items() if k not in GT_FRAME_KEYS}
+        return FrameTruth(f, arrays["poses"], arrays["joints"], arrays.get("markers"), arrays.get("marker_visible"), extra)
+
+    def _stack(self, key: str, frames: Iterable[int] | None, tail: tuple[int, ...]) -> np.ndarray:
+        """Stack array ``key`` over frames; ``tail`` is the per-frame shape (-1: any)."""
+        seq = self._seq
+        idx = range(seq.n_frames) if frames is None else [seq.frame_index(f) for f in frames]
+        out: list[np.ndarray] = []
+        for f in idx:
+            a = self.frame_arrays(f, [key])
+            if key not in a:
+                raise SequenceError(f"{self.frame_path(f)}: missing array {key!r}")
+            arr = a[key]
+            if arr.ndim != len(tail) or any(t not in (-1, s) for t, s in zip(tail, arr.shape)):
+                want = tuple("n" if t == -1 else t for t in tail)
+                raise SequenceError(f"{self.frame_path(f)}: {key} must have shape {want}, got {arr.shape}")
+            if out and arr.shape != out[0].shape:
+                raise SequenceError(
+                    f"{self.frame_path(f)}: {key} has shape {arr.shape}, other frames {out[0].shape}"
+                )
+            out.append(arr)
+        if not out:
+            return np.zeros((0,) + tuple(max(t, 0) for t in tail))
+        return np.stack(out)
+
+    def poses(self, frames: Iterable[int] | None = None) -> np.ndarray:
+        """(n_frames, n_actors, 39) float64 pose vectors, read frame by frame (or the
+        given frames, in the given order)."""
+        return self._stack("poses", frames, (self._seq.n_actors, N_DOFS))
+
+    def joints(self, frames: Iterable[int] | None = None) -> np.ndarray:
+        """(n_frames, n_actors, 17, 3) float64 world joint positions, metres."""
+        return self._stack("joints", frames, (self._seq.n_actors, N_JOINTS, 3))
+
+    def markers(self, frames: Iterable[int] | None = None) -> np.ndarray:
+        """(n_frames, n_actors, n_markers, 3) float64 world marker positions, metres."""
+        return self._stack("markers", frames, (self._seq.n_actors, -1, 3))
+
+    # ------------------------------------------------------------------ markers.json
+
+    def markers_info(self) -> dict:
+        """Contents of ``gt/markers.json``: ``{"names": [...], "actors": {actor:
+        {"vertex_ids": [...], "offsets": [...]}}}`` (validated, cached)."""
+        if self._markers_info is None:
+            self._markers_info = read_markers_json(self._seq.path / MARKERS_FILE, self._seq.meta)
+        return self._markers_info
+
+    @property
+    def marker_names(self) -> tuple[str, ...]:
+        return tuple(self.markers_info()["names"])
+
+    def marker_set(self, actor: int | str) -> "MarkerSet":
+        """The :class:`mhhi.markers.MarkerSet` of an actor (by index or name)."""
+        from .markers import MarkerSet
+
+        name = self._seq.actor_name(actor)
+        d = self.markers_info()["actors"][name]
+        return MarkerSet(np.asarray(d["vertex_ids"]), np.asarray(d["offsets"]))
+
+
+def read_markers_json(path: Path, meta: SequenceMeta) -> dict:
+    """Parse and check gt/markers.json; SequenceError naming ``path`` on any problem."""
+    if not path.is_file():
+        raise SequenceError(f"{path}: missing marker file")
+    try:
+        d = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise SequenceError(f"{path}: cannot parse: {exc}") from None
+    check_markers_dict(d, meta, str(path))
+    return d
+
+
+def check_markers_dict(d: Any, meta: SequenceMeta, where: str) -> None:
+    if not isinstance(d, Mapping):
+        raise SequenceError(f"{where}: expected a JSON object with keys 'names' and 'actors'")
+    unknown = [k for k in d if k not in ("names", "actors")]
+    if unknown:
+        raise SequenceError(f"{where}: unknown key {unknown[0]!r} (valid keys: names, actors)")
+    names = d.get("names")
+    if not isinstance(names, list) or not all(isinstance(n, str) for n in names) or len(set(names)) != len(names):
+        raise SequenceError(f"{where}: 'names' must be a list of unique marker names")
+    actors = d.get("actors")
+    if not isinstance(actors, Mapping) or sorted(actors) != sorted(meta.actors):
+        got = sorted(actors) if isinstance(actors, Mapping) else actors
+        raise SequenceError(f"{where}: 'actors' must have one entry per actor {list(meta.actors)}, got {got}")
+    for a, ad in actors.items():
+        if not isinstance(ad, Mapping) or set(ad) - {"vertex_ids", "offsets"} or "vertex_ids" not in ad:
+            raise SequenceError(f"{where}: actors[{a!r}] must be {{'vertex_ids': [...], 'offsets': [...]}}")
+        vid = ad["vertex_ids"]
+        if not isinstance(vid, list) or len(vid) != len(names) or not all(
+            isinstance(v, int) and not isinstance(v, bool) and v >= 0 for v in vid
+        ):
+            raise SequenceError(f"{where}: actors[{a!r}].vertex_ids must be {len(names)} non-negative integers")
+        off = ad.get("offsets", [0.0] * len(names))
+        if not isinstance(off, list) or len(off) != len(names) or not all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) for v in off
+        ):
+            raise SequenceError(f"{where}: actors[{a!r}].offsets must be {len(names)} numbers (metres)")
+
+
+
+__all__ = [
+    "DEPTH_MAX_M",
+    "DEPTH_SCALE",
+    "GT_FRAME_KEYS",
+    "MARKERS_FILE",
+    "FrameTruth",
+    "GroundTruth",
+    "check_frame_arrays",
+    "check_markers_dict",
+    "depth_to_metres",
+    "read_markers_json",
+]
