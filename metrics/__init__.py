@@ -1,1 +1,3 @@
-"""metrics package."""
+"""Metrics: the registry of every scored number (``registry``), the metric functions
+(``markers``, ``joints``, ``segmentation``, ``identity``, ``contact``), their per-sequence
+reductions (``reductions``) and the scorer that loops over the registry (``score``)."""

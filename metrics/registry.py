@@ -67,7 +67,7 @@ def _pool_persons(samples: list) -> np.ndarray:
     return np.stack(samples, axis=-1)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Input:
     """Data a metric reads, as ``(gt, estimate)`` given to its compute function.
 
@@ -128,7 +128,7 @@ class Breakdown:
     pair: bool = False
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Metric:
     """One registry entry (see the module docstring for the fields).
 

@@ -82,7 +82,7 @@ from .liu2011_config import TRACK_DEFAULTS, Liu2011Config
 from .pose_global import GlobalSearchConfig, global_search, initial_sigma, limb_parts
 from .pose_local import LocalFitConfig, fit_pose
 from .registry import register
-from .segmentation import SWITCHES, SegmentationConfig, Segmenter
+from .segmentation import SWITCHES, Segmenter
 from .sift_matching import keyframe_correspondences, keyframe_features, select_features, sift_correspondences, sift_features
 from .silhouette_refine import background_noise_sigma, complete_silhouette, refine_silhouette
 from .stage_timer import StageTimer
@@ -134,7 +134,8 @@ class Liu2011Tracker(Tracker):
     first frame's lifted SIFT features (None without ``sift_keyframe``)."""
 
     name = "liu2011"
-    defaults = {**SegmentationConfig().to_dict(), **TRACK_DEFAULTS}
+    #: the segmentation's parameters, then the tracker's (:data:`TRACK_DEFAULTS`)
+    defaults = Liu2011Config().to_dict()
     segments = True
 
     def __init__(self, **params):

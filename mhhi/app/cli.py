@@ -25,10 +25,8 @@ def _actor(args: argparse.Namespace) -> int:
 
 
 def _demo(args: argparse.Namespace) -> int:
+    from mhhi.app.demo import demo_sequence, run_demo
     from mhhi.app.demo_score import score_demo
-    from mhhi.app.synth_cmd import demo_sequence
-
-    from mhhi.app.demo import run_demo
 
     return run_demo(args.out, synth_demo=demo_sequence, score_demo=score_demo)
 

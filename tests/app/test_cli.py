@@ -40,6 +40,35 @@ def test_bad_input_gets_one_clear_error_naming_it(args, names):
     assert r.returncode == 2 and names in r.stderr and "Traceback" not in r.stderr, r.stderr
 
 
+@pytest.mark.parametrize("args, registry", [
+    (["synth", "--interaction", "tango", "--out", "{tmp}/s"], "interactions"),
+    (["synth", "--preset", "huge", "--out", "{tmp}/s"], "presets"),
+    (["segment", "{tmp}/seq", "--variant", "liu2011-seg-nope", "--out", "{tmp}/r"], "variants"),
+    (["track", "{tmp}/seq", "--tracker", "nope", "--out", "{tmp}/r"], "trackers"),
+])
+def test_choices_come_from_the_registries(tmp_path, args, registry):
+    """An unknown choice is refused (exit 2, no traceback, nothing written) with the list of
+    what the registry holds, so a newly registered entry needs no edit of the command line."""
+    from mhhi.synth.interactions import interaction_names
+    from mhhi.synth.pipeline import PRESETS
+    from mhhi.tracker.registry import tracker_names
+    from mhhi.tracker.segment_tracker import VARIANTS
+
+    names = {"interactions": interaction_names(), "presets": list(PRESETS), "variants": list(VARIANTS),
+             "trackers": tracker_names()}[registry]
+    r = mhhi(*[a.format(tmp=tmp_path) for a in args])
+    assert r.returncode == 2 and "invalid choice" in r.stderr and "Traceback" not in r.stderr, r.stderr
+    assert all(repr(n) in r.stderr for n in names)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_synth_help_lists_the_registered_interactions():
+    from mhhi.synth.interactions import interaction_names
+
+    r = mhhi("synth", "--help")
+    assert r.returncode == 0 and all(n in "".join(r.stdout.split()) for n in interaction_names())
+
+
 def test_track_list_names_the_baselines():
     r = mhhi("track", "--list")
     assert r.returncode == 0
@@ -93,6 +122,7 @@ def test_actor_command_writes_loadable_actors_and_never_overwrites(tmp_path):
     assert (out / "A" / "actor.json").read_bytes() == before
 
 
+@pytest.mark.slow
 def test_track_overlays_all_writes_a_picture_per_frame(tiny_sequence, tmp_path):
     r = mhhi("track", str(tiny_sequence), "--tracker", "oracle", "--frames", "2", "--overlays", "all",
              "--out", str(tmp_path / "run"))

@@ -101,7 +101,7 @@ def test_suite_runs_on_a_dask_local_cluster(ci_bench, tmp_path):
 
 
 @pytest.mark.parametrize("path", sorted((__import__("pathlib").Path(__file__).resolve().parents[2] / "benchmark" / "suites").glob("*.toml")))
-def test_committed_suites_parse_and_name_sequences_and_trackers(path):
+def test_committed_suites_parse_with_sequences_and_trackers(path):
     suite = load_suite(path)
     assert suite.sequences and suite.trackers
 

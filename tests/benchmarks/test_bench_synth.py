@@ -38,7 +38,7 @@ def synth_state(request, actors, tmp_path_factory):
     from mhhi.sequence import GeneratorInfo, SequenceMeta
     from mhhi.sequence_writer import SequenceWriter
     from mhhi.synth import pipeline
-    from mhhi.app.synth_cmd import wave_motion
+    from mhhi.app.demo import wave_motion
     from mhhi.synth.render import Renderer
 
     opt = request.config.getoption

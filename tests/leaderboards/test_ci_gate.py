@@ -19,6 +19,7 @@ def mhhi(*args):
     return subprocess.run([sys.executable, "-m", "mhhi", *args], capture_output=True, text=True, timeout=300, cwd=ROOT)
 
 
+@pytest.mark.slow
 def test_ci_suite_meets_the_committed_baseline(ci_bench):
     r = mhhi("leaderboard", "check", str(ci_bench), "--baseline", str(BASELINE))
     assert r.returncode == 0, "\n" + r.stdout + r.stderr
@@ -36,6 +37,7 @@ def _worsened(ci_bench, tmp_path, tracker, metric, delta):
     return out
 
 
+@pytest.mark.slow
 def test_gate_fails_with_a_readable_diff_when_a_number_worsens(ci_bench, tmp_path):
     out = _worsened(ci_bench, tmp_path, "noisy-oracle-2deg", "marker_mean_mm", +25.0)
     r = mhhi("leaderboard", "check", str(out), "--baseline", str(BASELINE))
@@ -45,7 +47,8 @@ def test_gate_fails_with_a_readable_diff_when_a_number_worsens(ci_bench, tmp_pat
     assert "worse by 25.0" in line and "tolerance" in line
 
 
-def test_gate_reports_an_improvement_and_passes(ci_bench, tmp_path):
+@pytest.mark.slow
+def test_gate_fails_on_a_lower_iou_and_passes_reporting_a_lower_marker_error(ci_bench, tmp_path):
     out = _worsened(ci_bench, tmp_path, "frozen", "iou", -1.0)  # a lower IoU is worse ...
     r = mhhi("leaderboard", "check", str(out), "--baseline", str(BASELINE))
     assert r.returncode == 1 and "tiny-dance / frozen / all / iou" in r.stdout
@@ -56,7 +59,7 @@ def test_gate_reports_an_improvement_and_passes(ci_bench, tmp_path):
     assert r.returncode == 0 and "baseline can be raised" in r.stdout
 
 
-def test_committed_leaderboard_exists_and_names_every_tracker():
+def test_committed_ci_leaderboard_pages_exist_and_name_every_tracker():
     md = (ROOT / "leaderboards" / "ci" / "leaderboard.md").read_text()
     for t in ("oracle", "frozen", "noisy-oracle-2deg", "noisy-oracle-5deg", "liu2011", "liu2011-no-segmentation"):
         assert t in md

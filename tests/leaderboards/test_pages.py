@@ -80,7 +80,7 @@ def built(tmp_path_factory):
 
 # --- ranking -------------------------------------------------------------------------------
 
-def test_rank_order_and_ties():
+def test_rank_orders_by_the_marker_error_and_ties_share_a_rank():
     r = rank(small_results())
     s1 = r[r["sequence"] == "seq1"]
     assert list(s1["tracker"]) == ["alpha", "beta", "gamma"]
@@ -92,7 +92,7 @@ def test_rank_order_and_ties():
     assert np.isnan(s1.loc[s1["tracker"] == "gamma", "iou"].iloc[0])
 
 
-def test_rank_higher_is_better_metric():
+def test_rank_by_a_higher_is_better_metric_puts_trackers_without_it_last():
     r = rank(small_results(), primary="pck100")
     s1 = r[r["sequence"] == "seq1"]
     assert list(s1["tracker"]) == ["beta", "alpha", "gamma"]
@@ -103,7 +103,7 @@ def test_rank_higher_is_better_metric():
     assert s1["rank"].iloc[:2].tolist() == [1, 2] and np.isnan(s1["rank"].iloc[2])
 
 
-def test_overall_mean_rank_and_tiebreak():
+def test_overall_is_the_mean_rank_with_the_mean_value_as_tiebreak():
     ov = overall(small_results())
     # alpha ranks 1, 2 (mean 1.5, mean 9.5 mm); beta 2, 1 (mean 1.5, 10.25 mm); gamma 2, 3
     assert list(ov["tracker"]) == ["alpha", "beta", "gamma"]
@@ -126,7 +126,7 @@ def test_overall_counts_missing_sequence_as_last():
     assert ov.loc["alpha", "sequences"] == 1 and ov.loc["alpha", "of"] == 2
 
 
-def test_format_value():
+def test_format_value_uses_the_metrics_unit_and_precision():
     assert format_value("marker_mean_mm", 12.345) == "12.3"
     assert format_value("marker_mean_mm", 12.345, with_unit=True) == "12.3 mm"
     assert format_value("pck100", 0.95) == "0.9500"
@@ -141,7 +141,7 @@ def _table_rows(md, heading):
     return [line for line in sec.splitlines() if line.startswith("| ") and not line.startswith("| Rank")]
 
 
-def test_markdown_ranks_and_numbers(built):
+def test_markdown_page_ranks_formats_and_defines_every_metric(built):
     root, info = built
     md = (root / "out" / "leaderboard.md").read_text()
     assert md.startswith("# Test suite\n")
@@ -183,7 +183,7 @@ def test_plots_written_and_deterministic(built, tmp_path):
     assert plot_frames(pd.DataFrame(columns=["sequence", "tracker", "actor", "frame", "metric", "value"]), "seq1") is None
 
 
-def test_plot_skipped_without_data(tmp_path):
+def test_plots_without_data_are_skipped(tmp_path):
     d = write_folder(tmp_path / "r")
     (d / "per_view.csv").unlink()
     (d / "per_marker.csv").write_text("sequence,tracker,actor,marker,metric,value\n")
@@ -192,7 +192,7 @@ def test_plot_skipped_without_data(tmp_path):
     assert (tmp_path / "o" / "leaderboard.md").read_text().startswith("# Custom\n")
 
 
-def test_html_self_contained(built):
+def test_html_page_is_self_contained_with_embedded_plots(built):
     root, _ = built
     html = (root / "out" / "leaderboard.html").read_text()
     assert "<script" not in html.lower()
@@ -262,7 +262,7 @@ def baseline(tmp_path):
     return path
 
 
-def test_baseline_format_and_defaults(baseline):
+def test_baseline_file_format_and_default_tolerances(baseline):
     b = json.loads(baseline.read_text())
     assert b["format"] == "mhhi-baseline" and b["version"] == 1 and b["suite"] == "Test suite"
     e = {(x["sequence"], x["tracker"], x["actor"], x["metric"]): x for x in b["entries"]}
@@ -319,7 +319,7 @@ def test_gate_passes_but_reports_improvement(baseline):
     assert "baseline can be raised" in text and "mhhi leaderboard baseline" in text
 
 
-def test_gate_fails_on_missing_entry_and_lists_new(baseline):
+def test_gate_fails_on_a_missing_entry_and_lists_new_ones(baseline):
     df = small_results()
     df = df[~((df["sequence"] == "seq2") & (df["tracker"] == "alpha") & (df["metric"] == "iou"))]
     df = pd.concat([df, pd.DataFrame([_row("seq3", "alpha", "marker_mean_mm", 7.0)])], ignore_index=True)
@@ -359,6 +359,7 @@ def _browser(exe, *args, timeout=60):
     return subprocess.run(cmd, capture_output=True, timeout=timeout)
 
 
+@pytest.mark.slow  # a real headless-browser render
 def test_html_renders_in_headless_chromium(built, tmp_path):
     from matplotlib.image import imread
 

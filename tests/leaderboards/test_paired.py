@@ -110,7 +110,7 @@ def test_block_bootstrap_widens_for_correlated_frames():
     assert np.std(b) / (d.std() / math.sqrt(n)) > 2.5
 
 
-def test_seeded_and_missing_frames_are_dropped_per_pair():
+def test_paired_differences_are_reproducible_and_drop_frames_one_tracker_lacks():
     """The same call gives the same intervals; frames only one of the pair has do not count."""
     rng = np.random.default_rng(6)
     r = rng.standard_normal(30)
@@ -149,7 +149,7 @@ def test_bad_reference_or_metric_is_one_clear_error():
         paired_differences(pf, "ref", "boundary_f")
 
 
-def test_delta_formatting():
+def test_format_delta_signs_and_rounds_in_the_metrics_precision():
     assert format_delta("iou", -0.00029) == "−0.00029"
     assert format_delta("iou", 0.0) == "0.00000"
     assert format_delta("iou", -1e-9) == "0.00000"

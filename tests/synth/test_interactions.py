@@ -11,6 +11,7 @@ from mhhi.synth.interactions import INTERACTIONS, MotionClip, generate_interacti
 FPS = 44.0
 N = 40
 #: long clips (2.7 s at 44 fps): every phase of every interaction, including the releases
+#: (the tests on them, and on the hug of other pairs, are marked slow: minutes of generation)
 N_LONG = 120
 #: joint speed bound (m/s) between consecutive frames; fast arm moves stay below ~4 m/s
 MAX_JOINT_SPEED = 5.0
@@ -93,6 +94,7 @@ def test_recorded_penetration_is_the_measured_one_within_tolerance(name, clips, 
     assert np.all(c.penetration_mm <= PENETRATION_TOLERANCE * 1000 + 1e-9)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", GENERATED)
 def test_long_clip_every_phase_within_limits_speed_and_tolerance(name, long_clips, actors):
     """120 frames: every phase (the releases, B's full turn in the dance, the leapfrog's
@@ -151,6 +153,7 @@ def _forward(poses):
     return np.stack([-np.sin(yaw), np.cos(yaw), np.zeros(len(yaw))], 1)
 
 
+@pytest.mark.slow
 def test_hug_chests_touch_and_hands_on_the_partners_back(long_clips, actors):
     c = long_clips["hug"]
     t = np.arange(N_LONG) / FPS
@@ -176,6 +179,7 @@ def test_hug_chests_touch_and_hands_on_the_partners_back(long_clips, actors):
             assert np.all(behind < -0.03), f"actor {k} {side} hand not behind the partner ({behind.max():.3f} m)"
 
 
+@pytest.mark.slow
 def test_martial_arts_strikes_reach_the_partner(long_clips, actors):
     c = long_clips["martial-arts"]
     assert c.contact_mm.min() < 100.0
@@ -191,6 +195,7 @@ def test_martial_arts_strikes_reach_the_partner(long_clips, actors):
     assert np.mean(c.contact_mm > 100.0) > 0.4
 
 
+@pytest.mark.slow
 def test_leapfrog_vault_clears_the_back(long_clips, actors):
     from scipy.spatial import cKDTree
 
@@ -227,6 +232,7 @@ def test_leapfrog_vault_clears_the_back(long_clips, actors):
     assert over > 100  # A really passes over B
 
 
+@pytest.mark.slow
 def test_leapfrog_hands_on_the_back(long_clips, actors):
     c = long_clips["leapfrog"]
     a, b = actors
@@ -262,6 +268,7 @@ def hug_pairs():
     return pairs
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("pair, seed", [("default", 0), ("rand0", 1), ("rand1", 2)])
 def test_hug_any_pair_within_tolerance_and_touching(hug_pairs, pair, seed):
     """The hug (approach, hold, release: 60 frames at 22 fps = 2.7 s) for pairs of other

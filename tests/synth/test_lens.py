@@ -166,7 +166,7 @@ def test_distorted_colour_and_batching(distorted_scene):
 def test_pipeline_with_distortion_end_to_end(tmp_path, actors, monkeypatch):
     from mhhi.sequence import Sequence
     from mhhi.sequence_validate import validate_sequence
-    from mhhi.app.synth_cmd import wave_motion
+    from mhhi.app.demo import wave_motion
     from mhhi.synth.pipeline import SynthConfig, synthesize
 
     cfg = SynthConfig(preset="tiny", n_frames=1, spp=4, seed=3, interaction="wave", distortion=list(BARREL),

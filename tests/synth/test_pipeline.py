@@ -2,7 +2,7 @@
 background subtraction against the exact silhouette, marker visibility, sensor and marker noise.
 
 Actors are small (5000 faces, 256 px atlas); the motion is an explicit array of real poses
-(mhhi.app.synth_cmd.wave_motion), so these tests do not depend on mhhi.synth.interactions.
+(mhhi.app.demo.wave_motion), so these tests do not depend on mhhi.synth.interactions.
 """
 import numpy as np
 import pytest
@@ -13,7 +13,7 @@ from mhhi.sequence import Sequence, SequenceError  # noqa: E402
 from mhhi.sequence_validate import validate_sequence  # noqa: E402
 from mhhi.sequence_writer import SequenceWriter  # noqa: E402
 from mhhi.synth import pipeline  # noqa: E402
-from mhhi.app.synth_cmd import wave_motion  # noqa: E402
+from mhhi.app.demo import wave_motion  # noqa: E402
 from mhhi.synth.pipeline import SynthConfig, synthesize  # noqa: E402
 
 CFG = dict(preset="tiny", n_frames=3, spp=4, seed=7, actor_faces=5000, texture_size=256, interaction="wave")

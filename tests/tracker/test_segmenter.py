@@ -126,7 +126,7 @@ def test_segment_cli_writes_labels_and_overlays(small_sequence, tmp_path):
     assert r.returncode == 0 and "iou_fg" in r.stdout
     r = subprocess.run([sys.executable, "-m", "mhhi", "segment", str(small_sequence), "--out", str(tmp_path / "x"),
                         "--variant", "nope"], capture_output=True, text=True, timeout=300)
-    assert r.returncode == 2 and "unknown variant 'nope'" in r.stderr
+    assert r.returncode == 2 and "'nope'" in r.stderr  # one error naming the bad variant
 
 
 @pytest.mark.slow
