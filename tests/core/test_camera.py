@@ -319,3 +319,25 @@ def test_rig_preset_registry():
         rig_preset("studio", foo=1)
     with pytest.raises(ValueError, match="distortion must be 5 coefficients"):
         rig_preset("tiny", distortion=(0.1, 0.2))
+
+
+@pytest.mark.parametrize("dist", [None, (-0.2, 0.05, 0.003, -0.002, 0.01)])
+def test_projection_jacobian_matches_finite_differences(dist):
+    """Camera.projection_jacobian against central differences of Camera.project, with and
+    without lens distortion (all five coefficients) and with skew."""
+    cam = Camera.look_at("c", (3.0, -2.0, 1.5), (0.0, 0.0, 1.0), width=324, height=243, fov_x_deg=60.0, dist=dist)
+    K = cam.K.copy()
+    K[0, 1] = 2.0
+    cam = Camera("c", K, cam.dist, cam.R, cam.t, cam.width, cam.height)
+    X = np.random.default_rng(0).uniform([-0.8, -0.8, 0.0], [0.8, 0.8, 2.0], (50, 3))
+    J = cam.projection_jacobian(X)
+    assert J.shape == (50, 2, 3)
+    h = 1e-6
+    for i in range(3):
+        e = np.zeros(3)
+        e[i] = h
+        fd = (cam.project(X + e) - cam.project(X - e)) / (2 * h)
+        np.testing.assert_allclose(J[:, :, i], fd, rtol=1e-5, atol=1e-3)
+    # a displacement along the viewing ray does not move the pixel
+    ray = X - cam.center
+    np.testing.assert_allclose(np.einsum("nij,nj->ni", J, ray), 0.0, atol=1e-8)

@@ -1,5 +1,5 @@
 """Local pose fit of one person (mhhi.tracker.pose_local, mhhi.tracker.contour_matching,
-mhhi.tracker.sift_matching, Camera.projection_jacobian): rim vertices, contour and SIFT
+mhhi.tracker.sift_matching): rim vertices, contour and SIFT
 correspondences, pose recovery from a perturbed start on `small_sequence`."""
 import numpy as np
 import pytest
@@ -56,28 +56,6 @@ def errors_mm(actor, pose, pose_gt, v_gt):
     ve = np.linalg.norm(actor.skin(pose) - v_gt, axis=1).mean() * 1000
     je = np.linalg.norm(actor.joints(pose) - actor.joints(pose_gt), axis=1).mean() * 1000
     return ve, je
-
-
-@pytest.mark.parametrize("dist", [None, (-0.2, 0.05, 0.003, -0.002, 0.01)])
-def test_projection_jacobian_matches_finite_differences(dist):
-    """Camera.projection_jacobian against central differences of Camera.project, with and
-    without lens distortion (all five coefficients) and with skew."""
-    cam = Camera.look_at("c", (3.0, -2.0, 1.5), (0.0, 0.0, 1.0), width=324, height=243, fov_x_deg=60.0, dist=dist)
-    K = cam.K.copy()
-    K[0, 1] = 2.0
-    cam = Camera("c", K, cam.dist, cam.R, cam.t, cam.width, cam.height)
-    X = np.random.default_rng(0).uniform([-0.8, -0.8, 0.0], [0.8, 0.8, 2.0], (50, 3))
-    J = cam.projection_jacobian(X)
-    assert J.shape == (50, 2, 3)
-    h = 1e-6
-    for i in range(3):
-        e = np.zeros(3)
-        e[i] = h
-        fd = (cam.project(X + e) - cam.project(X - e)) / (2 * h)
-        np.testing.assert_allclose(J[:, :, i], fd, rtol=1e-5, atol=1e-3)
-    # a displacement along the viewing ray does not move the pixel
-    ray = X - cam.center
-    np.testing.assert_allclose(np.einsum("nij,nj->ni", J, ray), 0.0, atol=1e-8)
 
 
 def test_projected_normals_are_unit_image_directions():
