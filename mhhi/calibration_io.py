@@ -45,7 +45,8 @@ import cv2
 import numpy as np
 
 from .atomic import atomic_path, write_json_atomic
-from .camera import Camera, Rig
+from .camera import Camera
+from .rig import Rig
 
 #: Rotation taking Panoptic world coordinates (Y down) to ours (Z up): ``X_ours = A X_pan``.
 PANOPTIC_TO_WORLD = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])

@@ -45,7 +45,8 @@ from .sequence_meta import (
 
 if TYPE_CHECKING:  # pragma: no cover
     from .actor import Actor
-    from .camera import Camera, Rig
+    from .camera import Camera
+    from .rig import Rig
     from .sequence_validate import ValidationReport
 
 
@@ -136,7 +137,7 @@ def read_calibration(path: str | os.PathLike, meta: SequenceMeta) -> "Rig":
     parameters have the wrong shape, or the camera names differ from ``meta.cameras``.
     """
     from .calibration_io import read_easymocap
-    from .camera import Rig
+    from .rig import Rig
 
     root = Path(path)
     folder = root / CALIBRATION_DIR

@@ -49,7 +49,7 @@ class SequenceWriter:
     path : the sequence folder (created if missing; must be empty if it exists and is
         not a sequence)
     meta : :class:`SequenceMeta`; ``meta.cameras`` must equal ``rig.names`` in order
-    rig : :class:`mhhi.camera.Rig`, metres, world frame Z up
+    rig : :class:`mhhi.rig.Rig`, metres, world frame Z up
     overwrite : replace an existing sequence whose meta or calibration differs
     jpeg_quality : quality of ``images/`` when ``meta.image_ext == "jpg"``
     fsync : fsync every file (power-loss durability; slow)

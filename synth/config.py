@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-#: preset -> (rig preset of :func:`mhhi.camera.rig_preset`, frames per second)
+#: preset -> (rig preset of :func:`mhhi.rig.rig_preset`, frames per second)
 PRESETS: dict[str, tuple[str, float]] = {"paper": ("studio", 44.0), "small": ("small", 44.0), "tiny": ("tiny", 44.0)}
 
 
@@ -133,7 +133,7 @@ class SynthConfig:
         return PRESETS[self.preset][1]
 
     def rig(self):
-        from mhhi.camera import rig_preset
+        from mhhi.rig import rig_preset
 
         rig = rig_preset(PRESETS[self.preset][0], distortion=self.distortion)
         if self.n_cameras is not None:

@@ -1,5 +1,5 @@
 """Mitsuba 3 rendering of actors in a studio: label images (person, part, depth) and
-path-traced colour images for the cameras of an :class:`mhhi.camera.Rig`.
+path-traced colour images for the cameras of an :class:`mhhi.rig.Rig`.
 
 This is the only module (besides :mod:`mhhi.synth.mitsuba_variant`) that imports Mitsuba / Dr.Jit.
 The variant is chosen by :func:`mhhi.synth.mitsuba_variant.choose_variant` when the first
@@ -34,7 +34,8 @@ from typing import Any
 
 import numpy as np
 
-from mhhi.camera import Camera, Rig
+from mhhi.camera import Camera
+from mhhi.rig import Rig
 
 from .lens import LensWarp, lens_warp, needs_warp
 from .mitsuba_variant import choose_variant

@@ -1,4 +1,4 @@
-"""``mhhi demo`` (``make demo``): what the suite does today, end to end, in a few minutes.
+"""``mhhi demo`` (``make demo``): what the suite does today, end to end, in 2-3 minutes on 2 cores.
 
 Two procedural actors are generated and saved, the paper's 12-camera studio is calibrated
 and written as EasyMocap YAML, and two pictures show the actors (textures, body parts, a
@@ -11,13 +11,14 @@ the baseline trackers and the reference tracker ``liu2011`` are run and scored o
 written (``<out>/leaderboard/leaderboard.html``).
 
 The demo clip is the first 12 frames (0.27 s at 44 fps) of ``dance`` on the ``small`` preset
-(12 cameras, 324x243, 16 spp). Whatever the seed, the dance starts in a two-hand hold (A's
-hands on B's, placed by inverse kinematics) with the pair swaying side to side and bouncing
-in the knees from the first frame; the left hands start to let go only at
-``turn_start - 0.15`` s (0.2 s) over a 0.45 s ramp, so the bodies touch throughout the clip
-while every joint moves. A tracker that holds the first frame (``frozen``) therefore cannot
-rank near the top by the clip standing still, and the segmentation has two touching people
-to separate.
+(12 cameras, 324x243, 16 spp), chosen for what holds whatever the seed: the dance starts in a
+two-hand hold (A's hands on B's, placed by inverse kinematics) with the pair swaying side to
+side and bouncing in the knees from the first frame, and the turn is still ahead (the left
+hands begin to let go at ``turn_start - 0.15`` = 0.2 s over a 0.45 s ramp, so they are still
+almost fully joined on the last frame, 0.25 s; B's right arm rises from 0.35 s). So the hands
+stay joined while the whole bodies move: holding the first frame (``frozen``) falls behind a
+tracker that follows the motion, and the segmentation has two touching people to separate. A
+later start would reach the turn, where the hands part, and make the motion generation longer.
 """
 from __future__ import annotations
 
@@ -209,7 +210,7 @@ def run_demo(out: str | Path = "out/demo", synth_demo=None, score_demo=None) -> 
     from mhhi.app.actor_tools import write_actor_sheet
     from mhhi.atomic import write_image_atomic
     from mhhi.calibration_io import write_easymocap
-    from mhhi.camera import rig_preset
+    from mhhi.rig import rig_preset
     from mhhi.synth.actors.generator import generate_actor
     from mhhi.synth.actors.proportions import ShapeParams
 

@@ -5,7 +5,7 @@ import sys
 import numpy as np
 import pytest
 
-from mhhi.camera import rig_preset
+from mhhi.rig import rig_preset
 from mhhi.sequence import SequenceMeta
 from mhhi.sequence_writer import SequenceWriter
 

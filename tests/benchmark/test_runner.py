@@ -47,7 +47,7 @@ def test_suite_errors_name_the_file_and_the_entry(tmp_path):
 def no_gt_sequence(tmp_path):
     import numpy as np
 
-    from mhhi.camera import rig_preset
+    from mhhi.rig import rig_preset
     from mhhi.sequence import SequenceMeta
     from mhhi.sequence_writer import SequenceWriter
 
@@ -120,7 +120,7 @@ def _synthesized_looking_sequence(path, config: dict):
     configuration, as ``mhhi synth`` writes it, without rendering anything."""
     import numpy as np
 
-    from mhhi.camera import rig_preset
+    from mhhi.rig import rig_preset
     from mhhi.sequence import GeneratorInfo, SequenceMeta
     from mhhi.sequence_writer import SequenceWriter
 

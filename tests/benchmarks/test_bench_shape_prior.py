@@ -54,7 +54,7 @@ def handshake_poses(actors):
 
 @pytest.fixture(scope="module", params=list(PRESETS))
 def setup(request, actors):
-    from mhhi.camera import rig_preset
+    from mhhi.rig import rig_preset
     from mhhi.tracker import label_raster as lr
     from mhhi.tracker.shape_prior import ShapePriorConfig
 

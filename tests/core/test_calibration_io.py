@@ -23,7 +23,8 @@ from mhhi.calibration_io import (
     write_json,
     write_panoptic,
 )
-from mhhi.camera import Camera, Rig, rig_preset
+from mhhi.camera import Camera
+from mhhi.rig import Rig, rig_preset
 
 DIST = (-0.21, 0.05, 0.0012, -0.0008, -0.004)
 

@@ -9,18 +9,8 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from mhhi.camera import (
-    PAPER_FPS,
-    RIG_PRESETS,
-    Camera,
-    Rig,
-    apply_distortion,
-    remove_distortion,
-    rig_preset,
-    small,
-    studio,
-    tiny,
-)
+from mhhi.camera import PAPER_FPS, Camera, apply_distortion, remove_distortion
+from mhhi.rig import RIG_PRESETS, Rig, rig_preset, small, studio, tiny
 
 MODERATE_DIST = np.array([-0.25, 0.08, 0.0015, -0.001, -0.01])
 

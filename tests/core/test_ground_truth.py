@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from mhhi.camera import rig_preset
+from mhhi.rig import rig_preset
 from mhhi.ground_truth import DEPTH_MAX_M, FrameTruth, check_frame_arrays, depth_to_metres
 from mhhi.markers import MARKER_NAMES, N_MARKERS, MarkerSet
 from mhhi.sequence import Sequence

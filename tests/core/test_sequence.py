@@ -17,7 +17,7 @@ import pytest
 
 from mhhi.actor import Actor
 from mhhi.calibration_io import write_easymocap
-from mhhi.camera import rig_preset
+from mhhi.rig import rig_preset
 from mhhi.markers import N_MARKERS, MarkerSet
 from mhhi.sequence import Sequence, open_sequence
 from mhhi.sequence_meta import FrameIndexError, GeneratorInfo, SequenceError, SequenceMeta

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 import cv2
-from mhhi.camera import Camera, rig_preset
+from mhhi.camera import Camera
+from mhhi.rig import rig_preset
 from mhhi.synth import lens
 
 BARREL = (-0.28, 0.09, 0.0012, -0.0009, -0.01)

@@ -13,7 +13,8 @@ import pytest
 pytest.importorskip("mitsuba")
 
 from mhhi.synth.actors.generator import generate_actor  # noqa: E402
-from mhhi.camera import Camera, Rig, rig_preset  # noqa: E402
+from mhhi.camera import Camera  # noqa: E402
+from mhhi.rig import Rig, rig_preset
 from mhhi.app.demo import facing_pair  # noqa: E402
 from mhhi.raster import rasterize  # noqa: E402
 from mhhi.synth import render  # noqa: E402

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from mhhi.camera import rig_preset
+from mhhi.rig import rig_preset
 from mhhi.tracker import label_raster as lr
 from mhhi.tracker.mrf import neighbour_pairs, pairwise_weights
 from mhhi.tracker.shape_prior import sample_weights

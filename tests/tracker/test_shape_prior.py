@@ -76,7 +76,7 @@ def test_front_faces_are_what_a_zbuffer_shows():
     -> the normal layer shows only front faces, the culled layer only back faces."""
     import trimesh
 
-    from mhhi.camera import rig_preset
+    from mhhi.rig import rig_preset
 
     cam = rig_preset("small")[0]
     sph = trimesh.creation.icosphere(subdivisions=4, radius=0.4)
