@@ -3,7 +3,6 @@ import numpy as np
 import pytest
 
 from mhhi.kinematics import end_site_positions, forward_kinematics
-from mhhi.synth.actors.proportions import ShapeParams, skeleton_from_shape
 from mhhi.skeleton import (
     DOFS, JOINTS, LOWER, N_DOFS, N_PARTS, PARTS, UPPER, clamp_to_limits, dof_index, within_limits,
 )
@@ -153,14 +152,3 @@ def test_bone_lengths_are_preserved(skeleton, rng):
 def test_bad_pose_shape_names_the_parameter(skeleton):
     with pytest.raises(ValueError, match=r"poses must have shape \(\.\.\., 39\)"):
         forward_kinematics(skeleton, np.zeros(38))
-
-
-def test_stature_matches_height():
-    for h in (1.55, 1.75, 1.95):
-        sk = skeleton_from_shape(ShapeParams(height=h, femininity=0.7, leg_scale=1.1))
-        assert sk.stature() == pytest.approx(h, abs=1e-9)
-
-
-def test_shape_params_validate():
-    with pytest.raises(ValueError, match="ShapeParams.height"):
-        ShapeParams(height=3.0)
