@@ -20,6 +20,15 @@ Formats
   (camera frame in metres; ``K`` and distortion unchanged).
 * **mhhi** plain JSON: ``{"format": "mhhi-calibration", "version": 1, "cameras":
   [Camera.to_dict(), ...]}``.
+* **Pose2Sim** ``Calib.toml`` (OpenCV convention, metres): one table per camera with
+  ``name``, ``size = [w, h]``, ``matrix`` (3x3), ``distortions = [k1, k2, p1, p2]`` (a fifth
+  value ``k3`` is accepted and written when non-zero), ``rotation`` (Rodrigues vector),
+  ``translation`` (``x_cam = Rodrigues(rotation) X + translation``), ``fisheye = false``; plus a
+  ``[metadata]`` table (ignored on reading). Tables ``metadata``, ``capture_volume``,
+  ``charuco`` and ``checkerboard`` are not cameras.
+
+:func:`read_rig` reads any of them by its path (a folder or file of EasyMocap, a ``.toml``,
+a ``.json`` of Panoptic or of this suite, told apart by content).
 
 Every writer is atomic per file (:mod:`mhhi.atomic`: temporary sibling, then
 ``os.replace``; on any error the temporary is removed and an existing file is left
@@ -36,8 +45,10 @@ the key, what was found and what was expected; a missing file raises
 from __future__ import annotations
 
 import json
+import math
 import os
 import re
+import tomllib
 from pathlib import Path
 from typing import Any
 
@@ -431,6 +442,167 @@ def write_panoptic(
     return write_json_atomic(path, panoptic_dict(rig, camera_type, convert_world, calib_data_source))
 
 
+# --------------------------------------------------------------------------- Pose2Sim TOML
+
+#: top-level TOML tables of a Pose2Sim calibration that are not cameras
+POSE2SIM_NON_CAMERA_TABLES = ("metadata", "capture_volume", "charuco", "checkerboard")
+_TOML_BARE_KEY_RE = re.compile(r"^[A-Za-z0-9_-]+$")
+
+
+def _toml_array(path: Path, where: str, table: dict, key: str, shapes: tuple[tuple[int, ...], ...]) -> np.ndarray:
+    if key not in table:
+        raise CalibrationError(f"{path}: {where} is missing key {key!r}")
+    v = table[key]
+    try:
+        a = np.array(v, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise CalibrationError(f"{path}: {where} key {key!r} must be numeric, got {v!r}") from exc
+    if a.shape not in shapes or not np.all(np.isfinite(a)):
+        want = " or ".join(str(list(s)) for s in shapes)
+        raise CalibrationError(f"{path}: {where} key {key!r} must be finite numbers of shape {want}, got {v!r}")
+    return a
+
+
+def read_pose2sim(path: str | os.PathLike) -> Rig:
+    """Read a Pose2Sim calibration TOML (format in the module docstring).
+
+    Cameras come in table order, named by their ``name`` value; ``dist = (k1, k2, p1, p2,
+    k3)`` with ``k3 = 0`` when ``distortions`` has 4 values; ``R = cv2.Rodrigues(rotation)``,
+    ``t = translation``. ``fisheye = true`` is refused (fisheye models are not supported).
+    """
+    path = Path(path)
+    text = _read_text(path)
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise CalibrationError(f"{path}: not a readable TOML file: {exc}") from exc
+    cams = []
+    for key, table in data.items():
+        if key in POSE2SIM_NON_CAMERA_TABLES or not isinstance(table, dict):
+            continue
+        where = f"camera table [{key}]"
+        name = table.get("name")
+        if not isinstance(name, str) or not name:
+            raise CalibrationError(f"{path}: {where} key 'name' must be a non-empty string, got {name!r}")
+        fisheye = table.get("fisheye", False)
+        if not isinstance(fisheye, bool):
+            raise CalibrationError(f"{path}: {where} key 'fisheye' must be true or false, got {fisheye!r}")
+        if fisheye:
+            raise CalibrationError(f"{path}: {where} has fisheye = true; only the OpenCV pinhole model is supported")
+        size = _toml_array(path, where, table, "size", ((2,),))
+        if not np.all(size == np.round(size)) or np.any(size <= 0):
+            raise CalibrationError(f"{path}: {where} key 'size' must be positive integers [w, h], got {table['size']!r}")
+        K = _toml_array(path, where, table, "matrix", ((3, 3),))
+        dist = _toml_array(path, where, table, "distortions", ((4,), (5,)))
+        if dist.size == 4:
+            dist = np.append(dist, 0.0)
+        rvec = _toml_array(path, where, table, "rotation", ((3,),))
+        t = _toml_array(path, where, table, "translation", ((3,),))
+        R = cv2.Rodrigues(rvec.reshape(3, 1))[0]
+        cams.append(_camera(f"{path}: {where}", name=name, K=K, dist=dist, R=R, t=t,
+                            width=int(size[0]), height=int(size[1])))
+    if not cams:
+        raise CalibrationError(
+            f"{path}: no camera tables (a Pose2Sim calibration has one table per camera with keys "
+            f"name, size, matrix, distortions, rotation, translation); found tables {list(data)}"
+        )
+    return _rig(path, cams)
+
+
+def _toml_float(x: float) -> str:
+    x = float(x)
+    if not math.isfinite(x):
+        raise ValueError(f"cannot write non-finite number {x!r} to TOML")
+    return repr(x)  # shortest repr round-trips exactly; "1e-05" and "2.5" are valid TOML floats
+
+
+def _toml_list(values: Any) -> str:
+    return "[ " + ", ".join(_toml_float(v) for v in values) + "]"
+
+
+def pose2sim_toml(rig: Rig) -> str:
+    """The text of a Pose2Sim calibration TOML for ``rig`` (see :func:`write_pose2sim`)."""
+    lines = []
+    for c in rig:
+        if c.name in POSE2SIM_NON_CAMERA_TABLES:
+            raise ValueError(f"camera name {c.name!r} is reserved in a Pose2Sim calibration; rename the camera")
+        header = c.name if _TOML_BARE_KEY_RE.match(c.name) else json.dumps(c.name)
+        d = c.dist if c.dist[4] != 0 else c.dist[:4]
+        rvec = cv2.Rodrigues(c.R)[0].reshape(3)
+        lines += [
+            f"[{header}]",
+            f"name = {json.dumps(c.name)}",
+            f"size = [ {c.width}, {c.height}]",
+            "matrix = [ " + ", ".join(_toml_list(row) for row in c.K) + "]",
+            f"distortions = {_toml_list(d)}",
+            f"rotation = {_toml_list(rvec)}",
+            f"translation = {_toml_list(c.t)}",
+            "fisheye = false",
+            "",
+        ]
+    lines += ["[metadata]", "adjusted = false", "error = 0.0", ""]
+    return "\n".join(lines)
+
+
+def write_pose2sim(rig: Rig, path: str | os.PathLike) -> Path:
+    """Write ``rig`` as a Pose2Sim calibration TOML at ``path`` (atomically; parent must exist).
+
+    Table keys are the camera names (quoted where not bare TOML keys); numbers are written
+    with Python's shortest round-trip ``repr``, so :func:`read_pose2sim` returns ``K``,
+    ``dist`` and ``t`` exactly and ``R`` up to the Rodrigues round trip (~1e-15).
+    """
+    text = pose2sim_toml(rig)
+    path = Path(path)
+    with atomic_path(path) as tmp:
+        with open(tmp, "x", encoding="utf-8", newline="\n") as f:
+            f.write(text)
+    return path
+
+
+# --------------------------------------------------------------------------- any rig
+
+
+def read_rig(path: str | os.PathLike) -> Rig:
+    """Read a rig from any supported calibration, chosen by ``path``.
+
+    * a folder holding ``intri.yml`` and ``extri.yml``, or one of those two files: EasyMocap
+      (:func:`read_easymocap`);
+    * a ``.toml`` file: Pose2Sim (:func:`read_pose2sim`);
+    * a ``.json`` file: this suite's (``"format": "mhhi-calibration"``, :func:`read_json`) or
+      CMU Panoptic (a ``cameras`` list whose entries have ``K`` and ``distCoef``;
+      :func:`read_panoptic` with its ``hd`` cameras, or all cameras when none has a ``type``).
+
+    Anything else raises one :class:`CalibrationError` naming the path and the accepted forms.
+    """
+    path = Path(path)
+    accepted = (f"expected a folder with {INTRI_NAME} and {EXTRI_NAME} (EasyMocap), a .toml "
+                f"(Pose2Sim) or a .json (Panoptic or mhhi-calibration)")
+    if path.is_dir():
+        if (path / INTRI_NAME).is_file() or (path / EXTRI_NAME).is_file():
+            return read_easymocap(path)
+        raise CalibrationError(f"{path}: folder without {INTRI_NAME} / {EXTRI_NAME}; {accepted}")
+    if not path.exists():
+        raise CalibrationFileNotFoundError(f"calibration {path} does not exist; {accepted}")
+    if path.name in (INTRI_NAME, EXTRI_NAME):
+        return read_easymocap(path.parent)
+    suffix = path.suffix.lower()
+    if suffix == ".toml":
+        return read_pose2sim(path)
+    if suffix == ".json":
+        data = _load_json(path)
+        if isinstance(data, dict) and "format" in data:
+            return read_json(path)
+        cams = data.get("cameras") if isinstance(data, dict) else None
+        if isinstance(cams, list) and cams and all(isinstance(c, dict) and "K" in c and "distCoef" in c for c in cams):
+            has_type = any("type" in c for c in cams)
+            return read_panoptic(path, camera_type="hd" if has_type else None)
+        raise CalibrationError(
+            f"{path}: a JSON file that is neither an mhhi-calibration (key 'format') nor a Panoptic "
+            f"calibration (a 'cameras' list with 'K' and 'distCoef' per camera)"
+        )
+    raise CalibrationError(f"{path}: unknown calibration file type {path.suffix!r}; {accepted}")
+
+
 # --------------------------------------------------------------------------- suite JSON
 
 
@@ -468,12 +640,17 @@ __all__ = [
     "INTRI_NAME",
     "PANOPTIC_TO_WORLD",
     "PANOPTIC_UNIT_M",
+    "POSE2SIM_NON_CAMERA_TABLES",
     "easymocap_yaml",
     "panoptic_dict",
+    "pose2sim_toml",
     "read_easymocap",
     "read_json",
     "read_panoptic",
+    "read_pose2sim",
+    "read_rig",
     "write_easymocap",
     "write_json",
     "write_panoptic",
+    "write_pose2sim",
 ]

@@ -35,7 +35,7 @@ class SynthConfig:
     n_frames : number of frames
     spp : samples per pixel of the colour images (labels are always 1 exact sample)
     n_cameras : use only the first ``n_cameras`` of the preset (None = all)
-    name : sequence name (default ``<interaction>-<preset>-s<seed>``)
+    name : sequence name (default ``<interaction>-<preset>-s<seed>``, ``<interaction>-rig-s<seed>`` with a calibration)
     actor_names, actor_seeds : the two actors and their generator seeds
     actor_shapes : per actor a :class:`mhhi.synth.actors.proportions.ShapeParams` dict or None (random from the seed)
     actor_faces, texture_size : triangle budget and clothing-atlas size of the actors
@@ -55,6 +55,18 @@ class SynthConfig:
     distortion : OpenCV lens distortion ``(k1, k2, p1, p2, k3)`` given to every camera of the
         preset (None = ideal pinhole cameras). Rendered undistorted and warped
         (:mod:`mhhi.synth.lens`); saved with the config and in the calibration.
+    calibration : the rig to render with instead of the preset's, embedded as the suite's camera
+        dict ``{"cameras": [Camera.to_dict(), ...]}``; a path (str) to any calibration that
+        :func:`mhhi.calibration_io.read_rig` reads is read and embedded (relative to the config
+        file in :meth:`load`). With a calibration the preset only gives the frame rate;
+        ``n_cameras`` and ``distortion`` must be left unset (the file's cameras carry their own).
+    calibration_source : the file the calibration came from (informative; set when read from a path)
+    world_transform : ``{"up": "y", "floor": 0.3}``: the calibration's world has that up axis and
+        its floor at that height; converted to the suite's (Z up, floor z = 0) with the 4x4
+        transform of :mod:`mhhi.synth.rig_config` (None = already the suite's frame)
+
+    The three calibration keys are left out of :meth:`to_dict` while unset, so a preset config
+    saves as it did before they existed.
     """
 
     preset: str = "small"
@@ -80,6 +92,9 @@ class SynthConfig:
     bg_min_area: int = 15
     image_ext: str = "png"
     distortion: list[float] | None = None
+    calibration: dict | None = None
+    calibration_source: str | None = None
+    world_transform: dict | None = None
 
     def __post_init__(self) -> None:
         if self.preset not in PRESETS:
@@ -121,18 +136,56 @@ class SynthConfig:
             if len(d) != 5 or not all(np.isfinite(d)) or any(isinstance(x, bool) for x in self.distortion):
                 raise ConfigError(f"distortion must be null or 5 numbers (k1, k2, p1, p2, k3), got {self.distortion!r}")
             self.distortion = d
+        self._check_calibration()
+
+    def _check_calibration(self) -> None:
+        from mhhi.rig import Rig
+
+        from .rig_config import parse_world_transform
+
+        if isinstance(self.calibration, (str, os.PathLike)):
+            from mhhi.calibration_io import CalibrationError, read_rig
+
+            try:
+                rig = read_rig(self.calibration)
+            except CalibrationError as exc:
+                raise ConfigError(f"calibration: {exc}") from None
+            self.calibration_source = str(self.calibration)
+            self.calibration = rig.to_dict()
+        if self.calibration is None:
+            for key in ("calibration_source", "world_transform"):
+                if getattr(self, key) is not None:
+                    raise ConfigError(f"{key} is given but calibration is not (it describes a calibration)")
+            return
+        if not isinstance(self.calibration, dict):
+            raise ConfigError(f"calibration must be null, a calibration file path or a dict "
+                              f"{{'cameras': [...]}}, got {type(self.calibration).__name__}")
+        try:
+            self.calibration = Rig.from_dict(self.calibration, where="calibration").to_dict()
+            self.world_transform = parse_world_transform(self.world_transform)
+        except ValueError as exc:
+            raise ConfigError(str(exc)) from None
+        if self.calibration_source is not None and not isinstance(self.calibration_source, str):
+            raise ConfigError(f"calibration_source must be null or a file name, got {self.calibration_source!r}")
+        for key in ("n_cameras", "distortion"):
+            if getattr(self, key) is not None:
+                raise ConfigError(f"{key} is given with a calibration; leave it null (the calibration's cameras "
+                                  f"are used as they are)")
 
     # ------------------------------------------------------------------ derived
 
     @property
     def sequence_name(self) -> str:
-        return self.name or f"{self.interaction}-{self.preset}-s{self.seed}"
+        return self.name or f"{self.interaction}-{'rig' if self.calibration is not None else self.preset}-s{self.seed}"
 
     @property
     def fps(self) -> float:
         return PRESETS[self.preset][1]
 
     def rig(self):
+        """The cameras: the calibration (in the suite's world, checked to see the capture volume) or the preset's."""
+        if self.calibration is not None:
+            return self._calibration_rig()
         from mhhi.rig import rig_preset
 
         rig = rig_preset(PRESETS[self.preset][0], distortion=self.distortion)
@@ -142,12 +195,33 @@ class SynthConfig:
             rig = rig.subset(rig.names[: self.n_cameras])
         return rig
 
+    def _calibration_rig(self):
+        from mhhi.rig import Rig
+
+        from .rig_config import CAPTURE_VOLUME_M, blind_cameras, to_suite_world
+
+        wt = self.world_transform or {}
+        rig = to_suite_world(Rig.from_dict(self.calibration), wt.get("up", "z"), wt.get("floor", 0.0))
+        blind = blind_cameras(rig)
+        if blind:
+            src = f" (from {self.calibration_source})" if self.calibration_source else ""
+            sx, sy, sz = CAPTURE_VOLUME_M
+            raise ConfigError(
+                f"calibration{src}: cameras {blind} see none of the capture volume (a {sx:g} m x {sy:g} m x "
+                f"{sz:g} m box centred at the origin on the floor z = 0, Z up, metres); check that the file is "
+                f"in metres and set world_transform (up axis, floor height) if its world is not Z up"
+            )
+        return rig
+
     # ------------------------------------------------------------------ dict / JSON
 
     def to_dict(self) -> dict:
         d = dataclasses.asdict(self)
         if d["distortion"] is None:  # absent = pinhole, as in configs saved before the key existed
             del d["distortion"]
+        for key in ("calibration", "calibration_source", "world_transform"):
+            if d[key] is None:  # absent = the preset's rig, as in configs saved before the keys existed
+                del d[key]
         return json.loads(json.dumps(d, allow_nan=False))  # tuples -> lists, JSON-able
 
     @classmethod
@@ -166,15 +240,33 @@ class SynthConfig:
 
     @classmethod
     def load(cls, path: str | os.PathLike, **overrides: Any) -> "SynthConfig":
-        """Read a JSON config file; ``overrides`` (non-None values) replace its keys."""
+        """Read a JSON config file, or a synthetic sequence's ``meta.json`` (its saved
+        ``generator.config``, so the sequence is regenerated); ``overrides`` (non-None values)
+        replace its keys. A ``calibration`` path in the file is relative to the file's folder."""
         p = Path(path)
         try:
             d = json.loads(p.read_text(encoding="utf-8"))
         except (OSError, json.JSONDecodeError) as exc:
             raise ConfigError(f"{p}: cannot read synth config: {exc}") from None
+        if isinstance(d, dict) and d.get("format") == "mhhi-sequence":
+            d = cls._config_of_meta(d, p)
         if isinstance(d, dict):
+            if isinstance(d.get("calibration"), str):
+                d["calibration"] = str(p.parent / d["calibration"])
             d.update({k: v for k, v in overrides.items() if v is not None})
         return cls.from_dict(d, source=str(p))
+
+    @staticmethod
+    def _config_of_meta(meta: dict, p: Path) -> dict:
+        gen = meta.get("generator")
+        if not isinstance(gen, dict) or not isinstance(gen.get("config"), dict):
+            raise ConfigError(f"{p}: sequence meta without a generator config (not a synthesized sequence)")
+        d = dict(gen["config"])
+        motion = d.pop("motion", None)
+        if isinstance(motion, dict) and motion.get("source") == "given":
+            raise ConfigError(f"{p}: this sequence was rendered from poses given to synthesize(), which its "
+                              f"config does not hold; it cannot be regenerated from the config")
+        return d
 
     def save(self, path: str | os.PathLike) -> Path:
         from mhhi.atomic import write_json_atomic

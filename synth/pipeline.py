@@ -294,6 +294,12 @@ def generate_motion(config: SynthConfig, actors: list) -> tuple[np.ndarray, np.n
     return np.asarray(clip.poses, dtype=np.float64), (None if pen is None else np.asarray(pen, dtype=np.float64))
 
 
+def _rig_note(config: SynthConfig) -> str:
+    if config.calibration is None:
+        return f"{config.preset} preset"
+    return f"calibration {config.calibration_source or 'given'}, {config.fps:g} fps of the {config.preset} preset"
+
+
 def _poses_digest(poses: np.ndarray) -> str:
     return hashlib.sha256(np.ascontiguousarray(poses, dtype=np.float64).tobytes()).hexdigest()
 
@@ -346,7 +352,7 @@ def synthesize(config: SynthConfig, out: str | os.PathLike, *, poses: np.ndarray
         name=config.sequence_name, fps=config.fps, n_frames=config.n_frames, cameras=rig.names,
         actors=list(config.actor_names), image_ext=config.image_ext, has_ground_truth=True,
         generator=GeneratorInfo(GENERATOR_NAME, GENERATOR_VERSION, gen_config, config.seed),
-        notes=f"synthetic {config.interaction} ({config.preset} preset), rendered with Mitsuba at {config.spp} spp",
+        notes=f"synthetic {config.interaction} ({_rig_note(config)}), rendered with Mitsuba at {config.spp} spp",
     )
     w = SequenceWriter(out, meta, rig, overwrite=overwrite)
     for a in actors:

@@ -102,7 +102,12 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--frames", type=int, default=None, help="number of frames (default 44)")
     s.add_argument("--out", required=True, help="output sequence folder (an existing one with the same config resumes)")
     s.add_argument("--spp", type=int, default=None, help="samples per pixel of the colour images (default 16)")
-    s.add_argument("--config", default=None, help="JSON synth config (keys of mhhi.synth.pipeline.SynthConfig); options given here override it")
+    s.add_argument("--config", default=None, help="JSON synth config (keys of mhhi.synth.pipeline.SynthConfig), or a synthesized "
+                                                  "sequence's meta.json to regenerate it; options given here override it")
+    s.add_argument("--rig", default=None, metavar="FILE",
+                   help="render with this calibration instead of the preset's cameras (embedded in the saved config): "
+                        "an EasyMocap folder or intri.yml, a Pose2Sim .toml, a Panoptic or mhhi-calibration .json; "
+                        "the preset then only gives the frame rate")
     s.add_argument("--workers", type=int, default=None, help="local worker processes (1 = in this process; default: one per core)")
     s.add_argument("--scheduler", default=None, help="Dask scheduler address (tcp://host:8786) to render frames on a cluster")
     s.add_argument("--bvh", nargs=2, metavar=("A.bvh", "B.bvh"), default=None, help="drive the two actors from two BVH files (interaction bvh)")

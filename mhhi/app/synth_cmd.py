@@ -16,6 +16,7 @@ def config_from_args(args: argparse.Namespace):
         "seed": args.seed,
         "n_frames": args.frames,
         "spp": args.spp,
+        "calibration": getattr(args, "rig", None),
     }
     if args.bvh:
         over["interaction"] = "bvh"

@@ -434,3 +434,94 @@ def test_easymocap_writes_are_atomic(tmp_path, rig, monkeypatch, fail_on):
     write_easymocap(rig, tmp_path)
     assert read_easymocap(tmp_path) == rig
     assert _listing(tmp_path) == ["extri.yml", "intri.yml"]
+
+
+# --------------------------------------------------------------------------- Pose2Sim TOML and read_rig
+
+POSE2SIM_SNIPPET = """
+[cam_01]
+name = "M11139"
+size = [ 480.0, 640.0]
+matrix = [ [ 1000.0, 0.0, 239.5], [ 0.0, 1100.0, 321.25], [ 0.0, 0.0, 1.0]]
+distortions = [ -0.1, 0.02, 0.001, -0.002]
+rotation = [ 0.0, 0.0, 1.5707963267948966]
+translation = [ 0.1, -0.2, 3.0]
+fisheye = false
+
+[metadata]
+adjusted = false
+error = 0.0
+"""
+
+
+def test_pose2sim_round_trip_is_exact(rig, tmp_path):
+    p = cio.write_pose2sim(rig, tmp_path / "Calib.toml")
+    back = cio.read_pose2sim(p)
+    assert back.names == rig.names
+    for a, b in zip(back, rig):
+        assert (a.width, a.height) == (b.width, b.height)
+        assert np.array_equal(a.K, b.K) and np.array_equal(a.dist, b.dist) and np.array_equal(a.t, b.t)
+        assert np.allclose(a.R, b.R, rtol=0, atol=1e-14)  # Rodrigues round trip
+    assert cio.read_rig(p).allclose(rig, atol=1e-14)
+    # k3 = 0 is written as Pose2Sim's 4 coefficients and read back as 0
+    flat = Rig([Camera("a", rig[0].K, [0.1, -0.02, 0.001, 0.002, 0.0], rig[0].R, rig[0].t, 48, 64)])
+    text = cio.pose2sim_toml(flat)
+    assert "distortions = [ 0.1, -0.02, 0.001, 0.002]" in text and "fisheye = false" in text and "[metadata]" in text
+    cio.write_pose2sim(flat, tmp_path / "flat.toml")
+    assert cio.read_pose2sim(tmp_path / "flat.toml")[0].dist.tolist() == [0.1, -0.02, 0.001, 0.002, 0.0]
+
+
+def test_pose2sim_hand_written_snippet(tmp_path):
+    p = tmp_path / "Calib.toml"
+    p.write_text(POSE2SIM_SNIPPET)
+    (cam,) = cio.read_pose2sim(p)
+    assert (cam.name, cam.width, cam.height) == ("M11139", 480, 640)
+    assert cam.K.tolist() == [[1000.0, 0.0, 239.5], [0.0, 1100.0, 321.25], [0.0, 0.0, 1.0]]
+    assert cam.dist.tolist() == [-0.1, 0.02, 0.001, -0.002, 0.0]
+    # Rodrigues (0, 0, pi/2): a quarter turn about z
+    assert np.allclose(cam.R, [[0, -1, 0], [1, 0, 0], [0, 0, 1]], atol=1e-15)
+    assert cam.t.tolist() == [0.1, -0.2, 3.0]
+    # projection agrees with OpenCV given the file's numbers
+    X = np.random.default_rng(3).uniform(-0.5, 0.5, (50, 3))
+    ref = cv2.projectPoints(X, np.array([0.0, 0.0, np.pi / 2]), np.array([0.1, -0.2, 3.0]),
+                            np.array([[1000.0, 0, 239.5], [0, 1100.0, 321.25], [0, 0, 1]]),
+                            np.array([-0.1, 0.02, 0.001, -0.002]))[0].reshape(-1, 2)
+    assert np.allclose(cam.project(X), ref, rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("edit, match", [
+    (lambda s: s.replace("fisheye = false", "fisheye = true"), r"\[cam_01\].*fisheye"),
+    (lambda s: s.replace('name = "M11139"\n', ""), r"\[cam_01\].*'name'"),
+    (lambda s: s.replace("distortions = [ -0.1, 0.02, 0.001, -0.002]", "distortions = [ -0.1]"), r"\[cam_01\].*'distortions'"),
+    (lambda s: s.replace("translation", "translatio"), r"\[cam_01\].*'translation'"),
+    (lambda s: s.replace("size = [ 480.0, 640.0]", "size = [ 480.5, 640.0]"), r"\[cam_01\].*'size'"),
+    (lambda s: s.replace("[ 0.0, 0.0, 1.0]]", "[ 0.0, 0.5, 1.0]]"), r"\[cam_01\].*M11139.*K"),
+    (lambda s: s.replace("[cam_01]", "[cam_01"), "not a readable TOML"),
+    (lambda s: s.split("[cam_01]")[0] + "[metadata]\n", "no camera tables"),
+])
+def test_pose2sim_errors_name_file_and_key(tmp_path, edit, match):
+    p = tmp_path / "Calib.toml"
+    p.write_text(edit(POSE2SIM_SNIPPET))
+    with pytest.raises(CalibrationError, match=match) as e:
+        cio.read_pose2sim(p)
+    assert str(p) in str(e.value)
+
+
+def test_read_rig_tells_formats_apart(rig, tmp_path):
+    write_easymocap(rig, tmp_path / "emc")
+    write_json(rig, tmp_path / "mine.json")
+    write_panoptic(rig, tmp_path / "pan.json")
+    cio.write_pose2sim(rig, tmp_path / "p2s.toml")
+    assert cio.read_rig(tmp_path / "emc") == read_easymocap(tmp_path / "emc")
+    assert cio.read_rig(tmp_path / "emc" / "intri.yml") == read_easymocap(tmp_path / "emc")
+    assert cio.read_rig(tmp_path / "mine.json") == rig
+    assert cio.read_rig(tmp_path / "pan.json") == read_panoptic(tmp_path / "pan.json")
+    assert cio.read_rig(tmp_path / "p2s.toml").allclose(rig, atol=1e-14)
+    (tmp_path / "empty").mkdir()
+    (tmp_path / "other.json").write_text('{"cameras": [{"f": 1}]}')
+    (tmp_path / "c.txt").write_text("x")
+    for bad, match in [("empty", "folder without intri.yml"), ("other.json", "neither an mhhi-calibration"),
+                       ("c.txt", "unknown calibration file type '.txt'"), ("nope.toml", "does not exist")]:
+        with pytest.raises(CalibrationError, match=match) as e:
+            cio.read_rig(tmp_path / bad)
+        assert bad in str(e.value)

@@ -305,3 +305,44 @@ def test_noise_is_deterministic_per_seed(noisy, tmp_path, poses, cached_actors):
                workers=1, progress=False)
     m7, m8 = Sequence.open(noisy).gt.frame(0).markers, Sequence.open(tmp_path / "s8").gt.frame(0).markers
     assert not np.array_equal(m7, m8)
+
+
+@pytest.mark.slow
+def test_a_calibrated_rig_sequence_regenerates_from_its_meta(tmp_path):
+    """``mhhi synth --rig Calib.toml`` embeds the rig; ``--config SEQ/meta.json`` regenerates the
+    same bytes after the calibration file is gone; the sequence's calibration is that rig."""
+    import json
+
+    from mhhi.app.cli import main
+    from mhhi.calibration_io import write_pose2sim
+    from mhhi.camera import Camera
+    from mhhi.rig import Rig
+
+    cams = []
+    for i, eye in enumerate([(4.0, -1.0, 1.6), (-1.0, 4.0, 1.2)]):  # portrait, fx != fy, distortion
+        c = Camera.look_at(f"p{i}", eye, (0.0, 0.0, 1.0), width=48, height=64, fov_x_deg=50.0)
+        K = c.K * [[1, 1, 1], [1, 1.04, 1], [1, 1, 1]]
+        cams.append(Camera(c.name, K, [-0.12, 0.03, 0.0015, -0.001, 0.0], c.R, c.t, 48, 64))
+    rig = Rig(cams)
+    write_pose2sim(rig, tmp_path / "Calib.toml")
+    (tmp_path / "c.json").write_text(json.dumps({"preset": "tiny", "interaction": "handshake", "n_frames": 2,
+                                                  "spp": 2, "actor_faces": 5000, "texture_size": 256}))
+    a, b = tmp_path / "a", tmp_path / "b"
+    assert main(["synth", "--config", str(tmp_path / "c.json"), "--rig", str(tmp_path / "Calib.toml"),
+                 "--out", str(a), "--workers", "1"]) == 0
+    (tmp_path / "Calib.toml").unlink()
+    assert main(["synth", "--config", str(a / "meta.json"), "--out", str(b), "--workers", "1"]) == 0
+    seq = Sequence.open(a)
+    assert seq.rig.allclose(rig, atol=1e-12) and list(seq.meta.cameras) == ["p0", "p1"] and seq.n_frames == 2
+    assert seq.image(0, 0).shape[:2] == (64, 48)
+    assert all(np.any(seq.gt.person_labels(c, f)) for c in range(2) for f in range(2))  # the actors are in view
+    files = sorted(p.relative_to(a) for p in a.rglob("*") if p.is_file())
+    assert files == sorted(p.relative_to(b) for p in b.rglob("*") if p.is_file())
+    for f in files:
+        if f.name == "meta.json":
+            ma, mb = (json.loads((r / f).read_text()) for r in (a, b))
+            ma.pop("created"), mb.pop("created")
+            assert ma == mb
+        else:
+            assert (a / f).read_bytes() == (b / f).read_bytes(), f
+    assert Rig.from_dict(seq.meta.generator.config["calibration"]).allclose(rig, atol=1e-14)  # Rodrigues round trip
