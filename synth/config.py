@@ -208,7 +208,7 @@ class SynthConfig:
             sx, sy, sz = CAPTURE_VOLUME_M
             raise ConfigError(
                 f"calibration{src}: cameras {blind} see none of the capture volume (a {sx:g} m x {sy:g} m x "
-                f"{sz:g} m box centred at the origin on the floor z = 0, Z up, metres); check that the file is "
+                f"{sz:g} m box centred at the origin on the floor z = 0, Z up, metres) or stand below the floor; check that the file is "
                 f"in metres and set world_transform (up axis, floor height) if its world is not Z up"
             )
         return rig

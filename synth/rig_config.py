@@ -83,9 +83,11 @@ def capture_volume_points() -> np.ndarray:
 
 
 def blind_cameras(rig: Rig) -> list[str]:
-    """Names of the cameras that see none of the capture volume's sample points (in front, in the image)."""
+    """Names of the cameras that see none of the capture volume's sample points (in front, in the
+    image), and of those below the floor (centre z < 0), which would film the volume through it:
+    both mean a wrong up axis, floor height or sign in the calibration."""
     X = capture_volume_points()
-    return [c.name for c in rig if not np.any(c.visible(X))]
+    return [c.name for c in rig if c.center[2] < 0.0 or not np.any(c.visible(X))]
 
 
 __all__ = ["UP_AXES", "CAPTURE_VOLUME_M", "parse_world_transform", "world_transform_matrix", "to_suite_world",

@@ -2,6 +2,7 @@
 round trip through a file, and the command line becoming a config."""
 import json
 
+import numpy as np
 import pytest
 
 from mhhi.synth.config import ConfigError, SynthConfig
@@ -153,6 +154,11 @@ def test_a_camera_looking_away_is_named():
     under = Camera.look_at("under", (0.0, 0.0, -1.0), (0.3, 0.0, -5.0), width=48, height=64, fov_x_deg=50.0)
     with pytest.raises(ConfigError, match=r"\['side', 'under'\]"):
         SynthConfig(preset="tiny", calibration=Rig([side, *rig, under]).to_dict()).rig()
+    # one below the floor looking up at the volume would film it through the floor: a sign error
+    below = Camera.look_at("below", (0.0, -4.0, -1.0), (0.0, 0.0, 1.0), width=48, height=64, fov_x_deg=50.0)
+    assert np.any(below.visible(np.array([[0.0, 0.0, 1.0]])))
+    with pytest.raises(ConfigError, match=r"\['below'\] see none of the capture volume .* or stand below the floor"):
+        SynthConfig(preset="tiny", calibration=Rig([*rig, below]).to_dict()).rig()
 
 
 def test_rig_option_and_a_sequence_meta_become_a_config(tmp_path):
