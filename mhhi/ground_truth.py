@@ -7,6 +7,7 @@
     SEQ/gt/person_labels|part_labels/<cam>/     uint8 label images (0 background, index + 1)
     SEQ/gt/depth/<cam>/                         uint16 millimetres, 0 = no surface
     SEQ/gt/silhouettes/<cam>/                   exact foreground masks
+    SEQ/gt/calibration/{intri,extri}.yml        the true calibration (only when calibration/ is an estimate)
 
 :class:`GroundTruth` (``Sequence.gt``) reads these lazily, one file per call; the array
 checks (:func:`check_frame_arrays`, :func:`check_markers_dict`) are shared with the writer
@@ -23,7 +24,7 @@ from typing import TYPE_CHECKING, Any, Iterable, Mapping
 
 import numpy as np
 
-from .sequence_meta import SequenceError, SequenceMeta, mask_to_bool
+from .sequence_meta import GT_CALIBRATION_DIR, SequenceError, SequenceMeta, mask_to_bool
 from .skeleton import N_DOFS, N_JOINTS
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -113,6 +114,16 @@ class GroundTruth:
     def __init__(self, seq: "Sequence") -> None:
         self._seq = seq
         self._markers_info: dict | None = None
+
+    @property
+    def calibration(self):
+        """The true rig of ``gt/calibration/`` (a sequence whose ``calibration/`` is an estimate),
+        in ``meta.cameras`` order; None when the folder is absent (``calibration/`` is exact)."""
+        from .sequence import read_calibration
+
+        if not (self._seq.path / GT_CALIBRATION_DIR).is_dir():
+            return None
+        return read_calibration(self._seq.path, self._seq.meta, GT_CALIBRATION_DIR)
 
     def _labels(self, stream: str, cam: int | str, frame: int) -> np.ndarray:
         return self._seq.read_stream(stream, cam, frame)

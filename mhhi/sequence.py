@@ -130,8 +130,9 @@ def check_image_size(arr: np.ndarray, path: Path, cam: "Camera", calib: Path) ->
 # --------------------------------------------------------------------------- calibration
 
 
-def read_calibration(path: str | os.PathLike, meta: SequenceMeta) -> "Rig":
-    """Read ``calibration/`` of a sequence and return the rig in ``meta.cameras`` order.
+def read_calibration(path: str | os.PathLike, meta: SequenceMeta, folder: str = CALIBRATION_DIR) -> "Rig":
+    """Read ``calibration/`` (or ``folder``, e.g. ``gt/calibration``) of a sequence and return
+    the rig in ``meta.cameras`` order.
 
     Raises SequenceError naming the file when a file is missing or unreadable, a camera's
     parameters have the wrong shape, or the camera names differ from ``meta.cameras``.
@@ -140,7 +141,7 @@ def read_calibration(path: str | os.PathLike, meta: SequenceMeta) -> "Rig":
     from .rig import Rig
 
     root = Path(path)
-    folder = root / CALIBRATION_DIR
+    folder = root / folder
     for f in (INTRI_FILE, EXTRI_FILE):
         if not (folder / f).is_file():
             raise SequenceError(f"{folder / f}: missing calibration file")

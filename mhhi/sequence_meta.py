@@ -39,6 +39,8 @@ EXTRI_FILE = "extri.yml"
 ACTORS_DIR = "actors"
 BACKGROUNDS_DIR = "backgrounds"
 GT_DIR = "gt"
+#: the true calibration of a sequence whose calibration/ is an estimate (same EasyMocap files)
+GT_CALIBRATION_DIR = "gt/calibration"
 
 
 @dataclass(frozen=True)
@@ -397,6 +399,7 @@ __all__ = [
     "FORMAT",
     "FORMAT_VERSION",
     "FRAME_DIGITS",
+    "GT_CALIBRATION_DIR",
     "GT_DIR",
     "IMAGE_EXTS",
     "INTRI_FILE",

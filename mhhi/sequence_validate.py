@@ -8,7 +8,8 @@ Three levels of checking (see docs/format.md, "Validation"):
   decoded.
 * shallow (``validate_sequence(path)``): structure, plus the first frame of every
   camera of every stream is decoded and checked (dtype, channels, size against the
-  calibration), the first ground-truth frame file and gt/markers.json are parsed.
+  calibration), the first ground-truth frame file and gt/markers.json are parsed, and
+  gt/calibration/ (when present) is read and checked against calibration/ (cameras, sizes).
 * deep (``validate_sequence(path, deep=True)``): every file is decoded and checked,
   including label value ranges, part/person label consistency, and every actor is
   loaded.
@@ -27,12 +28,14 @@ from typing import IO, Iterable
 import numpy as np
 
 from .atomic import is_temp_name
+from .calibration_compare import reprojection_rms
 from .ground_truth import MARKERS_FILE, check_frame_arrays, read_markers_json
 from .sequence import Sequence, check_image_size, decode_file, read_calibration
 from .sequence_meta import (
     ACTORS_DIR,
     BACKGROUNDS_DIR,
     CALIBRATION_DIR,
+    GT_CALIBRATION_DIR,
     GT_DIR,
     INTRI_FILE,
     META_FILE,
@@ -218,7 +221,7 @@ def structure_problems(root: Path, meta: SequenceMeta, rig=None, rep: Validation
             if not entry.name.startswith(".") and entry.name not in meta.actors:
                 rep.warning(Path(root, ACTORS_DIR, entry.name), f"{Path(root, ACTORS_DIR, entry.name)}: not an actor of meta.json (ignored)")
     # temp files at the top level and in calibration/ or gt/
-    for d in (root, root / CALIBRATION_DIR, root / GT_DIR):
+    for d in (root, root / CALIBRATION_DIR, root / GT_DIR, root / GT_CALIBRATION_DIR):
         if d.is_dir():
             for entry in os.scandir(d):
                 if is_temp_name(entry.name):
@@ -268,6 +271,22 @@ def _check_gt_frame(seq: Sequence, frame: int, rep: ValidationReport, n_markers:
             rep.error(p, f"{p}: {k} contains NaN or inf")
 
 
+def _check_true_calibration(root: Path, meta: SequenceMeta, rig, rep: ValidationReport) -> None:
+    """``gt/calibration/`` (optional): parses, and has the cameras and image sizes of ``calibration/``."""
+    folder = root / GT_CALIBRATION_DIR
+    if not folder.exists():
+        return
+    try:
+        true_rig = read_calibration(root, meta, GT_CALIBRATION_DIR)
+    except SequenceError as exc:
+        rep.error(folder, str(exc))
+        return
+    for est, true in zip(rig, true_rig):
+        if est.image_size != true.image_size:
+            rep.error(folder / INTRI_FILE, f"{folder / INTRI_FILE}: camera {true.name!r} is {true.width}x{true.height} "
+                      f"but {est.width}x{est.height} in {root / CALIBRATION_DIR / INTRI_FILE}")
+
+
 def validate_sequence(path: str | os.PathLike, *, deep: bool = False) -> ValidationReport:
     """Check a sequence folder; never raises for a bad sequence (problems are reported).
 
@@ -292,6 +311,7 @@ def validate_sequence(path: str | os.PathLike, *, deep: bool = False) -> Validat
     structure_problems(root, meta, rig, rep)
     if rig is None:
         return rep
+    _check_true_calibration(root, meta, rig, rep)
     seq = Sequence(root, meta, rig)
     frames = range(meta.n_frames) if deep else range(1)
     # images and per-camera ground truth
@@ -359,6 +379,24 @@ def _size(n: int) -> str:
     return f"{n} B"  # pragma: no cover
 
 
+def _calibration_error_line(seq: Sequence) -> str | None:
+    """With ``gt/calibration/``: the reprojection RMS of ``calibration/`` against it over the
+    capture volume (:func:`mhhi.calibration_compare.reprojection_rms`), mean over cameras and worst."""
+    if not (seq.path / GT_CALIBRATION_DIR).exists():
+        return None
+    try:
+        true_rig = seq.gt.calibration
+        rms = reprojection_rms(true_rig, seq.rig)
+    except (SequenceError, ValueError) as exc:
+        return f"calibration   estimate; {GT_CALIBRATION_DIR} unreadable: {exc}"
+    ok = np.isfinite(rms)
+    if not ok.any():
+        return f"calibration   estimate; no camera sees the capture volume (reprojection RMS to {GT_CALIBRATION_DIR} undefined)"
+    worst = int(np.nanargmax(rms))
+    return (f"calibration   estimate: reprojection RMS to {GT_CALIBRATION_DIR} over the capture volume "
+            f"{float(np.mean(rms[ok])):.3g} px mean, {rms[worst]:.3g} px worst ({true_rig.names[worst]})")
+
+
 def summary_text(seq: Sequence, report: ValidationReport | None) -> str:
     m = seq.meta
     cams = [f"{c.name} {c.width}x{c.height}" for c in seq.rig]
@@ -389,6 +427,9 @@ def summary_text(seq: Sequence, report: ValidationReport | None) -> str:
         f"generator     {gen_line}",
         f"created       {m.created or '-'}",
     ]
+    calib_line = _calibration_error_line(seq)
+    if calib_line:
+        lines.append(calib_line)
     if m.notes:
         lines.append(f"notes         {m.notes}")
     lines.append(f"size on disk  {_size(nbytes)} in {nfiles} files")

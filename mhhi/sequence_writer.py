@@ -25,6 +25,7 @@ from .sequence_meta import (
     BACKGROUNDS_DIR,
     CALIBRATION_DIR,
     EXTRI_FILE,
+    GT_CALIBRATION_DIR,
     GT_DIR,
     INTRI_FILE,
     META_FILE,
@@ -49,14 +50,16 @@ class SequenceWriter:
     path : the sequence folder (created if missing; must be empty if it exists and is
         not a sequence)
     meta : :class:`SequenceMeta`; ``meta.cameras`` must equal ``rig.names`` in order
-    rig : :class:`mhhi.rig.Rig`, metres, world frame Z up
+    rig : :class:`mhhi.rig.Rig`, metres, world frame Z up: the calibration written to ``calibration/``
+    true_rig : the true calibration when ``rig`` is an estimate of it, written to
+        ``gt/calibration/`` (None = ``rig`` is exact; nothing written)
     overwrite : replace an existing sequence whose meta or calibration differs
     jpeg_quality : quality of ``images/`` when ``meta.image_ext == "jpg"``
     fsync : fsync every file (power-loss durability; slow)
     """
 
     def __init__(self, path: str | os.PathLike, meta: SequenceMeta, rig: Any, *, overwrite: bool = False,
-                 jpeg_quality: int = 95, fsync: bool = False) -> None:
+                 jpeg_quality: int = 95, fsync: bool = False, true_rig: Any = None) -> None:
         if not isinstance(meta, SequenceMeta):
             raise TypeError(f"meta must be a SequenceMeta, got {type(meta).__name__}")
         names = list(rig.names)
@@ -65,6 +68,11 @@ class SequenceWriter:
         self.path = Path(path)
         self.meta = meta
         self.rig = rig
+        if true_rig is not None and not meta.has_ground_truth:
+            raise ValueError("true_rig is ground truth (gt/calibration/); the meta has has_ground_truth=False")
+        if true_rig is not None and list(true_rig.names) != names:
+            raise ValueError(f"true_rig cameras {list(true_rig.names)} must equal rig cameras {names} (same order)")
+        self.true_rig = true_rig
         self.jpeg_quality = int(jpeg_quality)
         self.fsync = fsync
         self.resumed = False
@@ -110,6 +118,14 @@ class SequenceWriter:
                 return [f"existing calibration is unreadable: {exc}"]
             if not old_rig.allclose(self.rig, atol=1e-9):
                 return [f"calibration in {calib} differs from the new rig"]
+        gt_calib = root / GT_CALIBRATION_DIR
+        if self.true_rig is not None and ((gt_calib / INTRI_FILE).exists() or (gt_calib / EXTRI_FILE).exists()):
+            try:
+                old_true = read_calibration(root, old, GT_CALIBRATION_DIR)
+            except SequenceError as exc:
+                return [f"existing true calibration is unreadable: {exc}"]
+            if not old_true.allclose(self.true_rig, atol=1e-9):
+                return [f"true calibration in {gt_calib} differs from the new rig"]
         return []
 
     def _clear(self) -> None:
@@ -136,6 +152,10 @@ class SequenceWriter:
         if not ((calib / INTRI_FILE).is_file() and (calib / EXTRI_FILE).is_file()):
             calib.mkdir(exist_ok=True)
             write_easymocap(self.rig, calib)
+        gt_calib = root / GT_CALIBRATION_DIR
+        if self.true_rig is not None and not ((gt_calib / INTRI_FILE).is_file() and (gt_calib / EXTRI_FILE).is_file()):
+            gt_calib.mkdir(parents=True, exist_ok=True)
+            write_easymocap(self.true_rig, gt_calib)
         for stream in self.meta.streams or ():
             if STREAMS[stream].per_camera:
                 for cam in self.meta.cameras:

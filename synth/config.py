@@ -65,7 +65,13 @@ class SynthConfig:
         its floor at that height; converted to the suite's (Z up, floor z = 0) with the 4x4
         transform of :mod:`mhhi.synth.rig_config` (None = already the suite's frame)
 
-    The three calibration keys are left out of :meth:`to_dict` while unset, so a preset config
+    calibration_error : ``{"rms_px": 0.3, "seed": 7}``: write an *estimated* calibration to
+        ``calibration/`` (:mod:`mhhi.synth.calibration_error`: the true rig perturbed as a
+        checkerboard calibration is, to a reprojection RMS of ``rms_px`` px at the paper's
+        1296-px width, scaled with the camera width; ``seed`` defaults to ``seed``) and the true
+        one, which renders the images, to ``gt/calibration/``. None = the exact calibration.
+
+    The calibration keys are left out of :meth:`to_dict` while unset, so a preset config
     saves as it did before they existed.
     """
 
@@ -95,6 +101,7 @@ class SynthConfig:
     calibration: dict | None = None
     calibration_source: str | None = None
     world_transform: dict | None = None
+    calibration_error: dict | None = None
 
     def __post_init__(self) -> None:
         if self.preset not in PRESETS:
@@ -137,6 +144,38 @@ class SynthConfig:
                 raise ConfigError(f"distortion must be null or 5 numbers (k1, k2, p1, p2, k3), got {self.distortion!r}")
             self.distortion = d
         self._check_calibration()
+        self._check_calibration_error()
+
+    def _check_calibration_error(self) -> None:
+        ce = self.calibration_error
+        if ce is None:
+            return
+        if not isinstance(ce, dict) or "rms_px" not in ce or set(ce) - {"rms_px", "seed"}:
+            raise ConfigError(f"calibration_error must be null or an object {{'rms_px': px > 0, 'seed': int "
+                              f"(optional)}}, got {ce!r}")
+        rms = ce["rms_px"]
+        if isinstance(rms, bool) or not isinstance(rms, (int, float)) or not (np.isfinite(rms) and rms > 0):
+            raise ConfigError(f"calibration_error.rms_px must be a positive number of pixels, got {rms!r}")
+        out = {"rms_px": float(rms)}
+        if "seed" in ce:
+            seed = ce["seed"]
+            if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+                raise ConfigError(f"calibration_error.seed must be a non-negative integer, got {seed!r}")
+            out["seed"] = int(seed)
+        self.calibration_error = out
+
+    def estimated_rig(self, rig):
+        """The calibration written to ``calibration/``: ``rig`` itself, or with ``calibration_error``
+        the estimate of :func:`mhhi.synth.calibration_error.perturb_rig`."""
+        if self.calibration_error is None:
+            return rig
+        from .calibration_error import perturb_rig
+
+        ce = self.calibration_error
+        try:
+            return perturb_rig(rig, ce["rms_px"], ce.get("seed", self.seed))
+        except ValueError as exc:
+            raise ConfigError(f"calibration_error: {exc}") from None
 
     def _check_calibration(self) -> None:
         from mhhi.rig import Rig
@@ -219,7 +258,7 @@ class SynthConfig:
         d = dataclasses.asdict(self)
         if d["distortion"] is None:  # absent = pinhole, as in configs saved before the key existed
             del d["distortion"]
-        for key in ("calibration", "calibration_source", "world_transform"):
+        for key in ("calibration", "calibration_source", "world_transform", "calibration_error"):
             if d[key] is None:  # absent = the preset's rig, as in configs saved before the keys existed
                 del d[key]
         return json.loads(json.dumps(d, allow_nan=False))  # tuples -> lists, JSON-able

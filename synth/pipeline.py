@@ -7,7 +7,10 @@
 2. generates the motion with ``mhhi.synth.interactions.generate_interaction`` (or takes the
    ``poses`` given);
 3. writes ``meta.json`` (the generator block holds the full config, the seed and, for given
-   poses, a hash of them), the calibration, the actors and ``gt/markers.json``;
+   poses, a hash of them), the calibration, the actors and ``gt/markers.json``; with
+   ``calibration_error`` ``calibration/`` gets the estimated rig
+   (:mod:`mhhi.synth.calibration_error`) and ``gt/calibration/`` the true one, which every
+   image, label and marker visibility below is rendered with;
 4. renders one clean background plate per camera: the actors are moved 50 m below the floor
    (out of every view and below the floor, so they cast no shadow) and the studio is rendered
    at ``plate_spp`` (default 4 x spp);
@@ -156,7 +159,9 @@ def _config_from_meta(meta) -> SynthConfig:
 
 
 def _worker_state(path: str) -> dict:
-    """Per process, per sequence: writer, config, actors, plates and renderer (built once)."""
+    """Per process, per sequence: writer, config, actors, plates and renderer (built once).
+    ``rig`` is the true calibration the images are rendered with (``gt/calibration/`` when
+    ``calibration/`` holds an estimate)."""
     key = path + ":" + hashlib.sha256((Path(path) / "meta.json").read_bytes()).hexdigest()
     st = _WORKER.get(key)
     if st is None:
@@ -169,12 +174,15 @@ def _worker_state(path: str) -> dict:
         seq = Sequence.open(path, check=False)
         config = _config_from_meta(seq.meta)
         actors = [Actor.load(seq.actor_path(a)) for a in seq.meta.actors]
+        gt_rig = seq.gt.calibration
+        true_rig = seq.rig if gt_rig is None else gt_rig
         st = {
             "seq": seq,
+            "rig": true_rig,
             "config": config,
-            "writer": SequenceWriter(path, seq.meta, seq.rig),
+            "writer": SequenceWriter(path, seq.meta, seq.rig, true_rig=gt_rig),
             "actors": actors,
-            "renderer": Renderer(seq.rig, actors),
+            "renderer": Renderer(true_rig, actors),
             "plates": {},
         }
         _WORKER.clear()  # one sequence at a time per process: free the previous renderer
@@ -215,7 +223,7 @@ def render_frame(job: tuple) -> dict:
 
 def render_frame_with(st: dict, f: int, poses: np.ndarray, penetration: float | None = None) -> dict:
     """:func:`render_frame` with the worker state ``st`` given (``config``, ``renderer``,
-    ``writer``, ``actors``, ``seq`` or ``rig``, ``plates``: see :func:`_worker_state`).
+    ``writer``, ``actors``, ``rig`` (the true one) or ``seq``, ``plates``: see :func:`_worker_state`).
 
     Stages (seconds in the result): ``skin`` (skinning, joints, markers and the vertex update),
     ``color`` (all cameras in one batched render, :meth:`mhhi.synth.render.Renderer.render_colors`),
@@ -223,7 +231,7 @@ def render_frame_with(st: dict, f: int, poses: np.ndarray, penetration: float | 
     subtraction, marker visibility) and ``io`` (writing the files)."""
     t = {"skin": 0.0, "color": 0.0, "labels": 0.0, "derive": 0.0, "io": 0.0}
     cfg, r, w, actors = st["config"], st["renderer"], st["writer"], st["actors"]
-    rig = st["seq"].rig if "seq" in st else st["rig"]
+    rig = st["rig"] if "rig" in st else st["seq"].rig
     t0 = time.perf_counter()
     poses = np.asarray(poses, dtype=np.float64)
     verts = [a.skin(p) for a, p in zip(actors, poses)]
@@ -354,7 +362,8 @@ def synthesize(config: SynthConfig, out: str | os.PathLike, *, poses: np.ndarray
         generator=GeneratorInfo(GENERATOR_NAME, GENERATOR_VERSION, gen_config, config.seed),
         notes=f"synthetic {config.interaction} ({_rig_note(config)}), rendered with Mitsuba at {config.spp} spp",
     )
-    w = SequenceWriter(out, meta, rig, overwrite=overwrite)
+    est_rig = config.estimated_rig(rig)  # what calibration/ holds; the images are rendered with rig
+    w = SequenceWriter(out, meta, est_rig, overwrite=overwrite, true_rig=None if est_rig is rig else rig)
     for a in actors:
         if not w.has_actor(a.name):
             w.write_actor(a)

@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from mhhi.calibration_compare import CAPTURE_VOLUME_M, capture_volume_points
 from mhhi.camera import Camera
 from mhhi.rig import Rig
 
@@ -31,10 +32,6 @@ UP_AXES: dict[str, np.ndarray] = {
     "-x": np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]]),
 }
 WORLD_TRANSFORM_KEYS = ("up", "floor")
-
-#: capture volume every camera must see part of: a box centred at the origin on the floor, metres
-CAPTURE_VOLUME_M = (3.0, 3.0, 2.0)
-_GRID = (7, 7, 5)  # sample points of the box per axis
 
 
 def parse_world_transform(value: Any) -> dict | None:
@@ -73,13 +70,6 @@ def to_suite_world(rig: Rig, up: str = "z", floor: float = 0.0) -> Rig:
         R = c.R @ A.T
         cams.append(Camera(c.name, c.K, c.dist, R, c.t + float(floor) * R[:, 2], c.width, c.height))
     return Rig(cams)
-
-
-def capture_volume_points() -> np.ndarray:
-    """(N, 3) grid of points filling :data:`CAPTURE_VOLUME_M` (centred at the origin, 0 <= z)."""
-    sx, sy, sz = CAPTURE_VOLUME_M
-    axes = [np.linspace(-sx / 2, sx / 2, _GRID[0]), np.linspace(-sy / 2, sy / 2, _GRID[1]), np.linspace(0.0, sz, _GRID[2])]
-    return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
 
 
 def blind_cameras(rig: Rig) -> list[str]:
