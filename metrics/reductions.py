@@ -44,29 +44,12 @@ def _present(x: np.ndarray, name: str) -> np.ndarray:
     return x[~np.isnan(x)]
 
 
-def _nanmean(x: np.ndarray) -> float:
-    v = _present(x, "nanmean")
-    return float(v.mean()) if v.size else float("nan")
-
-
-def _nanstd(x: np.ndarray) -> float:
-    v = _present(x, "nanstd")
-    return float(v.std(ddof=0)) if v.size else float("nan")
-
-
-def _nanmedian(x: np.ndarray) -> float:
-    v = _present(x, "nanmedian")
-    return float(np.median(v)) if v.size else float("nan")
-
-
-def _nanp90(x: np.ndarray) -> float:
-    v = _present(x, "nanp90")
-    return float(np.percentile(v, 90)) if v.size else float("nan")
-
-
-def _nanmax(x: np.ndarray) -> float:
-    v = _present(x, "nanmax")
-    return float(v.max()) if v.size else float("nan")
+def _skipping_nan(name: str, fn: Callable[[np.ndarray], float]) -> Callable[[np.ndarray], float]:
+    """The reduction ``fn`` over the non-NaN entries (:func:`_present`), NaN when none is left."""
+    def reduction(x: np.ndarray) -> float:
+        v = _present(x, name)
+        return float(fn(v)) if v.size else float("nan")
+    return reduction
 
 
 def _max_of_frame_means(x: np.ndarray) -> float:
@@ -82,11 +65,11 @@ REDUCTIONS: dict[str, Callable[[np.ndarray], float]] = {
     "sum": lambda x: float(np.sum(x)),
     "median": lambda x: float(np.median(x)),
     "max": lambda x: float(np.max(x)),
-    "nanmean": _nanmean,
-    "nanstd": _nanstd,
-    "nanmedian": _nanmedian,
-    "nanp90": _nanp90,
-    "nanmax": _nanmax,
+    "nanmean": _skipping_nan("nanmean", np.mean),
+    "nanstd": _skipping_nan("nanstd", np.std),  # population std, ddof = 0
+    "nanmedian": _skipping_nan("nanmedian", np.median),
+    "nanp90": _skipping_nan("nanp90", lambda v: np.percentile(v, 90)),
+    "nanmax": _skipping_nan("nanmax", np.max),
     "max_of_frame_means": _max_of_frame_means,
 }
 

@@ -55,7 +55,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from .atomic import atomic_path, write_json_atomic
+from .atomic import atomic_path, atomic_write_text, write_json_atomic
 from .camera import Camera
 from .rig import Rig
 
@@ -551,12 +551,7 @@ def write_pose2sim(rig: Rig, path: str | os.PathLike) -> Path:
     with Python's shortest round-trip ``repr``, so :func:`read_pose2sim` returns ``K``,
     ``dist`` and ``t`` exactly and ``R`` up to the Rodrigues round trip (~1e-15).
     """
-    text = pose2sim_toml(rig)
-    path = Path(path)
-    with atomic_path(path) as tmp:
-        with open(tmp, "x", encoding="utf-8", newline="\n") as f:
-            f.write(text)
-    return path
+    return atomic_write_text(Path(path), pose2sim_toml(rig))
 
 
 # --------------------------------------------------------------------------- any rig

@@ -17,14 +17,13 @@ millimetres, 0 where there is no surface.
 """
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Iterable, Mapping
 
 import numpy as np
 
-from .sequence_meta import GT_CALIBRATION_DIR, SequenceError, SequenceMeta, mask_to_bool
+from .sequence_meta import GT_CALIBRATION_DIR, SequenceError, SequenceMeta, mask_to_bool, read_json_file
 from .skeleton import N_DOFS, N_JOINTS
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -244,10 +243,7 @@ def read_markers_json(path: Path, meta: SequenceMeta) -> dict:
     """Parse and check gt/markers.json; SequenceError naming ``path`` on any problem."""
     if not path.is_file():
         raise SequenceError(f"{path}: missing marker file")
-    try:
-        d = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise SequenceError(f"{path}: cannot parse: {exc}") from None
+    d = read_json_file(path)
     check_markers_dict(d, meta, str(path))
     return d
 

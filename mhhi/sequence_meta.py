@@ -143,6 +143,15 @@ def _check_names(value: Any, what: str, *, allow_empty: bool = False, pattern: r
     return names
 
 
+def read_json_file(path: Path, label: str = "") -> Any:
+    """The parsed JSON of a sequence file; SequenceError ``"<path>: cannot parse [label]: ..."``
+    when it cannot be read or parsed."""
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise SequenceError(f"{path}: cannot parse{' ' + label if label else ''}: {exc}") from None
+
+
 @dataclass
 class GeneratorInfo:
     """What produced a synthetic sequence: program ``name`` and ``version``, its full
@@ -375,11 +384,7 @@ class SequenceMeta:
             p = p / META_FILE
         if not p.is_file():
             raise SequenceError(f"{p}: missing meta.json (not an mhhi sequence folder?)")
-        try:
-            d = json.loads(p.read_text(encoding="utf-8"))
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-            raise SequenceError(f"{p}: cannot parse meta.json: {exc}") from None
-        return cls.from_dict(d, source=p)
+        return cls.from_dict(read_json_file(p, "meta.json"), source=p)
 
     def differences(self, other: "SequenceMeta", *, ignore: Iterable[str] = ("created",)) -> list[str]:
         """Human-readable list of fields that differ (``created`` ignored by default)."""
@@ -414,5 +419,6 @@ __all__ = [
     "frame_file",
     "mask_to_bool",
     "now_iso",
+    "read_json_file",
     "parse_frame_file",
 ]

@@ -29,6 +29,7 @@ import numpy as np
 from mhhi.calibration_compare import camera_reprojection_rms, capture_volume_points
 from mhhi.camera import Camera
 from mhhi.rig import Rig
+from mhhi.rotation import axis_angle_matrix
 
 #: width (px) at which ``rms_px`` is stated: the paper's cameras (1296 x 972)
 PAPER_WIDTH_PX = 1296
@@ -40,14 +41,10 @@ RMS_RTOL = 1e-3
 ERROR_SHAPE = {"focal": 2e-3, "principal_px": 1.0, "k1": 5e-3, "k2": 5e-3, "rotation_rad": 1e-3, "centre_m": 3e-3}
 
 
-def _rodrigues(w: np.ndarray) -> np.ndarray:
-    """Rotation matrix ``exp([w]_x)`` of an axis-angle vector (Rodrigues' formula)."""
+def _rotation(w: np.ndarray) -> np.ndarray:
+    """Rotation matrix ``exp([w]_x)`` of an axis-angle vector (identity for a zero vector)."""
     th = float(np.linalg.norm(w))
-    if th < 1e-15:
-        return np.eye(3)
-    k = w / th
-    Kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-    return np.eye(3) + np.sin(th) * Kx + (1.0 - np.cos(th)) * (Kx @ Kx)
+    return np.eye(3) if th < 1e-15 else axis_angle_matrix(w / th, th)
 
 
 def error_shape(seed: int, cam: int) -> dict[str, np.ndarray]:
@@ -73,7 +70,7 @@ def apply_error(cam: Camera, shape: dict[str, np.ndarray], scale: float) -> Came
     dist = np.zeros(5)
     dist[: len(cam.dist)] = cam.dist
     dist[:2] += s * shape["k12"]
-    R = _rodrigues(s * shape["rotation"]) @ cam.R
+    R = _rotation(s * shape["rotation"]) @ cam.R
     C = cam.center + s * shape["centre"]
     return Camera(cam.name, K, dist, R, -R @ C, cam.width, cam.height)
 

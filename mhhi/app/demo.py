@@ -92,12 +92,10 @@ def mean_joint_speed(actors, poses: np.ndarray, fps: float) -> float:
 
 def surface_distance_mm(actors, poses: np.ndarray) -> np.ndarray:
     """(T,) smallest distance between the two skinned bodies per frame, mm, negative when they
-    interpenetrate (:func:`mhhi.contact.interpenetration`); ``<= 0`` means the bodies touch."""
-    from mhhi.contact import interpenetration
+    interpenetrate (:func:`mhhi.synth.contact.measure`); ``<= 0`` means the bodies touch."""
+    from mhhi.synth.contact import measure
 
-    a, b = actors
-    poses = np.asarray(poses, dtype=np.float64)
-    _, dist = interpenetration(a, a.skin(poses[:, 0]), b, b.skin(poses[:, 1]))
+    _, dist = measure(actors, np.asarray(poses, dtype=np.float64))
     return dist * 1000.0
 
 
