@@ -7,6 +7,7 @@ A suite is a small TOML (or JSON) file::
     rank_by = "marker_mean_mm"              # optional: the leaderboard's ranking metric (default)
     reference = "oracle"                    # optional: a tracker of the suite; the leaderboard adds
                                             # paired per-frame differences of the others against it
+    paired = ["marker_mean_mm"]             # optional: the metrics of those sections (default: rank_by)
 
     [[sequences]]
     name = "tiny-handshake"                 # unique; names the results rows
@@ -15,6 +16,7 @@ A suite is a small TOML (or JSON) file::
     [[sequences]]
     name = "my-capture"
     path = "data/my_capture"                # an existing sequence, relative to the suite file
+    group = "real"                          # optional: paired differences are also pooled per group
 
     [[trackers]]
     name = "oracle"                         # label in the results; the registry name by default
@@ -56,6 +58,8 @@ class SequenceEntry:
     name: str
     path: str | None = None
     synth: dict | None = None
+    #: optional group label (e.g. a realism level): the leaderboard pools paired differences per group
+    group: str | None = None
 
 
 @dataclass(frozen=True)
@@ -84,11 +88,14 @@ class Suite:
     rank_by: str = "marker_mean_mm"
     #: a tracker name of the suite the leaderboard compares the others with, frame by frame
     reference: str | None = None
+    #: the metrics of the paired-differences sections (default: ``rank_by`` alone)
+    paired: tuple[str, ...] = ()
 
     def to_dict(self) -> dict:
         return {
             "name": self.name, "description": self.description, "source": self.source, "rank_by": self.rank_by,
             **({"reference": self.reference} if self.reference else {}),
+            **({"paired": list(self.paired)} if self.paired else {}),
             "sequences": [{k: v for k, v in vars(s).items() if v is not None} for s in self.sequences],
             "trackers": [{k: (list(v) if isinstance(v, tuple) else v) for k, v in vars(t).items() if v is not None}
                          for t in self.trackers],
@@ -109,7 +116,7 @@ def _check_keys(d: Any, allowed: set[str], required: set[str], where: str) -> di
 
 def parse_suite(d: Any, source: str = "<suite>") -> Suite:
     """Check and build a :class:`Suite` from a parsed TOML/JSON object."""
-    _check_keys(d, {"name", "description", "rank_by", "reference", "sequences", "trackers"},
+    _check_keys(d, {"name", "description", "rank_by", "reference", "paired", "sequences", "trackers"},
                 {"name", "sequences", "trackers"}, source)
     name = d["name"]
     rank_by = d.get("rank_by", "marker_mean_mm")
@@ -119,13 +126,22 @@ def parse_suite(d: Any, source: str = "<suite>") -> Suite:
         raise SuiteError(f"{source}: rank_by must be a metric name, one of {sorted(METRICS)}; got {rank_by!r}")
     if not isinstance(name, str) or not _NAME.match(name):
         raise SuiteError(f"{source}: name must be letters, digits, _ . + - (got {name!r})")
+    paired = d.get("paired", [])
+    if not isinstance(paired, list) or not all(isinstance(m, str) for m in paired):
+        raise SuiteError(f"{source}: paired must be a list of metric names, got {paired!r}")
+    for m in paired:
+        if m not in METRICS:
+            raise SuiteError(f"{source}: paired metric {m!r} is not a metric, one of {sorted(METRICS)}")
     base = Path(source).parent if source != "<suite>" else Path(".")
     seqs, trks = [], []
     for k, s in enumerate(d["sequences"] or []):
         where = f"{source}: sequences[{k}]"
-        _check_keys(s, {"name", "path", "synth"}, {"name"}, where)
+        _check_keys(s, {"name", "path", "synth", "group"}, {"name"}, where)
         if not isinstance(s["name"], str) or not _NAME.match(s["name"]):
             raise SuiteError(f"{where}: name must be letters, digits, _ . + - (got {s['name']!r})")
+        group = s.get("group")
+        if group is not None and (not isinstance(group, str) or not _NAME.match(group)):
+            raise SuiteError(f"{where} ({s['name']}): group must be letters, digits, _ . + - (got {group!r})")
         if ("path" in s) == ("synth" in s):
             raise SuiteError(f"{where} ({s['name']}): give exactly one of 'path' (an existing sequence) or 'synth' (a config)")
         if "synth" in s:
@@ -135,10 +151,10 @@ def parse_suite(d: Any, source: str = "<suite>") -> Suite:
                 SynthConfig.from_dict({"name": s["name"], **s["synth"]}, source=where)
             except (ConfigError, TypeError, ValueError) as e:
                 raise SuiteError(f"{where} ({s['name']}): invalid synth config: {e}") from None
-            seqs.append(SequenceEntry(s["name"], synth=dict(s["synth"])))
+            seqs.append(SequenceEntry(s["name"], synth=dict(s["synth"]), group=group))
         else:
             p = Path(s["path"])
-            seqs.append(SequenceEntry(s["name"], path=str(p if p.is_absolute() else (base / p))))
+            seqs.append(SequenceEntry(s["name"], path=str(p if p.is_absolute() else (base / p)), group=group))
     for k, t in enumerate(d["trackers"] or []):
         where = f"{source}: trackers[{k}]"
         _check_keys(t, {"name", "tracker", "params", "frames", "sequences", "reference"}, {"name"}, where)
@@ -176,7 +192,8 @@ def parse_suite(d: Any, source: str = "<suite>") -> Suite:
         if t.reference is not None and (t.reference not in names or t.reference == t.name):
             raise SuiteError(f"{source}: trackers[{k}] ({t.name}): reference must name another of the suite's "
                              f"trackers {names}; got {t.reference!r}")
-    return Suite(name, tuple(seqs), tuple(trks), str(d.get("description", "")), source, rank_by, reference)
+    return Suite(name, tuple(seqs), tuple(trks), str(d.get("description", "")), source, rank_by, reference,
+                 tuple(paired))
 
 
 def load_suite(path: str | os.PathLike) -> Suite:

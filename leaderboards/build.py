@@ -25,7 +25,8 @@ def build_leaderboard(results_dir: str | os.PathLike, out_dir: str | os.PathLike
     ``reference`` (default: the suite's ``reference``, if any) adds a section of paired
     per-frame differences of every other tracker against that one, or against the tracker its
     suite entry names as its ``reference`` (:func:`mhhi.leaderboards.paired.paired_differences`, on
-    ``primary``) and its forest plot.
+    ``primary``, or one section per metric of the suite's ``paired`` list; pooled also per
+    sequence ``group``) and its forest plot.
 
     Returns ``{"markdown": Path, "html": Path, "plots": [Path, ...], "title": str, "rank_by": str,
     "reference": str | None, "sequences": [...], "trackers": [...], "failures": int}``. Raises ValueError naming the
@@ -61,26 +62,32 @@ def build_leaderboard(results_dir: str | os.PathLike, out_dir: str | os.PathLike
             md_plots.setdefault(seq, {})[caption] = f"plots/{name}"
             html_plots.setdefault(seq, {})[caption] = png
     reference = reference or folder.suite.get("reference")
-    paired = None
+    paired = []
     if reference:
-        if primary not in PER_FRAME_METRIC:
-            raise ValueError(f"leaderboard of {results_dir}: paired differences against {reference!r} need a metric "
-                             f"with per-frame values, one of {sorted(PER_FRAME_METRIC)}; ranking by {primary!r}")
+        metrics = list(folder.suite.get("paired") or [primary])
+        for metric in metrics:
+            if metric not in PER_FRAME_METRIC:
+                raise ValueError(f"leaderboard of {results_dir}: paired differences against {reference!r} need a metric "
+                                 f"with per-frame values, one of {sorted(PER_FRAME_METRIC)}; got {metric!r}")
         own = {t["name"]: t["reference"] for t in folder.suite.get("trackers", [])
                if isinstance(t, dict) and t.get("reference") and "name" in t}
-        try:
-            paired = paired_differences(folder.per_frame, reference, primary, references=own)
-        except ValueError as e:
-            raise ValueError(f"leaderboard of {results_dir}: {e}") from None
-        png = plot_paired(paired, colors)
-        if png is not None:
-            name = f"paired_{primary}.png"
-            written.append(atomic_write_bytes(plot_dir / name, png))
-            paired.plot = (f"plots/{name}", png)
+        groups = {s["name"]: s["group"] for s in folder.suite.get("sequences", [])
+                  if isinstance(s, dict) and s.get("group") and "name" in s}
+        for metric in metrics:
+            try:
+                pr = paired_differences(folder.per_frame, reference, metric, references=own, groups=groups)
+            except ValueError as e:
+                raise ValueError(f"leaderboard of {results_dir}: {e}") from None
+            png = plot_paired(pr, colors)
+            if png is not None:
+                name = f"paired_{metric}.png"
+                written.append(atomic_write_bytes(plot_dir / name, png))
+                pr.plot = (f"plots/{name}", png)
+            paired.append(pr)
     md = atomic_write_text(out / "leaderboard.md", render_markdown(folder, title=title, primary=primary, plots=md_plots,
-                                                                   paired=paired))
+                                                                   paired=paired or None))
     html = atomic_write_text(out / "leaderboard.html", render_html(folder, title=title, primary=primary, plots=html_plots,
-                                                                   paired=paired))
+                                                                   paired=paired or None))
     return {
         "markdown": md,
         "html": html,

@@ -88,13 +88,16 @@ def render_html(
         '<h2 id="overall">Overall</h2>',
         html_table(overall_table(res, primary), "overall") if not res.empty else "<p>No results.</p>",
     ]
-    if paired is not None:
-        pt = paired_table(paired)
-        b += [f'<h2 id="paired">Paired differences against {escape(paired.reference)}</h2>', html_table(pt, "paired")]
+    many = isinstance(paired, (list, tuple)) and len(paired) > 1
+    for i, pr in enumerate([] if paired is None else paired if isinstance(paired, (list, tuple)) else [paired]):
+        on = f" on {pr.metric}" if many else ""
+        pt = paired_table(pr)
+        b += [f'<h2 id="paired{"" if i == 0 else i}">Paired differences against {escape(pr.reference)}{escape(on)}</h2>',
+              html_table(pt, "paired")]
         b += [f"<p>{escape(n)}</p>" for n in pt.notes]
-        if paired.plot is not None:
-            cap = f"paired differences against {paired.reference}"
-            b.append(f'<figure><img src="{data_uri(paired.plot[1])}" alt="{escape(cap)}"><figcaption>{escape(cap)}</figcaption></figure>')
+        if pr.plot is not None:
+            cap = f"paired differences against {pr.reference}{on}"
+            b.append(f'<figure><img src="{data_uri(pr.plot[1])}" alt="{escape(cap)}"><figcaption>{escape(cap)}</figcaption></figure>')
     for k, seq in enumerate(seqs):
         b.append(f'<h2 id="seq-{k}">Sequence: {escape(seq)}</h2>')
         b.append(html_table(sequence_table(ranked[ranked["sequence"] == seq], failed.get(seq)), "sequence"))

@@ -84,7 +84,8 @@ def render_markdown(
     paired=None,
 ) -> str:
     """Markdown text of the leaderboard. ``plots``: sequence -> {caption: relative path};
-    ``paired``: a :class:`mhhi.leaderboards.paired.PairedResult` for the paired-differences section."""
+    ``paired``: a :class:`mhhi.leaderboards.paired.PairedResult` (or a list of them, one per
+    metric) for the paired-differences sections."""
     page = page_facts(folder, title, primary)
     res, ranked, failed, seqs = folder.results, page.ranked, page.failed, page.sequences
     out = [f"# {escape_md(page.title)}", ""]
@@ -94,12 +95,14 @@ def render_markdown(
         out += ["No results.", ""]
     else:
         out += [markdown_table(overall_table(res, primary)), ""]
-    if paired is not None:
-        out += [f"## Paired differences against {escape_md(paired.reference)}", ""]
-        pt = paired_table(paired)
+    many = isinstance(paired, (list, tuple)) and len(paired) > 1
+    for pr in ([] if paired is None else paired if isinstance(paired, (list, tuple)) else [paired]):
+        on = f" on {pr.metric}" if many else ""
+        out += [f"## Paired differences against {escape_md(pr.reference)}{escape_md(on)}", ""]
+        pt = paired_table(pr)
         out += [markdown_table(pt), ""] + [escape_md(n) for n in pt.notes] + [""]
-        if paired.plot is not None:
-            out += [f"![paired differences against {escape_md(paired.reference)}]({paired.plot[0]})", ""]
+        if pr.plot is not None:
+            out += [f"![paired differences against {escape_md(pr.reference)}{escape_md(on)}]({pr.plot[0]})", ""]
     for seq in seqs:
         out += [f"## Sequence: {escape_md(seq)}", ""]
         r = ranked[ranked["sequence"] == seq]

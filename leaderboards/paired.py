@@ -63,6 +63,10 @@ class PairedResult:
     #: (relative path, PNG bytes) of its forest plot, set by the leaderboard builder
     plot: tuple[str, bytes] | None = None
 
+    def groups(self) -> list[str]:
+        """The group labels with pooled rows (``sequence == "pooled <group>"``), in order."""
+        return [s[len("pooled "):] for s in dict.fromkeys(self.table["sequence"]) if str(s).startswith("pooled ")]
+
     def pooled(self) -> pd.DataFrame:
         """The pooled rows, best difference first (ties by tracker name)."""
         p = self.table[self.table["sequence"] == "pooled"]
@@ -92,7 +96,7 @@ def _verdict(lo: float, hi: float, higher_is_better: bool) -> str:
 
 
 def paired_differences(per_frame: pd.DataFrame, reference: str, metric: str = "iou", *,
-                       references: dict[str, str] | None = None,
+                       references: dict[str, str] | None = None, groups: dict[str, str] | None = None,
                        n_boot: int = 2000, seed: int = 0, level: float = 0.95) -> PairedResult:
     """Paired per-frame differences of every tracker against ``reference`` (module docstring).
 
@@ -101,6 +105,8 @@ def paired_differences(per_frame: pd.DataFrame, reference: str, metric: str = "i
     metric : a results metric with per-frame values (:data:`PER_FRAME_METRIC`)
     references : tracker -> its own reference instead (an ablation run under a changed
         condition against the full model under the same condition)
+    groups : sequence -> group label; each group also gets pooled rows over its sequences
+        (``sequence == "pooled <group>"``, pooled and resampled like the overall row)
     Raises ValueError naming the metric or the reference when there is nothing to compare."""
     if metric not in PER_FRAME_METRIC:
         raise ValueError(f"paired differences: metric {metric!r} has no per-frame values; "
@@ -129,7 +135,7 @@ def paired_differences(per_frame: pd.DataFrame, reference: str, metric: str = "i
         ref = references.get(trk, reference)
         if trk == ref:
             continue
-        boots, deltas, n_tot, ref_means, trk_means = [], [], 0, [], []
+        boots, deltas, n_tot, ref_means, trk_means, done = [], [], 0, [], [], []
         for seq in sequences:
             if seq not in wide.index.get_level_values(0):
                 continue
@@ -148,15 +154,24 @@ def paired_differences(per_frame: pd.DataFrame, reference: str, metric: str = "i
             ref_means.append(pair[ref].mean())
             trk_means.append(pair[trk].mean())
             n_tot += n
+            done.append((seq, n, b if n >= 2 else None))
             rows.append((trk, ref, seq, n, ref_means[-1], trk_means[-1], deltas[-1], lo, hi, _verdict(lo, hi, hib)))
         if not deltas:
             continue
-        if len(boots) == len(deltas):
-            lo, hi = np.quantile(np.mean(boots, axis=0), [alpha, 1 - alpha])
-        else:
-            lo = hi = math.nan
-        rows.append((trk, ref, "pooled", n_tot, float(np.mean(ref_means)), float(np.mean(trk_means)), float(np.mean(deltas)),
-                     lo, hi, _verdict(lo, hi, hib)))
+        pools = [("pooled", list(range(len(done))))]
+        for g in dict.fromkeys((groups or {}).values()):
+            pools.append((f"pooled {g}", [i for i, (sq, _, _) in enumerate(done) if (groups or {}).get(sq) == g]))
+        for label, idx in pools:
+            if not idx:
+                continue
+            bs = [done[i][2] for i in idx]
+            if all(b is not None for b in bs):
+                lo, hi = np.quantile(np.mean(bs, axis=0), [alpha, 1 - alpha])
+            else:
+                lo = hi = math.nan
+            rows.append((trk, ref, label, int(sum(done[i][1] for i in idx)), float(np.mean([ref_means[i] for i in idx])),
+                         float(np.mean([trk_means[i] for i in idx])), float(np.mean([deltas[i] for i in idx])),
+                         lo, hi, _verdict(lo, hi, hib)))
     table = pd.DataFrame(rows, columns=["tracker", "reference", "sequence", "n_frames", "reference_mean", "tracker_mean", "delta",
                                         "ci_low", "ci_high", "verdict"])
     return PairedResult(reference, metric, pfm, table, sequences)

@@ -180,9 +180,10 @@ def paired_table(result) -> Table:
     m = result.metric
     pooled = result.pooled()
     seqs = [s for s in result.sequences if (t["sequence"] == s).any()]
+    groups = result.groups()
     against = bool((pooled["reference"] != result.reference).any())
     headers = (["Tracker"] + (["Against"] if against else []) + [f"Δ {COLUMN_LABELS.get(m, m)} [95% CI]", "Verdict", "Frames"]
-               + [str(s) for s in seqs])
+               + [f"{g} (pooled) [95% CI]" for g in groups] + [str(s) for s in seqs])
     rows = []
     for _, r in pooled.iterrows():
         ci = (f" [{format_delta(m, r['ci_low'])}, {format_delta(m, r['ci_high'])}]"
@@ -193,6 +194,14 @@ def paired_table(result) -> Table:
         row += [Cell(format_delta(m, r["delta"]) + ci),
                 Cell(str(r["verdict"]), r["verdict"] not in ("tie", DASH), numeric=False),
                 Cell(str(int(r["n_frames"])))]
+        for g in groups:
+            q = t[(t["tracker"] == r["tracker"]) & (t["sequence"] == f"pooled {g}")]
+            if q.empty:
+                row.append(Cell(DASH))
+                continue
+            q = q.iloc[0]
+            ci = f" [{format_delta(m, q['ci_low'])}, {format_delta(m, q['ci_high'])}]" if np.isfinite(q["ci_low"]) else ""
+            row.append(Cell(f"{format_delta(m, q['delta'])}{ci} {q['verdict']}"))
         for s in seqs:
             q = t[(t["tracker"] == r["tracker"]) & (t["sequence"] == s)]
             row.append(Cell(DASH) if q.empty else
@@ -204,7 +213,8 @@ def paired_table(result) -> Table:
              f"({'' if unit == 'fraction' else unit + ', '}{'higher' if METRICS[m].higher_is_better else 'lower'} "
              "is better), averaged per sequence; the pooled Δ is the mean over the sequences. "
              "95% CI: moving-block bootstrap over frames (blocks of ceil(sqrt(n)) frames, 2000 resamples). "
-             "better / worse: the interval excludes 0; tie: it does not."]
+             "better / worse: the interval excludes 0; tie: it does not."
+             + (" A group's column pools its sequences the same way." if groups else "")]
     return Table(headers, rows, notes)
 
 

@@ -230,3 +230,39 @@ def test_suite_reference_must_be_one_of_its_trackers():
     assert suite.trackers[1].reference == "oracle" and suite.to_dict()["trackers"][1]["reference"] == "oracle"
     with pytest.raises(SuiteError, match=r"trackers\[1\] \(frozen\): reference must name another"):
         parse_suite({**d, "trackers": [{"name": "oracle"}, {"name": "frozen", "reference": "frozen"}]})
+
+
+def test_groups_pool_their_own_sequences_and_the_table_shows_them():
+    """Two groups of two sequences: a tracker is +0.01 on group a's sequences and -0.02 on group
+    b's (constant offsets): each group's pooled row has exactly its offset and verdict, the
+    overall pooled row the mean over all four sequences, and the table a column per group."""
+    rng = np.random.default_rng(1)
+    series, groups = {}, {}
+    for s, g, c in (("a1", "a", 0.01), ("a2", "a", 0.01), ("b1", "b", -0.02), ("b2", "b", -0.02)):
+        r = 0.7 + 0.05 * rng.standard_normal(12)
+        series[(s, "ref")], series[(s, "t")] = r, r + c
+        groups[s] = g
+    res = paired_differences(per_frame(series), "ref", "iou", groups=groups)
+    t = res.table.set_index(["tracker", "sequence"])
+    assert res.groups() == ["a", "b"]
+    assert t.loc[("t", "pooled a"), "delta"] == pytest.approx(0.01, abs=1e-12)
+    assert t.loc[("t", "pooled a"), "verdict"] == "better"
+    assert t.loc[("t", "pooled b"), "delta"] == pytest.approx(-0.02, abs=1e-12)
+    assert t.loc[("t", "pooled b"), "verdict"] == "worse"
+    assert t.loc[("t", "pooled"), "delta"] == pytest.approx(-0.005, abs=1e-12)
+    assert t.loc[("t", "pooled a"), "n_frames"] == 24
+    table = paired_table(res)
+    assert "a (pooled) [95% CI]" in table.headers and "b (pooled) [95% CI]" in table.headers
+    assert list(res.pooled()["tracker"]) == ["t"]  # group rows are not overall pooled rows
+
+
+def test_suite_groups_and_paired_metrics_are_checked():
+    base = {"name": "s", "trackers": [{"name": "oracle"}],
+            "sequences": [{"name": "x", "path": "x", "group": "studio"}]}
+    suite = parse_suite({**base, "paired": ["marker_mean_mm"]})
+    assert suite.sequences[0].group == "studio" and suite.paired == ("marker_mean_mm",)
+    assert suite.to_dict()["sequences"][0]["group"] == "studio"
+    with pytest.raises(SuiteError, match="paired metric 'nope'"):
+        parse_suite({**base, "paired": ["nope"]})
+    with pytest.raises(SuiteError, match="group must be"):
+        parse_suite({**base, "sequences": [{"name": "x", "path": "x", "group": "a b"}]})
