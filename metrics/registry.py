@@ -39,6 +39,7 @@ from .joints import mpjpe, pa_mpjpe, pck_correct, pcp_correct
 from .markers import marker_errors_mm
 from .reductions import REDUCTIONS, reduce
 from .segmentation import iou, person_boundary_f
+from .surface import surface_distances, symmetric_surface_distance
 
 __all__ = ["PAIR", "UNITS", "DIRECTIONS", "GROUPS", "TABLE_NAMES", "Input", "INPUTS", "Breakdown", "Metric",
            "build_registry", "METRICS", "metric_info"]
@@ -65,6 +66,11 @@ def _pool_frames(samples: list) -> np.ndarray:
 
 def _pool_persons(samples: list) -> np.ndarray:
     return np.stack(samples, axis=-1)
+
+
+def _pool_per_frame(samples: list) -> np.ndarray:
+    """(T,) or (T, n_k) samples per actor -> (T, sum n_k): a frame's samples are all actors'."""
+    return np.concatenate([np.asarray(s).reshape(len(s), -1) for s in samples], axis=1)
 
 
 @dataclass(frozen=True, eq=False)
@@ -101,6 +107,15 @@ INPUTS: dict[str, Input] = {i.name: i for i in (
     Input("joints", "poses", False, {"per_frame": 0}, _pool_frames,
           "gt / estimate: the actor's joints (T, 17, 3), estimate by forward kinematics of the run's "
           "poses; runs that estimate poses. Pair: each actor's frames count as frames of their own (N T)."),
+    Input("gt_surface", "poses", False, {"per_frame": 0}, _pool_per_frame,
+          "gt: the performer's surface (mhhi.metrics.surface.Surface: seq.gt.surfaces, the performer's faces); "
+          "estimate: the run's surface (its vertices with its faces, else the faces of actors/<actor>; without "
+          "vertices actors/<actor> skinned with the run's poses); runs that estimate poses. Pair: a frame's "
+          "samples are those of both actors (T, sum)."),
+    Input("projection", "poses", True, {"per_frame": 0, "per_view": 1}, _pool_persons,
+          "gt: the ground-truth person labels (H, W) of one (frame, view); estimate: the z-buffered projection "
+          "of all actors' estimated surfaces into that view of the true calibration (gt/calibration/, else "
+          "calibration/); runs that estimate poses, on sequences with gt/person_labels. Pair: (T, C, N)."),
     Input("labels", "labels", True, {"per_frame": 0, "per_view": 1}, _pool_persons,
           "gt / estimate: person-label images (H, W) of one (frame, view), ground truth and the run's; "
           "runs with labels. Pair: every (frame, view) holds both persons (T, C, N)."),
@@ -244,6 +259,14 @@ METRICS: dict[str, Metric] = build_registry([
            "fraction of joints within 150 mm", options={"threshold": 0.15}),
     Metric("pcp", "fraction", "higher", "joints", pcp_correct, "mean",
            "percentage of correct parts, Shelf/Campus rule, alpha = 0.5", options={"alpha": 0.5}),
+    Metric("surface_mean_mm", "mm", "lower", "gt_surface", symmetric_surface_distance, "mean",
+           "symmetric mean point-to-surface distance, estimated vs performer surface (vertices), mean over frames",
+           scale=1000.0, breakdowns=(Breakdown("per_frame", "surface_mm"),)),
+    Metric("surface_p90_mm", "mm", "lower", "gt_surface", surface_distances, "nanp90",
+           "90th percentile of the pooled point-to-surface distances, both directions, all frames", scale=1000.0),
+    Metric("silhouette_iou", "fraction", "higher", "projection", iou, "nanmean",
+           "IoU of the projected estimated surfaces' person masks with the ground-truth person labels, mean over "
+           "views and frames", breakdowns=(Breakdown("per_view", "silhouette_iou"),)),
     Metric("iou", "fraction", "higher", "labels", iou, "nanmean",
            "person-label IoU, mean over views and frames",
            breakdowns=(Breakdown("per_frame", "iou", pair=True), Breakdown("per_view", "iou", pair=True))),

@@ -16,6 +16,13 @@ over them. It gathers the run's inputs (:data:`mhhi.metrics.registry.INPUTS`), f
   errors); views where both masks are empty are NaN, skipped in means.
 * runs marked ``segmentation_only`` (``run.json`` extra) get the segmentation metrics and
   the timing only: their poses are inputs, not estimates.
+* surfaces (:mod:`mhhi.metrics.surface`): the run's estimated surface ``V_i`` (with the run's
+  faces, else those of ``actors/<actor>``) against the performer's ground-truth surface
+  ``seq.gt.surfaces`` (stored per frame, or the performer skinned with the ground-truth poses),
+  point-to-surface distances both ways; and the z-buffered projection of all estimated surfaces
+  into every ``silhouette_camera_stride``-th camera of the true calibration (``seq.gt.calibration``,
+  else ``seq.rig``) against the ground-truth person labels (``silhouette_iou``; the other views
+  are NaN, skipped).
 * pair-level inputs: all actors' joints (identity swaps, :mod:`mhhi.metrics.identity`), the
   two estimated meshes (interpenetration, :mod:`mhhi.metrics.contact`), the tracker's
   seconds per frame.
@@ -45,6 +52,7 @@ from mhhi.sequence import Sequence
 
 from .reductions import breakdown
 from .registry import GROUPS, INPUTS, METRICS, PAIR, Metric
+from .surface import Surface, project_labels
 
 __all__ = ["Score", "score_run", "SUMMARY_COLUMNS", "TABLE_COLUMNS"]
 
@@ -119,8 +127,9 @@ def _fmt(v: float, unit: str) -> str:
 class _RunInputs:
     """The inputs (:data:`~mhhi.metrics.registry.INPUTS`) of one run, read when first asked."""
 
-    def __init__(self, seq: Sequence, run: Run, penetration: bool):
+    def __init__(self, seq: Sequence, run: Run, penetration: bool, silhouette_camera_stride: int = 1):
         self.seq, self.run = seq, run
+        self.stride = silhouette_camera_stride
         self.frames = run.frames
         # a segmentation-only run carries the poses it was given, not estimates: no pose metrics
         poses = not run.meta.extra.get("segmentation_only", False)
@@ -129,7 +138,8 @@ class _RunInputs:
         n = seq.n_actors
         have = {"markers": has_markers, "joints": poses, "labels": run.meta.has_labels, "labels_fg": run.meta.has_labels,
                 "actor_joints": poses and n >= 2, "surfaces": poses and penetration and n == 2,
-                "timings": bool(self.spf.size and np.any(self.spf > 0))}
+                "timings": bool(self.spf.size and np.any(self.spf > 0)),
+                "gt_surface": poses and n >= 1, "projection": poses and n >= 1 and seq.has_stream("gt/person_labels")}
         self.available = {k for k, ok in have.items() if ok}
         self.marker_names = list(seq.gt.marker_names) if has_markers else []
 
@@ -142,12 +152,31 @@ class _RunInputs:
         return np.stack([a.joints(self.run.poses[:, i]) for i, a in enumerate(self.seq.actors)], 1)
 
     @cached_property
+    def meshes(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Per actor the run's surface ``(vertices (T, V, 3), faces (F, 3))`` (:meth:`Run.mesh`)."""
+        return [self.run.mesh(a.name, a) for a in self.seq.actors]
+
+    @cached_property
     def vertices(self) -> list[np.ndarray]:
+        return [v for v, _ in self.meshes]
+
+    @cached_property
+    def surfaces(self) -> list[tuple[Surface, Surface]]:
+        """Per actor ``(ground truth, estimate)`` :class:`~mhhi.metrics.surface.Surface` (one
+        object each, so the metrics share the distances)."""
         out = []
-        for i, a in enumerate(self.seq.actors):
-            v = self.run.vertices(a.name)
-            out.append(v if v is not None else a.skin(self.run.poses[:, i]))
+        gt = self.seq.gt
+        for a, (v, f) in zip(self.seq.actors, self.meshes):
+            perf = gt.performer(a.name)
+            g = Surface(gt.surfaces(self.frames, a.name), perf.faces, perf.vertex_parts)
+            e = Surface(v, f, a.vertex_parts if v.shape[1] == a.n_vertices else None)
+            out.append((g, e))
         return out
+
+    @cached_property
+    def projection_rig(self):
+        rig = self.seq.gt.calibration
+        return self.seq.rig if rig is None else rig
 
     @cached_property
     def markers(self) -> np.ndarray:
@@ -162,7 +191,9 @@ class _RunInputs:
         if name == "actor_joints":
             return self.gt_joints, self.est_joints
         if name == "surfaces":
-            return None, tuple((a.faces, v) for a, v in zip(self.seq.actors, self.vertices))
+            return None, tuple((f, v) for v, f in self.meshes)
+        if name == "gt_surface":
+            return self.surfaces[i]
         if name == "timings":
             return None, self.spf
         raise ValueError(f"input {name!r} is not read whole (label inputs are read per image)")
@@ -170,11 +201,18 @@ class _RunInputs:
     def images(self, cam: str, frame: int, names: set[str]) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         """``{name: (gt_labels, pred_labels)}`` of the label inputs ``names`` in one view and frame."""
         seq = self.seq
-        pred, gt = self.run.labels(cam, frame), seq.gt.person_labels(cam, frame)
-        out = {"labels": (gt, pred)}
-        if "labels_fg" in names:
-            both = (seq.silhouette(cam, frame) & (gt > 0)) if seq.has_stream("silhouettes") else (gt > 0)
-            out["labels_fg"] = (np.where(both, gt, 0), np.where(both, pred, 0))
+        gt = seq.gt.person_labels(cam, frame)
+        out = {}
+        if names & {"labels", "labels_fg"}:
+            pred = self.run.labels(cam, frame)
+            out["labels"] = (gt, pred)
+            if "labels_fg" in names:
+                both = (seq.silhouette(cam, frame) & (gt > 0)) if seq.has_stream("silhouettes") else (gt > 0)
+                out["labels_fg"] = (np.where(both, gt, 0), np.where(both, pred, 0))
+        c = seq.camera_index(cam)
+        if "projection" in names and c % self.stride == 0:
+            t = frame - self.frames[0]  # frames are contiguous
+            out["projection"] = (gt, project_labels(self.projection_rig[c], [(v[t], f) for v, f in self.meshes]))
         return out
 
 
@@ -191,6 +229,8 @@ def _samples(metrics: list[Metric], data: _RunInputs, n_actors: int) -> dict[str
             for c, cam in enumerate(seq.camera_names):
                 got = data.images(cam, f, names)
                 for m in images:
+                    if m.inputs not in got:  # a view the input skips (silhouette_camera_stride): NaN
+                        continue
                     g, p = got[m.inputs]
                     for i in range(n_actors):
                         arr[m.name][t, c, i] = m.samples(g, p, person=i + 1)
@@ -209,10 +249,13 @@ def _samples(metrics: list[Metric], data: _RunInputs, n_actors: int) -> dict[str
     return out
 
 
-def score_run(sequence: str | os.PathLike | Sequence, run: str | os.PathLike | Run, *, penetration: bool = True) -> Score:
+def score_run(sequence: str | os.PathLike | Sequence, run: str | os.PathLike | Run, *, penetration: bool = True,
+              silhouette_camera_stride: int = 1) -> Score:
     """Score ``run`` against the ground truth of ``sequence`` (see the module docstring).
 
     ``penetration=False`` skips the interpenetration metrics (their inputs are then absent).
+    ``silhouette_camera_stride=s`` projects the estimate into cameras ``0, s, 2s, ...`` only
+    (``silhouette_iou``; the other views have no sample).
     Raises ValueError naming the sequence or run when the sequence has no ground truth or
     the run does not belong to it (actors, cameras or frames differ).
     """
@@ -224,7 +267,10 @@ def score_run(sequence: str | os.PathLike | Sequence, run: str | os.PathLike | R
         raise ValueError(f"{run.path}: run actors {run.meta.actors} differ from the sequence's {list(seq.actor_names)}")
     if run.meta.frames[-1] >= seq.n_frames:
         raise ValueError(f"{run.path}: run frames go to {run.meta.frames[-1]}, the sequence has {seq.n_frames}")
-    data = _RunInputs(seq, run, penetration)
+    if isinstance(silhouette_camera_stride, bool) or not isinstance(silhouette_camera_stride, int) \
+            or silhouette_camera_stride < 1:
+        raise ValueError(f"silhouette_camera_stride must be an integer >= 1, got {silhouette_camera_stride!r}")
+    data = _RunInputs(seq, run, penetration, silhouette_camera_stride)
     metrics = [m for m in METRICS.values() if m.inputs in data.available]
     samples = _samples(metrics, data, seq.n_actors)
     index = {"per_frame": list(data.frames), "per_marker": data.marker_names, "per_view": list(seq.camera_names)}

@@ -8,29 +8,38 @@
     SEQ/gt/depth/<cam>/                         uint16 millimetres, 0 = no surface
     SEQ/gt/silhouettes/<cam>/                   exact foreground masks
     SEQ/gt/calibration/{intri,extri}.yml        the true calibration (only when calibration/ is an estimate)
+    SEQ/gt/performers/<actor>/                  the rendered person (body + garments), an actor folder (optional)
+    SEQ/gt/surfaces/<frame:06d>.npz             the performers' posed vertices, one (V, 3) float32 per actor (optional)
 
 :class:`GroundTruth` (``Sequence.gt``) reads these lazily, one file per call; the array
 checks (:func:`check_frame_arrays`, :func:`check_markers_dict`) are shared with the writer
 (:mod:`mhhi.sequence_writer`) and the validator (:mod:`mhhi.sequence_validate`), so what is
-written is what is read. Depth z (metres) is stored as ``clip(rint(z * DEPTH_SCALE), 1, 65535)``
+written is what is read (likewise :func:`check_gt_surfaces` for ``gt/surfaces/``). Depth z (metres) is stored as ``clip(rint(z * DEPTH_SCALE), 1, 65535)``
 millimetres, 0 where there is no surface.
 """
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Iterable, Mapping
 
 import numpy as np
 
-from .sequence_meta import GT_CALIBRATION_DIR, SequenceError, SequenceMeta, mask_to_bool, read_json_file
+from .sequence_meta import (ACTORS_DIR, GT_CALIBRATION_DIR, SequenceError, SequenceMeta, frame_file, mask_to_bool,
+                            parse_frame_file, read_json_file)
 from .skeleton import N_DOFS, N_JOINTS
 
 if TYPE_CHECKING:  # pragma: no cover
+    from .actor import Actor
     from .markers import MarkerSet
     from .sequence import Sequence
 
 MARKERS_FILE = "gt/markers.json"
+#: The performers (what was rendered: body plus garments), one actor folder each (optional).
+GT_PERFORMERS_DIR = "gt/performers"
+#: Per-frame surfaces of the performers (optional, any subset of the frames).
+GT_SURFACES_DIR = "gt/surfaces"
 DEPTH_SCALE = 1000.0  # stored units per metre (millimetres)
 DEPTH_MAX_M = 65535 / DEPTH_SCALE
 #: Reserved array names of gt/frames/<frame>.npz.
@@ -107,12 +116,55 @@ def check_frame_arrays(arrays: Mapping[str, np.ndarray], n_actors: int, n_camera
         need("marker_visible", (n_cameras, n_actors, m), "b")
 
 
+def actor_vertex_count(folder: Path) -> int | None:
+    """``n_vertices`` of the actor folder ``folder`` from its ``actor.json`` (the mesh is not
+    read), or None when the folder holds no finished actor (no ``actor.json``)."""
+    j = Path(folder) / "actor.json"
+    if not j.is_file():
+        return None
+    n = read_json_file(j).get("n_vertices")
+    if not isinstance(n, int) or isinstance(n, bool) or n < 1:
+        raise SequenceError(f"{j}: n_vertices must be a positive integer, got {n!r}")
+    return n
+
+
+def performer_folder(seq_path: Path, actor: str) -> Path:
+    """The folder of actor ``actor``'s performer: ``gt/performers/<actor>/`` when it holds a
+    finished actor (``actor.json``), else ``actors/<actor>/`` (the performer is the actor)."""
+    p = Path(seq_path) / GT_PERFORMERS_DIR / actor
+    return p if (p / "actor.json").is_file() else Path(seq_path) / ACTORS_DIR / actor
+
+
+def check_gt_surfaces(arrays: Mapping[str, np.ndarray], actors: Iterable[str],
+                      n_vertices: Mapping[str, int | None], where: str) -> None:
+    """Raise SequenceError (prefixed ``where``) unless ``arrays`` (one ``gt/surfaces/`` frame)
+    holds exactly one array per actor of ``actors``, each ``(n_vertices[actor], 3)`` (any
+    row count where ``n_vertices`` gives None: the performer's size is unknown) float and finite."""
+    actors = list(actors)
+    names = sorted(arrays)
+    if sorted(actors) != names:
+        raise SequenceError(f"{where}: must hold one array per actor {actors}, got {names}")
+    for a in actors:
+        v = arrays[a]
+        n = n_vertices.get(a)
+        if v.ndim != 2 or v.shape[1] != 3 or (n is not None and v.shape[0] != n):
+            want = f"({n}, 3)" if n is not None else "(V, 3)"
+            raise SequenceError(f"{where}: surface of actor {a!r} must have shape {want} (the performer's vertices), "
+                                f"got {v.shape}")
+        if v.dtype.kind != "f":
+            raise SequenceError(f"{where}: surface of actor {a!r} has dtype {v.dtype}, expected float")
+        if not np.all(np.isfinite(v)):
+            raise SequenceError(f"{where}: surface of actor {a!r} contains NaN or inf")
+
+
 class GroundTruth:
     """Lazy access to ``gt/`` of a sequence (``seq.gt``). Every call reads one file."""
 
     def __init__(self, seq: "Sequence") -> None:
         self._seq = seq
         self._markers_info: dict | None = None
+        self._performers: dict[str, "Actor"] = {}
+        self._counts: dict[str, int | None] | None = None
 
     @property
     def calibration(self):
@@ -217,6 +269,108 @@ class GroundTruth:
         """(n_frames, n_actors, n_markers, 3) float64 world marker positions, metres."""
         return self._stack("markers", frames, (self._seq.n_actors, -1, 3))
 
+    # ------------------------------------------------------------------ performers and surfaces
+
+    @property
+    def has_performers(self) -> bool:
+        """True when ``gt/performers/`` holds a performer of at least one actor (else every
+        performer is the actor of ``actors/``: old sequences, the ``clean`` level)."""
+        return any((self._seq.path / GT_PERFORMERS_DIR / a / "actor.json").is_file() for a in self._seq.actor_names)
+
+    def performer_path(self, actor: int | str) -> Path:
+        """Folder of the actor's performer: ``gt/performers/<actor>/``, or ``actors/<actor>/``
+        when the sequence has none for it."""
+        return performer_folder(self._seq.path, self._seq.actor_name(actor))
+
+    def performer(self, actor: int | str) -> "Actor":
+        """The rendered person of ``actor`` (body plus garments; its own topology), an
+        :class:`mhhi.actor.Actor` from ``gt/performers/<actor>/``, or the sequence's actor
+        ``actors/<actor>/`` when that folder is absent. Loaded once, cached."""
+        name = self._seq.actor_name(actor)
+        if name not in self._performers:
+            folder = self._seq.path / GT_PERFORMERS_DIR / name
+            if not (folder / "actor.json").is_file():
+                self._performers[name] = self._seq.actor(name)
+            else:
+                from .actor import Actor
+
+                try:
+                    a = Actor.load(folder)
+                except Exception as exc:  # noqa: BLE001 - ActorError, zip errors of a corrupt file
+                    raise SequenceError(f"{folder}: cannot load performer: {exc}") from exc
+                if a.name != name:
+                    raise SequenceError(f"{folder}: performer folder holds actor {a.name!r}, expected {name!r}")
+                self._performers[name] = a
+        return self._performers[name]
+
+    def performer_faces(self, actor: int | str) -> np.ndarray:
+        """(F, 3) int64 triangles of the performer's surface (indices into :meth:`surface`)."""
+        return self.performer(actor).faces
+
+    def performer_vertex_counts(self) -> dict[str, int | None]:
+        """Actor name -> vertex count of its performer (from ``actor.json``; None when neither
+        ``gt/performers/<actor>/`` nor ``actors/<actor>/`` holds an actor)."""
+        if self._counts is None:
+            self._counts = {a: actor_vertex_count(performer_folder(self._seq.path, a)) for a in self._seq.actor_names}
+        return dict(self._counts)
+
+    def surface_path(self, frame: int) -> Path:
+        return self._seq.path / GT_SURFACES_DIR / frame_file(self._seq.frame_index(frame), "npz")
+
+    def has_surface(self, frame: int) -> bool:
+        """Whether ``gt/surfaces/<frame>.npz`` exists (else :meth:`surface` skins the performer)."""
+        return self.surface_path(frame).is_file()
+
+    def surface_frames(self) -> list[int]:
+        """Frames that have a ``gt/surfaces/`` file, ascending (one directory listing)."""
+        d = self._seq.path / GT_SURFACES_DIR
+        if not d.is_dir():
+            return []
+        n = self._seq.n_frames
+        out = [parse_frame_file(e.name, "npz") for e in os.scandir(d) if e.is_file()]
+        return sorted(f for f in out if f is not None and f < n)
+
+    def surface_arrays(self, frame: int) -> dict[str, np.ndarray]:
+        """The arrays of ``gt/surfaces/<frame>.npz`` as stored, checked with
+        :func:`check_gt_surfaces` against the performers' vertex counts."""
+        p = self.surface_path(frame)
+        if not p.is_file():
+            raise SequenceError(f"{p}: missing ground-truth surface file")
+        try:
+            with np.load(p, allow_pickle=False) as z:
+                arrays = {k: z[k] for k in z.files}
+        except Exception as exc:  # noqa: BLE001 - zipfile/ValueError/OSError on corrupt files
+            raise SequenceError(f"{p}: corrupt ground-truth surface file: {exc}") from None
+        check_gt_surfaces(arrays, self._seq.actor_names, self.performer_vertex_counts(), str(p))
+        return arrays
+
+    def surface(self, frame: int, actor: int | str) -> np.ndarray:
+        """(V, 3) float64 world metres: the performer's vertices in ``frame`` (topology of
+        :meth:`performer`): ``gt/surfaces/<frame>.npz`` when stored, else the performer
+        skinned with the frame's ground-truth pose (``Actor.skin``; exact for sequences whose
+        performer is the actor)."""
+        return self.surfaces([frame], actor)[0]
+
+    def surfaces(self, frames: Iterable[int] | None, actor: int | str) -> np.ndarray:
+        """(T, V, 3) float64: :meth:`surface` of each of ``frames`` (None: all), in order.
+        Frames without a stored surface are skinned together, in one call."""
+        seq = self._seq
+        name = seq.actor_name(actor)
+        i = seq.actor_names.index(name)
+        idx = list(range(seq.n_frames)) if frames is None else [seq.frame_index(f) for f in frames]
+        perf = self.performer(name)
+        out = np.empty((len(idx), perf.n_vertices, 3))
+        missing = []
+        for t, f in enumerate(idx):
+            if self.has_surface(f):
+                out[t] = self.surface_arrays(f)[name]
+            else:
+                missing.append(t)
+        if missing:
+            poses = self.poses([idx[t] for t in missing])[:, i]
+            out[missing] = perf.skin(poses)
+        return out
+
     # ------------------------------------------------------------------ markers.json
 
     def markers_info(self) -> dict:
@@ -281,11 +435,16 @@ __all__ = [
     "DEPTH_MAX_M",
     "DEPTH_SCALE",
     "GT_FRAME_KEYS",
+    "GT_PERFORMERS_DIR",
+    "GT_SURFACES_DIR",
     "MARKERS_FILE",
     "FrameTruth",
     "GroundTruth",
+    "actor_vertex_count",
     "check_frame_arrays",
+    "check_gt_surfaces",
     "check_markers_dict",
     "depth_to_metres",
+    "performer_folder",
     "read_markers_json",
 ]

@@ -9,6 +9,8 @@ and per-frame timings split by stage. The layout (``docs/format.md``, section *R
       poses.npy                      (T, n_actors, 39) float64 estimated pose vectors
       vertices/<actor>.npy           (T, V, 3) float32 estimated surface (optional; without it
                                      the surface is the actor model skinned with ``poses``)
+      vertices/<actor>.faces.npy     (F, 3) int32 triangles of that surface (optional; without it
+                                     the vertices are in the topology of the sequence's actors/<actor>)
       labels/<cam>/<frame:06d>.png   uint8 person labels, 0 background, i + 1 = actors[i]
                                      (optional, all cameras and frames when present)
       timings.csv                    frame, stage, seconds (one row per frame and stage)
@@ -32,13 +34,17 @@ import numpy as np
 
 from .atomic import atomic_path, atomic_write_text, write_image_atomic, write_json_atomic
 from .sequence import decode_file
-from .sequence_meta import frame_file, now_iso
+from .sequence_meta import ACTORS_DIR, frame_file, now_iso
 from .skeleton import DOFS
 
 RUN_FORMAT = "mhhi-run"
-RUN_FORMAT_VERSION = 1
+#: Written by :class:`RunWriter`. Version 2 added ``vertices/<actor>.faces.npy`` (a version-1
+#: reader would take such vertices for the actor's topology).
+RUN_FORMAT_VERSION = 2
+#: Versions :meth:`Run.open` reads (a version-1 run has no faces files; it reads unchanged).
+SUPPORTED_RUN_VERSIONS = (1, 2)
 
-__all__ = ["RunError", "RunMeta", "RunWriter", "Run", "RUN_FORMAT", "RUN_FORMAT_VERSION"]
+__all__ = ["RunError", "RunMeta", "RunWriter", "Run", "RUN_FORMAT", "RUN_FORMAT_VERSION", "SUPPORTED_RUN_VERSIONS"]
 
 
 class RunError(ValueError):
@@ -80,8 +86,9 @@ class RunMeta:
             raise RunError(f"{where}: expected a JSON object")
         if d.get("format") != RUN_FORMAT:
             raise RunError(f"{where}: 'format' must be {RUN_FORMAT!r}, got {d.get('format')!r}")
-        if d.get("format_version") != RUN_FORMAT_VERSION:
-            raise RunError(f"{where}: unsupported format_version {d.get('format_version')!r} (this reader: {RUN_FORMAT_VERSION})")
+        if d.get("format_version") not in SUPPORTED_RUN_VERSIONS:
+            raise RunError(f"{where}: unsupported format_version {d.get('format_version')!r} "
+                           f"(this reader: {', '.join(map(str, SUPPORTED_RUN_VERSIONS))})")
         unknown = sorted(set(d) - set(cls.__dataclass_fields__))
         if unknown:
             raise RunError(f"{where}: unknown key(s) {unknown}")
@@ -113,6 +120,7 @@ class RunWriter:
                             sequence_name=sequence.name, actors=list(sequence.actor_names),
                             cameras=list(sequence.camera_names), frames=self.frames)
         self._labels: set[tuple[str, int]] = set()
+        self._seq_path = Path(sequence.path)
 
     def write_labels(self, cam: str, frame: int, labels: np.ndarray) -> None:
         """Person labels of camera ``cam`` at sequence frame ``frame`` ((H, W) ints 0..n_actors)."""
@@ -134,8 +142,11 @@ class RunWriter:
         return p
 
     def finalize(self, poses: np.ndarray, *, vertices: dict[str, np.ndarray] | None = None,
-                 timings: dict[str, np.ndarray] | None = None, extra: dict | None = None) -> "Run":
-        """Write poses (T, n_actors, 39), optional vertices {actor: (T, V, 3)}, timings
+                 timings: dict[str, np.ndarray] | None = None, extra: dict | None = None,
+                 faces: dict[str, np.ndarray] | None = None) -> "Run":
+        """Write poses (T, n_actors, 39), optional vertices {actor: (T, V, 3)}, their optional
+        faces {actor: (F, 3) int} (a surface of another topology than the sequence's
+        ``actors/<actor>``; without faces the vertex count must be that actor's), timings
         {stage: (T,) seconds}, then ``run.json``. Returns the opened run."""
         T, N = len(self.frames), len(self.meta.actors)
         poses = np.asarray(poses, dtype=np.float64)
@@ -146,17 +157,45 @@ class RunWriter:
         with atomic_path(self.path / "poses.npy") as tmp:
             with open(tmp, "wb") as fh:
                 np.save(fh, poses)
+        faces = dict(faces or {})
+        for name in faces:
+            if name not in (vertices or {}):
+                raise RunError(f"{self.path}: faces for actor {name!r} without its vertices")
         if vertices:
             (self.path / "vertices").mkdir(exist_ok=True)
+            checked: dict[str, tuple[np.ndarray, np.ndarray | None]] = {}
             for name, v in vertices.items():
                 if name not in self.meta.actors:
                     raise RunError(f"{self.path}: vertices for unknown actor {name!r}")
                 v = np.asarray(v, dtype=np.float32)
                 if v.ndim != 3 or v.shape[0] != T or v.shape[2] != 3:
                     raise RunError(f"{self.path}: vertices of {name} must be (T={T}, V, 3), got {v.shape}")
+                f = None
+                if name in faces:
+                    f = np.asarray(faces[name])
+                    if f.ndim != 2 or f.shape[1] != 3 or f.dtype.kind not in "iu" or not len(f) \
+                            or f.min() < 0 or f.max() >= v.shape[1]:
+                        raise RunError(f"{self.path}: faces of {name} must be (F, 3) integers indexing its "
+                                       f"{v.shape[1]} vertices, got {f.dtype} {f.shape}")
+                else:
+                    from .ground_truth import actor_vertex_count
+
+                    n = actor_vertex_count(self._seq_path / ACTORS_DIR / name)
+                    if n is not None and n != v.shape[1]:
+                        raise RunError(f"{self.path}: vertices of {name} have {v.shape[1]} vertices per frame, the "
+                                       f"sequence's actors/{name} has {n}; a surface of another topology needs its faces")
+                checked[name] = (v, f)
+            for name, (v, f) in checked.items():
                 with atomic_path(self.path / "vertices" / f"{name}.npy") as tmp:
                     with open(tmp, "wb") as fh:
                         np.save(fh, v)
+                fp = self.path / "vertices" / f"{name}.faces.npy"
+                if f is not None:
+                    with atomic_path(fp) as tmp:
+                        with open(tmp, "wb") as fh:
+                            np.save(fh, f.astype(np.int32))
+                elif fp.exists():  # a reused unfinished folder: no stale faces
+                    fp.unlink()
             self.meta.has_vertices = True
         timings = timings or {}
         buf = io.StringIO()
@@ -229,6 +268,44 @@ class Run:
         if not self.meta.has_vertices or not p.is_file():
             return None
         return np.load(p, allow_pickle=False).astype(np.float64)
+
+    def faces(self, actor: str | int) -> np.ndarray | None:
+        """(F, 3) int64 triangles of the run's surface of ``actor`` (``vertices/<actor>.faces.npy``),
+        or None: the run's vertices, if any, are then in the topology of the sequence's
+        ``actors/<actor>``."""
+        name = self.meta.actors[actor] if isinstance(actor, int) else actor
+        p = self.path / "vertices" / f"{name}.faces.npy"
+        if not self.meta.has_vertices or not p.is_file():
+            return None
+        try:
+            f = np.load(p, allow_pickle=False)
+        except (OSError, ValueError) as e:
+            raise RunError(f"{p}: cannot read ({e})") from None
+        if f.ndim != 2 or f.shape[1] != 3 or f.dtype.kind not in "iu":
+            raise RunError(f"{p}: faces must be (F, 3) integers, got {f.dtype} {f.shape}")
+        return f.astype(np.int64)
+
+    def mesh(self, actor: str | int, template) -> tuple[np.ndarray, np.ndarray]:
+        """``(vertices (T, V, 3) float64, faces (F, 3) int64)``: the run's estimated surface of
+        ``actor``: its vertices with its faces; its vertices with ``template``'s faces (the
+        sequence's :class:`mhhi.actor.Actor` of that name) when no faces are stored; without
+        vertices, ``template`` skinned with the run's poses (``Actor.skin``). RunError naming
+        the run and actor when stored vertices without faces do not have the template's
+        vertex count, or faces index past the vertices."""
+        name = self.meta.actors[actor] if isinstance(actor, int) else actor
+        i = self.meta.actors.index(name)
+        v = self.vertices(name)
+        if v is None:
+            return template.skin(self.poses[:, i]), np.asarray(template.faces, dtype=np.int64)
+        f = self.faces(name)
+        if f is None:
+            if v.shape[1] != template.n_vertices:
+                raise RunError(f"{self.path}: vertices of actor {name!r} have {v.shape[1]} vertices per frame and no "
+                               f"faces file; the sequence's actors/{name} has {template.n_vertices}")
+            return v, np.asarray(template.faces, dtype=np.int64)
+        if len(f) == 0 or f.min() < 0 or f.max() >= v.shape[1]:
+            raise RunError(f"{self.path}: faces of actor {name!r} must index its {v.shape[1]} vertices")
+        return v, f
 
     def labels(self, cam: str | int, frame: int) -> np.ndarray | None:
         """(H, W) uint8 person labels at sequence frame ``frame``, or None without labels."""

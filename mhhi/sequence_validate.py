@@ -397,6 +397,55 @@ def _calibration_error_line(seq: Sequence) -> str | None:
             f"{float(np.mean(rms[ok])):.3g} px mean, {rms[worst]:.3g} px worst ({true_rig.names[worst]})")
 
 
+#: at most this many frames (evenly spaced) enter the template-to-performer distance of ``mhhi inspect``
+MODEL_ERROR_FRAMES = 25
+
+
+def model_error(seq: Sequence, frames: Iterable[int] | None = None) -> dict[str, dict[str, float]] | None:
+    """How much a perfect skeleton tracker must still miss: per actor, the template of
+    ``actors/`` skinned by the true poses against the performer's true surface
+    (``gt/surfaces/``), by :func:`mhhi.surface_distance.surface_to_surface` (vertices of each
+    to the other's surface, pooled both ways): ``{"mean_mm", "p90_mm", "frames"}``. None
+    without ground-truth surfaces. ``frames`` default: :data:`MODEL_ERROR_FRAMES` evenly spaced."""
+    from .surface_distance import surface_to_surface
+
+    if not seq.meta.has_ground_truth or not (seq.path / "gt" / "surfaces").is_dir():
+        return None
+    n = seq.meta.n_frames
+    if frames is None:
+        frames = np.unique(np.linspace(0, n - 1, min(n, MODEL_ERROR_FRAMES)).round().astype(int))
+    frames = [int(f) for f in frames if seq.gt.has_surface(int(f))]
+    if not frames:
+        return None
+    poses = seq.gt.poses(frames)
+    out = {}
+    for k, name in enumerate(seq.meta.actors):
+        template = seq.actor(name)
+        faces_p = seq.gt.performer_faces(name)
+        d = []
+        for i, f in enumerate(frames):
+            vt = template.skin(poses[i, k])
+            vp = seq.gt.surface(f, name)
+            d_tp, d_pt = surface_to_surface(vt, template.faces, vp, faces_p)
+            d.append(np.concatenate([d_tp, d_pt]))
+        d = 1000.0 * np.concatenate(d)
+        out[name] = {"mean_mm": float(d.mean()), "p90_mm": float(np.percentile(d, 90)), "frames": len(frames)}
+    return out
+
+
+def _model_error_line(seq: Sequence) -> str | None:
+    try:
+        err = model_error(seq)
+    except (SequenceError, ValueError, OSError) as exc:
+        return f"model error   unreadable: {exc}"
+    if not err:
+        return None
+    parts = [f"{a} {e['mean_mm']:.1f} mm mean, {e['p90_mm']:.1f} mm p90" for a, e in err.items()]
+    nf = next(iter(err.values()))["frames"]
+    return (f"model error   actors/ skinned at the true pose vs the performer (gt/surfaces, {nf} frames): "
+            + "; ".join(parts))
+
+
 def summary_text(seq: Sequence, report: ValidationReport | None) -> str:
     m = seq.meta
     cams = [f"{c.name} {c.width}x{c.height}" for c in seq.rig]
@@ -430,6 +479,9 @@ def summary_text(seq: Sequence, report: ValidationReport | None) -> str:
     calib_line = _calibration_error_line(seq)
     if calib_line:
         lines.append(calib_line)
+    model_line = _model_error_line(seq)
+    if model_line:
+        lines.append(model_line)
     if m.notes:
         lines.append(f"notes         {m.notes}")
     lines.append(f"size on disk  {_size(nbytes)} in {nfiles} files")
@@ -455,4 +507,4 @@ def inspect_sequence(path: str | os.PathLike, deep: bool = False, *, file: IO[st
     return 0 if report.ok else 1
 
 
-__all__ = ["Problem", "ValidationReport", "inspect_sequence", "structure_problems", "summary_text", "validate_sequence"]
+__all__ = ["Problem", "ValidationReport", "inspect_sequence", "model_error", "structure_problems", "summary_text", "validate_sequence"]

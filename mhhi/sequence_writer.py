@@ -18,7 +18,8 @@ from typing import Any
 import numpy as np
 
 from .atomic import atomic_write_bytes, encode_image, is_temp_name, write_json_atomic, write_npz_atomic
-from .ground_truth import DEPTH_MAX_M, DEPTH_SCALE, GT_FRAME_KEYS, MARKERS_FILE, check_frame_arrays, check_markers_dict
+from .ground_truth import (DEPTH_MAX_M, DEPTH_SCALE, GT_FRAME_KEYS, GT_PERFORMERS_DIR, GT_SURFACES_DIR, MARKERS_FILE,
+                           actor_vertex_count, check_frame_arrays, check_gt_surfaces, check_markers_dict, performer_folder)
 from .sequence import read_calibration
 from .sequence_meta import (
     ACTORS_DIR,
@@ -384,6 +385,61 @@ class SequenceWriter:
             raise ValueError(f"actor name {name!r} is not one of meta.actors {list(self.meta.actors)}")
         (self.path / ACTORS_DIR).mkdir(exist_ok=True)
         return Path(actor.save(self.actor_path(name), overwrite=overwrite))
+
+    # ------------------------------------------------------------------ performers and surfaces
+
+    def _require_gt(self, what: str) -> None:
+        if not self.meta.has_ground_truth:
+            raise SequenceError(f"{self.path / META_FILE}: has_ground_truth is false; {what} not allowed")
+
+    def performer_path(self, name: str) -> Path:
+        return self.path / GT_PERFORMERS_DIR / name
+
+    def has_performer(self, name: str) -> bool:
+        return (self.performer_path(name) / "actor.json").is_file()
+
+    def write_performer(self, actor: Any, *, overwrite: bool = False) -> Path:
+        """Save the *performer* of an actor, the person as rendered (body plus garments, its own
+        topology), into ``gt/performers/<actor.name>/`` (an actor folder, ``actor.save``); its
+        name must be in ``meta.actors``. Write it before :meth:`write_gt_surfaces`. Without it
+        the performer is ``actors/<name>/``. An existing folder is replaced only with ``overwrite``."""
+        self._require_gt("gt/performers/")
+        name = getattr(actor, "name", None)
+        if name not in self.meta.actors:
+            raise ValueError(f"performer name {name!r} is not one of meta.actors {list(self.meta.actors)}")
+        (self.path / GT_PERFORMERS_DIR).mkdir(parents=True, exist_ok=True)
+        return Path(actor.save(self.performer_path(name), overwrite=overwrite))
+
+    def surface_path(self, frame: int) -> Path:
+        return self.path / GT_SURFACES_DIR / frame_file(self._frame(frame), "npz")
+
+    def has_gt_surfaces(self, frame: int) -> bool:
+        """Whether ``gt/surfaces/<frame>.npz`` exists (files appear only complete)."""
+        return self.surface_path(frame).is_file()
+
+    def write_gt_surfaces(self, frame: int, vertices: Mapping[str, np.ndarray]) -> Path:
+        """Write ``gt/surfaces/<frame>.npz`` (compressed): the performers' posed vertices.
+
+        vertices : {actor name: (V_k, 3) float} world metres, exactly one per actor of
+            ``meta.actors``, in the topology of the performer (``gt/performers/<name>/``, else
+            ``actors/<name>/``); ``V_k`` must be that folder's vertex count when it is written
+            already (else any); finite. Stored as float32.
+        """
+        self._require_gt("gt/surfaces/")
+        f = self._frame(frame)
+        if not isinstance(vertices, Mapping):
+            raise ValueError(f"vertices must be a dict {{actor name: (V, 3) array}}, got {type(vertices).__name__}")
+        arrays = {}
+        for k, v in vertices.items():
+            a = np.asarray(v)
+            if a.dtype.kind not in "fiu":
+                raise ValueError(f"gt surface of actor {k!r} frame {f}: must be numeric (V, 3), got {a.dtype}")
+            arrays[str(k)] = a.astype(np.float32)
+        p = self.surface_path(f)
+        counts = {a: actor_vertex_count(performer_folder(self.path, a)) for a in self.meta.actors}
+        check_gt_surfaces(arrays, self.meta.actors, counts, str(p))
+        p.parent.mkdir(parents=True, exist_ok=True)
+        return write_npz_atomic(p, compress=True, fsync=self.fsync, **arrays)
 
     # ------------------------------------------------------------------ progress
 

@@ -71,6 +71,13 @@ class SynthConfig:
         1296-px width, scaled with the camera width; ``seed`` defaults to ``seed``) and the true
         one, which renders the images, to ``gt/calibration/``. None = the exact calibration.
 
+    realism : how the filmed person differs from the tracker's template
+        (:mod:`mhhi.synth.realism`): ``clean`` (none: the sequences of before), ``studio``
+        (scanned template, everyday simulated garments, body deformation), ``hard`` (a skirt
+        or dress and a loose top on both actors)
+    wardrobe : per actor the garment names to wear (:func:`mhhi.synth.garments.garment_names`)
+        instead of the level's seeded draw, e.g. ``[["skirt", "loose_shirt"], []]`` (None = drawn)
+
     The calibration keys are left out of :meth:`to_dict` while unset, so a preset config
     saves as it did before they existed.
     """
@@ -102,6 +109,8 @@ class SynthConfig:
     calibration_source: str | None = None
     world_transform: dict | None = None
     calibration_error: dict | None = None
+    realism: str = "clean"
+    wardrobe: list | None = None
 
     def __post_init__(self) -> None:
         if self.preset not in PRESETS:
@@ -145,6 +154,36 @@ class SynthConfig:
             self.distortion = d
         self._check_calibration()
         self._check_calibration_error()
+        self._check_realism()
+
+    def _check_realism(self) -> None:
+        from .realism import realism_level
+
+        try:
+            realism_level(self.realism)
+        except ValueError as exc:
+            raise ConfigError(f"realism: {exc}") from None
+        if self.wardrobe is None:
+            return
+        w = self.wardrobe
+        if (not isinstance(w, (list, tuple)) or len(w) != len(self.actor_names)
+                or not all(isinstance(x, (list, tuple)) and all(isinstance(g, str) for g in x) for x in w)):
+            raise ConfigError(f"wardrobe must be null or one list of garment names per actor "
+                              f"({len(self.actor_names)}), got {w!r}")
+        if self.realism == "clean" and any(w):
+            raise ConfigError("wardrobe is given with realism 'clean', which has no simulated garments; "
+                              "use realism 'studio' or 'hard'")
+        from .garments import garment_names
+
+        known = garment_names()
+        for k, x in enumerate(w):
+            for g in x:
+                if g not in known:
+                    raise ConfigError(f"wardrobe: unknown garment {g!r} for actor {self.actor_names[k]} "
+                                      f"(known: {', '.join(known)})")
+            if len(set(x)) != len(x):
+                raise ConfigError(f"wardrobe: actor {self.actor_names[k]} wears a garment twice: {list(x)}")
+        self.wardrobe = [list(x) for x in w]
 
     def _check_calibration_error(self) -> None:
         ce = self.calibration_error
@@ -258,7 +297,7 @@ class SynthConfig:
         d = dataclasses.asdict(self)
         if d["distortion"] is None:  # absent = pinhole, as in configs saved before the key existed
             del d["distortion"]
-        for key in ("calibration", "calibration_source", "world_transform", "calibration_error"):
+        for key in ("calibration", "calibration_source", "world_transform", "calibration_error", "wardrobe"):
             if d[key] is None:  # absent = the preset's rig, as in configs saved before the keys existed
                 del d[key]
         return json.loads(json.dumps(d, allow_nan=False))  # tuples -> lists, JSON-able

@@ -73,6 +73,7 @@ from typing import Any
 import numpy as np
 
 from .config import PRESETS, ConfigError, SynthConfig
+from .performer import performer_surfaces
 
 GENERATOR_NAME = "mhhi.synth"
 #: written to meta.json; bumped whenever the same config would render different files
@@ -173,7 +174,8 @@ def _worker_state(path: str) -> dict:
 
         seq = Sequence.open(path, check=False)
         config = _config_from_meta(seq.meta)
-        actors = [Actor.load(seq.actor_path(a)) for a in seq.meta.actors]
+        # the performers are rendered (gt/performers/, or actors/ when they are the template)
+        actors = [seq.gt.performer(a) for a in seq.meta.actors]
         gt_rig = seq.gt.calibration
         true_rig = seq.rig if gt_rig is None else gt_rig
         st = {
@@ -234,7 +236,10 @@ def render_frame_with(st: dict, f: int, poses: np.ndarray, penetration: float | 
     rig = st["rig"] if "rig" in st else st["seq"].rig
     t0 = time.perf_counter()
     poses = np.asarray(poses, dtype=np.float64)
-    verts = [a.skin(p) for a, p in zip(actors, poses)]
+    if cfg.realism == "clean":  # the performer is the template, skinned (generator version 3's files)
+        verts = [a.skin(p) for a, p in zip(actors, poses)]
+    else:  # the simulated performer of gt/surfaces/, written before any frame was rendered
+        verts = [_stored_surface(st, f, a.name) for a in actors]
     joints = np.stack([a.joints(p) for a, p in zip(actors, poses)])
     markers = np.stack([a.marker_positions(p, v) for a, p, v in zip(actors, poses, verts)])
     r.set_poses(verts)
@@ -274,6 +279,15 @@ def render_frame_with(st: dict, f: int, poses: np.ndarray, penetration: float | 
     return {"frame": f, "seconds": t, "color_renders": len(rig)}
 
 
+def _stored_surface(st: dict, f: int, actor: str) -> np.ndarray:
+    from mhhi.sequence import Sequence
+
+    seq = st.get("seq")
+    if seq is None:
+        seq = st["seq"] = Sequence.open(st["writer"].path, check=False)
+    return seq.gt.surface(f, actor)
+
+
 # --------------------------------------------------------------------------- main side
 
 
@@ -282,10 +296,80 @@ def generate_actors(config: SynthConfig) -> list:
     from mhhi.synth.actors.proportions import ShapeParams
 
     return [
-        generate_actor(n, None if s is None else ShapeParams(**s), seed=sd,
-                       target_faces=config.actor_faces, texture_size=config.texture_size)
+        _cached(("body", n, sd, repr(s), config.actor_faces, config.texture_size),
+                lambda n=n, sd=sd, s=s: generate_actor(n, None if s is None else ShapeParams(**s), seed=sd,
+                                                       target_faces=config.actor_faces,
+                                                       texture_size=config.texture_size))
         for n, sd, s in zip(config.actor_names, config.actor_seeds, config.actor_shapes)
     ]
+
+
+_ACTOR_CACHE: dict[tuple, Any] = {}
+
+
+def _cached(key: tuple, make):
+    """Actors and scans are deterministic functions of their parameters and cost seconds each:
+    keep the last few per process (a suite synthesizes many sequences of the same actors)."""
+    if key not in _ACTOR_CACHE:
+        if len(_ACTOR_CACHE) >= 8:
+            _ACTOR_CACHE.pop(next(iter(_ACTOR_CACHE)))
+        _ACTOR_CACHE[key] = make()
+    return _ACTOR_CACHE[key]
+
+
+def _actor_seed(config: SynthConfig, k: int, tag: int) -> int:
+    return int(np.random.SeedSequence([config.seed, config.actor_seeds[k], tag]).generate_state(1)[0])
+
+
+def wardrobes(config: SynthConfig) -> list[list[str]]:
+    """Per actor the garment names it wears: ``config.wardrobe`` or drawn from the realism level's
+    wardrobe (:func:`mhhi.synth.garments.draw_wardrobe`, seeded by the seed and the actor's seed)."""
+    from .realism import realism_level
+
+    level = realism_level(config.realism)
+    if config.wardrobe is not None:
+        return [list(w) for w in config.wardrobe]
+    if level.wardrobe is None:
+        return [[] for _ in config.actor_names]
+    from .garments import draw_wardrobe
+
+    return [list(draw_wardrobe(level.wardrobe, np.random.default_rng(_actor_seed(config, k, 11))))
+            for k in range(len(config.actor_names))]
+
+
+def build_cast(config: SynthConfig, bodies: list | None = None) -> dict:
+    """The people of a sequence: ``bodies`` (the generated body actors), ``garments`` (per actor its
+    fitted :class:`mhhi.synth.garments.Garment` s), ``performers`` (body plus garments,
+    :func:`mhhi.synth.performer.assemble_performer`: what is rendered) and ``templates`` (what
+    ``actors/`` holds: the performers at ``clean``, their scans
+    (:func:`mhhi.synth.actors.scan.scan_actor`) otherwise)."""
+    from .performer import assemble_performer
+    from .realism import realism_level
+
+    level = realism_level(config.realism)
+    bodies = generate_actors(config) if bodies is None else bodies
+    names = wardrobes(config)
+    garments = []
+    if any(names):
+        from .garments import fit_garment
+
+        for k, (body, ws) in enumerate(zip(bodies, names)):
+            rng = np.random.default_rng(_actor_seed(config, k, 12))
+            garments.append([fit_garment(g, body, rng) for g in ws])
+    else:
+        garments = [[] for _ in bodies]
+    performers = [assemble_performer(b, g) for b, g in zip(bodies, garments)]
+    if level.scan:
+        from .actors.scan import scan_actor
+
+        key = (config.actor_faces, config.texture_size, config.actor_shapes)
+        templates = [_cached(("scan", n, s, tuple(names[k]), key, config.seed),
+                             lambda p=p, k=k: scan_actor(p, seed=_actor_seed(config, k, 13)))
+                     for k, (p, n, s) in enumerate(zip(performers, config.actor_names, config.actor_seeds))]
+    else:
+        templates = performers
+    return {"bodies": bodies, "garments": garments, "performers": performers, "templates": templates,
+            "wardrobes": names, "level": level}
 
 
 def generate_motion(config: SynthConfig, actors: list) -> tuple[np.ndarray, np.ndarray | None]:
@@ -339,7 +423,8 @@ def synthesize(config: SynthConfig, out: str | os.PathLike, *, poses: np.ndarray
     out = Path(out)
     rig = config.rig()
     t0 = time.perf_counter()
-    actors = generate_actors(config)
+    cast = build_cast(config)
+    actors = cast["bodies"]
     stats["actors"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     gen_config = config.to_dict()
@@ -360,15 +445,28 @@ def synthesize(config: SynthConfig, out: str | os.PathLike, *, poses: np.ndarray
         name=config.sequence_name, fps=config.fps, n_frames=config.n_frames, cameras=rig.names,
         actors=list(config.actor_names), image_ext=config.image_ext, has_ground_truth=True,
         generator=GeneratorInfo(GENERATOR_NAME, GENERATOR_VERSION, gen_config, config.seed),
-        notes=f"synthetic {config.interaction} ({_rig_note(config)}), rendered with Mitsuba at {config.spp} spp",
+        notes=f"synthetic {config.interaction} ({_rig_note(config)}, realism {config.realism}), "
+              f"rendered with Mitsuba at {config.spp} spp",
     )
     est_rig = config.estimated_rig(rig)  # what calibration/ holds; the images are rendered with rig
     w = SequenceWriter(out, meta, est_rig, overwrite=overwrite, true_rig=None if est_rig is rig else rig)
-    for a in actors:
+    for a in cast["templates"]:
         if not w.has_actor(a.name):
             w.write_actor(a)
+    if cast["level"].name != "clean":
+        for p in cast["performers"]:
+            w.write_performer(p)
     if not (out / "gt" / "markers.json").is_file():
-        w.write_markers_json([a.markers for a in actors])
+        w.write_markers_json([a.markers for a in cast["performers"]])
+    t0 = time.perf_counter()
+    todo_surfaces = [f for f in range(config.n_frames) if not w.has_gt_surfaces(f)]
+    if todo_surfaces:
+        surfaces, rep = performer_surfaces(cast["bodies"], cast["garments"], poses, config.fps, config.seed,
+                                           deformation=cast["level"].deformation, progress=progress)
+        stats["deformation"], stats["cloth"] = rep["deformation_s"], rep["cloth_s"]
+        for f in todo_surfaces:
+            w.write_gt_surfaces(f, {a: surfaces[k][f] for k, a in enumerate(config.actor_names)})
+    stats["surfaces"] = time.perf_counter() - t0
     path = str(out.resolve())
     t0 = time.perf_counter()
     missing_plates = [c for c in range(len(rig)) if not (out / "backgrounds" / f"{rig.names[c]}.png").is_file()]

@@ -1,7 +1,11 @@
 """Baseline trackers that make the metrics meaningful.
 
 * ``oracle``: the ground-truth poses, surfaces and person labels. The sanity upper bound:
-  marker error 0 mm (marker noise off), IoU 1.0.
+  marker error 0 mm (marker noise off), IoU 1.0, surface distance 0 mm. Its surfaces are the
+  performers' (``seq.gt.surface``: the person as rendered, body plus garments, in the
+  performer's topology), so their faces are the performers' too: ``surface_faces``
+  (``{actor: (F, 3)}``), which the driver writes with the vertices
+  (``RunWriter.finalize(faces=...)``).
 * ``frozen``: the first frame's poses held for the whole sequence (a lower bound any tracker
   must beat).
 * ``noisy-oracle``: ground truth plus seeded Gaussian pose noise, independently per frame:
@@ -63,9 +67,14 @@ class OracleTracker(_GroundTruthTracker):
     name = "oracle"
     segments = True
 
+    def start(self, seq, first_frame, first_poses):
+        super().start(seq, first_frame, first_poses)
+        #: the faces of the surfaces ``step`` returns (the performers'), for RunWriter.finalize(faces=...)
+        self.surface_faces = {a: seq.gt.performer_faces(a) for a in seq.actor_names}
+
     def step(self, frame):
         poses = self.seq.gt.frame(frame).poses
-        verts = {a.name: a.skin(p) for a, p in zip(self.seq.actors, poses)}
+        verts = {a: self.seq.gt.surface(frame, a) for a in self.seq.actor_names}
         labels = {c: self.seq.gt.person_labels(c, frame) for c in self.seq.camera_names}
         return FrameEstimate(poses, verts, labels)
 

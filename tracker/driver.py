@@ -34,7 +34,9 @@ def _overlay(seq, frame: int, est: FrameEstimate, all_views: bool = False) -> np
     from .baselines import projected_labels
 
     cams = list(seq.camera_names) if all_views else list(seq.camera_names)[:: max(1, seq.n_cameras // 4)][:4]
-    verts = [est.vertices[a.name] if est.vertices and a.name in est.vertices else a.skin(p)
+    # a surface in another topology than the template's (the oracle's performer) is drawn as the
+    # template skinned by the estimated poses
+    verts = [est.vertices[a.name] if est.vertices and len(est.vertices.get(a.name, ())) == a.n_vertices else a.skin(p)
              for a, p in zip(seq.actors, est.poses)]
     labels = est.labels if est.labels is not None else projected_labels(seq, frame, verts, use_silhouette=False)
     # the per-frame pictures of every view stay at the views' size (12 tiles are wide enough)
@@ -141,6 +143,6 @@ def track_sequence(
         vertices = {a: np.stack(v) for a, v in verts.items()}
     if est is not None and overlays != "none":
         writer.write_overlay("last_frame.png", _overlay(seq, frames[-1], est))
-    return writer.finalize(poses, vertices=vertices, timings=timings,
+    return writer.finalize(poses, vertices=vertices, timings=timings, faces=getattr(trk, "surface_faces", None),
                            extra={"uses_ground_truth": bool(getattr(trk, "uses_ground_truth", False)),
                                   "segmentation_only": bool(getattr(trk, "segmentation_only", False))})

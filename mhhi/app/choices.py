@@ -60,3 +60,10 @@ def segmentation_variants() -> list[str]:
     from mhhi.tracker.segment_tracker import VARIANTS
 
     return list(VARIANTS)
+
+
+def realism_levels() -> list[str]:
+    """The synthesizer's realism levels (:data:`mhhi.synth.realism.REALISM`)."""
+    from mhhi.synth.realism import realism_names
+
+    return list(realism_names())

@@ -108,6 +108,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="render with this calibration instead of the preset's cameras (embedded in the saved config): "
                         "an EasyMocap folder or intri.yml, a Pose2Sim .toml, a Panoptic or mhhi-calibration .json; "
                         "the preset then only gives the frame rate")
+    s.add_argument("--realism", default=None, choices=RegistryChoices(choices.realism_levels), metavar="LEVEL",
+                   help="how the filmed person differs from the tracker's template: %(choices)s (clean: not at all; "
+                        "studio: scanned template, everyday simulated garments, body deformation; hard: a skirt or "
+                        "dress and a loose top on both actors; default clean)")
     s.add_argument("--workers", type=int, default=None, help="local worker processes (1 = in this process; default: one per core)")
     s.add_argument("--scheduler", default=None, help="Dask scheduler address (tcp://host:8786) to render frames on a cluster")
     s.add_argument("--bvh", nargs=2, metavar=("A.bvh", "B.bvh"), default=None, help="drive the two actors from two BVH files (interaction bvh)")

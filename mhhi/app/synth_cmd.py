@@ -17,6 +17,7 @@ def config_from_args(args: argparse.Namespace):
         "n_frames": args.frames,
         "spp": args.spp,
         "calibration": getattr(args, "rig", None),
+        "realism": getattr(args, "realism", None),
     }
     if args.bvh:
         over["interaction"] = "bvh"
