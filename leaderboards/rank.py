@@ -29,6 +29,8 @@ __all__ = ["KEY_METRICS", "rank", "overall", "wide"]
 #: Metrics shown as columns of the overall ranking (means over sequences).
 KEY_METRICS = [
     "marker_mean_mm",
+    "surface_mean_mm",
+    "silhouette_iou",
     "mpjpe_mm",
     "pa_mpjpe_mm",
     "pck100",
