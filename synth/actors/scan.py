@@ -415,19 +415,25 @@ def _decimate(v: np.ndarray, f: np.ndarray, config: ScanConfig, name: str) -> tu
     from mhhi.synth.actors.body_mesh import AGGRESSIVENESS, mesh_gates
     from mhhi.synth.actors.remesh import clean, repair_slivers
 
-    pre = PRE_DECIMATE * config.target_faces
-    if len(f) > pre:
+    for factor in (PRE_DECIMATE, 2 * PRE_DECIMATE, 4 * PRE_DECIMATE):
+        pre = factor * config.target_faces
+        if len(f) <= pre:
+            break
         v1, f1 = clean(*fast_simplification.simplify(v, f, 1.0 - pre / len(f), agg=AGGRESSIVENESS))
         closed = mesh_gates(v1, f1)
         if "watertight" not in closed and "winding" not in closed:
             v, f = v1, f1
-        # else: quadric collapse pinched a small handle (non-manifold edges): qslim from the start
+            break
+        # else: quadric collapse pinched a small handle (non-manifold edges): a milder one, then qslim
     fail: dict[str, str] = {}
     for attempt in range(DECIMATE_ATTEMPTS):  # a sliver left over: retry 3% fewer faces
         target = int(round(config.target_faces * (1.0 - 0.03 * attempt)))
         vd, fd = v, f
         if len(fd) > target:
             vd, fd, _, _ = igl.qslim(np.asfortranarray(vd), np.asfortranarray(fd.astype(np.int32)), target)
+            if len(fd) == 0:  # qslim gave up (it returns empty arrays)
+                fail = {"qslim": f"libigl qslim returned no mesh for {len(f)} faces -> {target}"}
+                continue
             vd, fd = clean(np.ascontiguousarray(vd), np.ascontiguousarray(fd))
         vd, fd = repair_slivers(vd, fd, 0.05 * config.voxel)
         fail = mesh_gates(vd, fd)
