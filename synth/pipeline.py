@@ -77,7 +77,8 @@ from .performer import performer_surfaces
 
 GENERATOR_NAME = "mhhi.synth"
 #: written to meta.json; bumped whenever the same config would render different files
-GENERATOR_VERSION = "3"
+#: (4: gt/surfaces/ and the realism levels; at `clean` the images and labels are those of 3)
+GENERATOR_VERSION = "4"
 MARKER_DEPTH_TOL_M = 0.02
 #: how far below the floor the actors are put for the background plates (metres)
 PLATE_DROP_M = 50.0

@@ -86,7 +86,7 @@ from .segmentation import SWITCHES, Segmenter
 from .sift_matching import keyframe_correspondences, keyframe_features, select_features, sift_correspondences, sift_features
 from .silhouette_refine import background_noise_sigma, complete_silhouette, refine_silhouette
 from .stage_timer import StageTimer
-from .surface import refine_surface
+from .surface import SurfaceConfig, refine_surface
 from .texture_search import learn_vertex_colours, search_rotation
 
 __all__ = ["Liu2011Tracker", "Liu2011Config", "PersonInputs", "TRACK_DEFAULTS", "VARIANTS"]
@@ -378,11 +378,14 @@ class Liu2011Tracker(Tracker):
     def _surfaces(self, poses, contours) -> list[np.ndarray]:
         """Stage 6: per person the surface refined towards its contours (``use_surface``), else
         the skinned pose."""
+        cfg = self.config
+        scfg = SurfaceConfig(w_contour=cfg.surface_w_contour, max_offset_mm=cfg.surface_max_offset_mm,
+                             max_match_px=cfg.surface_max_match_px, n_iterations=cfg.surface_iterations)
         verts = []
         for k, actor in enumerate(self.actors):
-            if self.config.use_surface:
+            if cfg.use_surface:
                 verts.append(refine_surface(actor, poses[k], self.cams,
-                                            [c[0] if isinstance(c, tuple) else c for c in contours[k]]))
+                                            [c[0] if isinstance(c, tuple) else c for c in contours[k]], scfg))
             else:
                 verts.append(actor.skin(poses[k]))
         return verts

@@ -45,6 +45,10 @@ class Liu2011Config:
         (:mod:`mhhi.tracker.pose_global`); a bigger search finds Eq. 11 minima that are not the
         pose more often
     use_surface : the Laplacian surface refinement after the pose (section 5)
+    surface_iterations, surface_w_contour, surface_max_offset_mm, surface_max_match_px : its
+        rim re-detections, contour weight, largest displacement and contour match distance
+        (:class:`mhhi.tracker.surface.SurfaceConfig` ``n_iterations``, ``w_contour``,
+        ``max_offset_mm``, ``max_match_px``)
     neck_twist_prior : weight (px^2 per rad^2) pulling the head's twist towards the rest pose,
         which the silhouettes barely constrain; 0 = off, as it biases heads that are turned
     texture_search, texture_dofs : the colour search (an addition to the paper,
@@ -68,6 +72,10 @@ class Liu2011Config:
     sift_keyframe_px: float = param(8.0, gt=0)
     use_global: bool = True
     use_surface: bool = True
+    surface_iterations: int = param(2, ge=1)
+    surface_w_contour: float = param(1.0, gt=0)
+    surface_max_offset_mm: float = param(40.0, gt=0)
+    surface_max_match_px: float = param(10.0, gt=0)
     global_margin: float = DEFAULT_THRESHOLD
     global_window: int = param(DEFAULT_FLOOR_WINDOW, ge=1)
     stuck_fraction: float = param(DEFAULT_STUCK_FRACTION, ge=0, le=1)
