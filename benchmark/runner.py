@@ -12,7 +12,7 @@
    reported with its error in ``failures.csv`` and does not affect the others;
 3. tables, assembled from every finished job's ``score.json`` (atomically written):
    ``results.csv`` (sequence, tracker, actor, metric, value, unit: one row per sequence,
-   tracker, actor and metric), ``per_frame.csv``, ``per_marker.csv``, ``per_view.csv``
+   tracker, actor and metric), ``per_frame.csv``, ``per_marker.csv``, ``per_view.csv``, ``per_part.csv``
    (see :class:`mhhi.metrics.score.Score`), ``failures.csv`` (sequence, tracker, error) and
    ``suite.json`` (the suite as run).
 
@@ -37,7 +37,7 @@ from .suite import SequenceEntry, Suite, TrackerSpec, load_suite
 
 __all__ = ["run_suite", "BenchResult", "prepare_sequence", "run_job", "TABLES"]
 
-TABLES = ("results", "per_frame", "per_marker", "per_view")
+TABLES = ("results", "per_frame", "per_marker", "per_view", "per_part")
 
 
 @dataclass
@@ -129,7 +129,7 @@ def run_job(job: dict) -> dict:
         run = track_sequence(seq, job["tracker"], d / "run", params=job["params"], frames=frames, overwrite=True, progress=False)
     score = score_run(seq, run)
     tables = score.to_dict()
-    for k in ("summary", "per_frame", "per_marker", "per_view"):
+    for k in ("summary", "per_frame", "per_marker", "per_view", "per_part"):
         for t in tables[k]:  # rows are named by the suite's labels
             t["tracker"], t["sequence"] = job["label"], job["sequence"]
     write_json_atomic(d / "score.json", {"job": {k: v for k, v in job.items() if k != "dir"}, **tables})
@@ -207,7 +207,7 @@ def run_suite(suite: Suite | str | os.PathLike, out: str | os.PathLike, *, worke
         d = json.loads(p.read_text(encoding="utf-8"))
         tables["results"] += d["summary"]
         for k in TABLES[1:]:
-            tables[k] += d[k]
+            tables[k] += d.get(k, [])  # score.json of an older version may lack a table
     from mhhi.metrics.score import TABLE_COLUMNS
 
     cols = {k: TABLE_COLUMNS["summary" if k == "results" else k] for k in TABLES}

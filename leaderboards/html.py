@@ -8,9 +8,9 @@ from __future__ import annotations
 import base64
 from html import escape
 
-from .markdown import page_facts
+from .markdown import _groups, page_facts
 from .results import ResultsFolder
-from .tables import Table, actor_table, definitions, failures_table, overall_table, paired_table, sequence_table
+from .tables import Table, actor_table, definitions, failures_table, overall_table, paired_table, part_table, sequence_table
 
 __all__ = ["render_html", "html_table", "data_uri"]
 
@@ -98,6 +98,10 @@ def render_html(
         if pr.plot is not None:
             cap = f"paired differences against {pr.reference}{on}"
             b.append(f'<figure><img src="{data_uri(pr.plot[1])}" alt="{escape(cap)}"><figcaption>{escape(cap)}</figcaption></figure>')
+    part = part_table(folder.per_part, _groups(folder))
+    if part is not None:
+        b += ['<h2 id="parts">Surface error per body part</h2>', html_table(part, "parts")]
+        b += [f"<p>{escape(n)}</p>" for n in part.notes]
     for k, seq in enumerate(seqs):
         b.append(f'<h2 id="seq-{k}">Sequence: {escape(seq)}</h2>')
         b.append(html_table(sequence_table(ranked[ranked["sequence"] == seq], failed.get(seq)), "sequence"))

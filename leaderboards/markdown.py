@@ -12,7 +12,7 @@ import pandas as pd
 
 from .rank import rank
 from .results import ResultsFolder
-from .tables import (RANKING_RULE, Table, actor_table, definitions, failures_table, overall_table, paired_table,
+from .tables import (RANKING_RULE, Table, actor_table, definitions, failures_table, overall_table, paired_table, part_table,
                      sequence_table)
 
 __all__ = ["render_markdown", "markdown_table", "escape_md"]
@@ -103,6 +103,9 @@ def render_markdown(
         out += [markdown_table(pt), ""] + [escape_md(n) for n in pt.notes] + [""]
         if pr.plot is not None:
             out += [f"![paired differences against {escape_md(pr.reference)}{escape_md(on)}]({pr.plot[0]})", ""]
+    part = part_table(folder.per_part, _groups(folder))
+    if part is not None:
+        out += ["## Surface error per body part", "", markdown_table(part), ""] + [escape_md(n) for n in part.notes] + [""]
     for seq in seqs:
         out += [f"## Sequence: {escape_md(seq)}", ""]
         r = ranked[ranked["sequence"] == seq]
@@ -120,3 +123,9 @@ def render_markdown(
         out.append(f"- **{escape_md(label)}** (`{name}`): {escape_md(text)}")
     out.append("")
     return "\n".join(out)
+
+
+def _groups(folder) -> dict[str, str]:
+    """Sequence -> its suite ``group`` (empty without groups)."""
+    return {s["name"]: s["group"] for s in folder.suite.get("sequences", [])
+            if isinstance(s, dict) and s.get("group") and "name" in s}

@@ -9,6 +9,7 @@ A results folder (written by the benchmark runner) holds:
 - ``per_frame.csv``: ``sequence, tracker, actor, frame, metric, value`` (optional).
 - ``per_marker.csv``: ``sequence, tracker, actor, marker, metric, value`` (optional).
 - ``per_view.csv``: ``sequence, tracker, actor, view, metric, value`` (optional).
+- ``per_part.csv``: ``sequence, tracker, actor, part, metric, value`` (optional).
 - ``failures.csv``: ``sequence, tracker, error`` (optional, may be empty).
 - ``suite.json``: the suite config; its ``name`` is the default title (optional).
 
@@ -45,6 +46,7 @@ _DETAIL_COLUMNS = {
     "per_frame.csv": ["sequence", "tracker", "actor", "frame", "metric", "value"],
     "per_marker.csv": ["sequence", "tracker", "actor", "marker", "metric", "value"],
     "per_view.csv": ["sequence", "tracker", "actor", "view", "metric", "value"],
+    "per_part.csv": ["sequence", "tracker", "actor", "part", "metric", "value"],
 }
 _FAILURE_COLUMNS = ["sequence", "tracker", "error"]
 _KEY = ["sequence", "tracker", "actor", "metric"]
@@ -59,6 +61,7 @@ class ResultsFolder:
     per_frame: pd.DataFrame = field(default_factory=lambda: pd.DataFrame(columns=_DETAIL_COLUMNS["per_frame.csv"]))
     per_marker: pd.DataFrame = field(default_factory=lambda: pd.DataFrame(columns=_DETAIL_COLUMNS["per_marker.csv"]))
     per_view: pd.DataFrame = field(default_factory=lambda: pd.DataFrame(columns=_DETAIL_COLUMNS["per_view.csv"]))
+    per_part: pd.DataFrame = field(default_factory=lambda: pd.DataFrame(columns=_DETAIL_COLUMNS["per_part.csv"]))
     failures: pd.DataFrame = field(default_factory=lambda: pd.DataFrame(columns=_FAILURE_COLUMNS))
     suite: dict[str, Any] = field(default_factory=dict)
 
@@ -149,7 +152,7 @@ def load_results_folder(results_dir: str | os.PathLike) -> ResultsFolder:
     for name, cols in _DETAIL_COLUMNS.items():
         p = d / name
         if p.is_file():
-            text = ["sequence", "tracker", "actor", "metric"] + [c for c in ("marker", "view") if c in cols]
+            text = ["sequence", "tracker", "actor", "metric"] + [c for c in ("marker", "view", "part") if c in cols]
             df = _read_csv(p, cols, text_columns=text)
             if "frame" in df.columns and len(df):
                 fr = pd.to_numeric(df["frame"], errors="coerce")

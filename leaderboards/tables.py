@@ -13,7 +13,7 @@ from mhhi.metrics.registry import METRICS, PAIR
 from .rank import KEY_METRICS, overall, rank
 from .results import DASH, format_value
 
-__all__ = ["Cell", "Table", "overall_table", "sequence_table", "actor_table", "paired_table", "failures_table",
+__all__ = ["Cell", "Table", "overall_table", "sequence_table", "actor_table", "paired_table", "part_table", "failures_table",
            "definitions", "COLUMN_LABELS", "format_delta"]
 
 #: Short column labels of the metrics.
@@ -162,6 +162,30 @@ def actor_table(results: pd.DataFrame, sequence: str) -> Table | None:
         [Cell(c.text) for c in _mean_std_cells(w)],
     ] + [[Cell(format_value(m, v)) for v in (w[m] if m in w.columns else [math.nan] * len(w))] for m in metrics]
     return Table(headers, _columns(cols))
+
+
+def part_table(per_part: pd.DataFrame, groups: dict[str, str] | None = None) -> Table | None:
+    """The surface error per body part (``per_part.csv`` rows ``surface_mm``): one row per
+    tracker (and sequence group), the mean over its sequences and actors per part, in mm; None
+    without such rows."""
+    from mhhi.skeleton import PARTS
+
+    d = per_part[per_part["metric"] == "surface_mm"] if len(per_part) else per_part
+    if d is None or d.empty:
+        return None
+    d = d.assign(value=pd.to_numeric(d["value"], errors="coerce"))
+    d = d.assign(group=[(groups or {}).get(s, "") for s in d["sequence"]])
+    w = d.groupby(["tracker", "group", "part"], sort=False)["value"].mean().unstack("part")
+    w = w.reset_index().sort_values(["group", "tracker"], kind="mergesort")
+    show_group = bool(groups)
+    headers = ["Tracker"] + (["Group"] if show_group else []) + [str(p) for p in PARTS]
+    rows = []
+    for _, r in w.iterrows():
+        row = [Cell(str(r["tracker"]), numeric=False)] + ([Cell(str(r["group"]), numeric=False)] if show_group else [])
+        row += [Cell(format_value("surface_mean_mm", r[p]) if p in w.columns else DASH) for p in PARTS]
+        rows.append(row)
+    return Table(headers, rows, ["Mean point-to-surface distance per body part (mm, both directions, the mean "
+                                 "over the group's sequences and the actors; a vertex's part: its largest skinning weight)."])
 
 
 def format_delta(metric: str, v: float) -> str:

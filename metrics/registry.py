@@ -39,7 +39,7 @@ from .joints import mpjpe, pa_mpjpe, pck_correct, pcp_correct
 from .markers import marker_errors_mm
 from .reductions import REDUCTIONS, reduce
 from .segmentation import iou, person_boundary_f
-from .surface import surface_distances, symmetric_surface_distance
+from .surface import part_surface_distance, surface_distances, symmetric_surface_distance
 
 __all__ = ["PAIR", "UNITS", "DIRECTIONS", "GROUPS", "TABLE_NAMES", "Input", "INPUTS", "Breakdown", "Metric",
            "build_registry", "METRICS", "metric_info"]
@@ -53,7 +53,7 @@ DIRECTIONS = ("lower", "higher")
 #: Row groups, in the order of the summary table: pose metrics, label metrics, pair metrics.
 GROUPS = ("poses", "labels", "pair")
 #: Detail tables a breakdown may add rows to.
-TABLE_NAMES = ("per_frame", "per_marker", "per_view")
+TABLE_NAMES = ("per_frame", "per_marker", "per_view", "per_part")
 
 
 def _pool_markers(samples: list) -> np.ndarray:
@@ -107,7 +107,7 @@ INPUTS: dict[str, Input] = {i.name: i for i in (
     Input("joints", "poses", False, {"per_frame": 0}, _pool_frames,
           "gt / estimate: the actor's joints (T, 17, 3), estimate by forward kinematics of the run's "
           "poses; runs that estimate poses. Pair: each actor's frames count as frames of their own (N T)."),
-    Input("gt_surface", "poses", False, {"per_frame": 0}, _pool_per_frame,
+    Input("gt_surface", "poses", False, {"per_frame": 0, "per_part": 1}, _pool_per_frame,
           "gt: the performer's surface (mhhi.metrics.surface.Surface: seq.gt.surfaces, the performer's faces); "
           "estimate: the run's surface (its vertices with its faces, else the faces of actors/<actor>; without "
           "vertices actors/<actor> skinned with the run's poses); runs that estimate poses. Pair: a frame's "
@@ -264,6 +264,10 @@ METRICS: dict[str, Metric] = build_registry([
            scale=1000.0, breakdowns=(Breakdown("per_frame", "surface_mm"),)),
     Metric("surface_p90_mm", "mm", "lower", "gt_surface", surface_distances, "nanp90",
            "90th percentile of the pooled point-to-surface distances, both directions, all frames", scale=1000.0),
+    Metric("surface_part_mean_mm", "mm", "lower", "gt_surface", part_surface_distance, "nanmean",
+           "mean over body parts and frames of the per-part mean point-to-surface distance (both directions; a "
+           "vertex's part by its largest skinning weight); per actor also per part", scale=1000.0,
+           breakdowns=(Breakdown("per_part", "surface_mm"),)),
     Metric("silhouette_iou", "fraction", "higher", "projection", iou, "nanmean",
            "IoU of the projected estimated surfaces' person masks with the ground-truth person labels, mean over "
            "views and frames", breakdowns=(Breakdown("per_view", "silhouette_iou"),)),

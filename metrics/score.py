@@ -49,6 +49,7 @@ import pandas as pd
 
 from mhhi.run import Run
 from mhhi.sequence import Sequence
+from mhhi.skeleton import PARTS
 
 from .reductions import breakdown
 from .registry import GROUPS, INPUTS, METRICS, PAIR, Metric
@@ -63,10 +64,11 @@ TABLE_COLUMNS = {
     "per_frame": ["sequence", "tracker", "actor", "frame", "metric", "value"],
     "per_marker": ["sequence", "tracker", "actor", "marker", "metric", "value"],
     "per_view": ["sequence", "tracker", "actor", "view", "metric", "value"],
+    "per_part": ["sequence", "tracker", "actor", "part", "metric", "value"],
 }
 #: Row nesting of a detail table within one actor: per_frame and per_marker list each
 #: metric's rows together, per_view lists each view's metrics together.
-_INDEX_OUTER = {"per_frame": False, "per_marker": False, "per_view": True}
+_INDEX_OUTER = {"per_frame": False, "per_marker": False, "per_view": True, "per_part": False}
 
 
 @dataclass
@@ -77,6 +79,7 @@ class Score:
     per_frame : sequence, tracker, actor, frame, metric, value (marker_mm, mpjpe_mm, iou).
     per_marker : sequence, tracker, actor, marker, metric, value (marker_mean_mm).
     per_view : sequence, tracker, actor, view, metric, value (iou, boundary_f).
+    per_part : sequence, tracker, actor, part, metric, value (surface_mm per body part).
     """
 
     sequence: str
@@ -85,6 +88,7 @@ class Score:
     per_frame: pd.DataFrame
     per_marker: pd.DataFrame
     per_view: pd.DataFrame
+    per_part: pd.DataFrame
 
     def value(self, metric: str, actor: str = PAIR) -> float:
         """One summary number (NaN when absent)."""
@@ -94,7 +98,7 @@ class Score:
 
     def to_dict(self) -> dict:
         return {"sequence": self.sequence, "tracker": self.tracker,
-                **{k: json.loads(getattr(self, k).to_json(orient="records")) for k in ("summary", "per_frame", "per_marker", "per_view")}}
+                **{k: json.loads(getattr(self, k).to_json(orient="records")) for k in ("summary", "per_frame", "per_marker", "per_view", "per_part")}}
 
     def table(self) -> str:
         """Human-readable summary: one row per metric, one column per actor and the pair."""
@@ -169,7 +173,9 @@ class _RunInputs:
         for a, (v, f) in zip(self.seq.actors, self.meshes):
             perf = gt.performer(a.name)
             g = Surface(gt.surfaces(self.frames, a.name), perf.faces, perf.vertex_parts)
-            e = Surface(v, f, a.vertex_parts if v.shape[1] == a.n_vertices else None)
+            parts = (a.vertex_parts if v.shape[1] == a.n_vertices
+                     else perf.vertex_parts if v.shape[1] == perf.n_vertices else None)
+            e = Surface(v, f, parts)
             out.append((g, e))
         return out
 
@@ -273,7 +279,8 @@ def score_run(sequence: str | os.PathLike | Sequence, run: str | os.PathLike | R
     data = _RunInputs(seq, run, penetration, silhouette_camera_stride)
     metrics = [m for m in METRICS.values() if m.inputs in data.available]
     samples = _samples(metrics, data, seq.n_actors)
-    index = {"per_frame": list(data.frames), "per_marker": data.marker_names, "per_view": list(seq.camera_names)}
+    index = {"per_frame": list(data.frames), "per_marker": data.marker_names, "per_view": list(seq.camera_names),
+             "per_part": list(PARTS)}
     tables: dict[str, list] = {k: [] for k in TABLE_COLUMNS}
     key = (seq.name, run.tracker)
     for group in GROUPS:

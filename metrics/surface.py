@@ -95,8 +95,8 @@ def part_surface_distance(gt: Surface, estimate: Surface) -> np.ndarray:
     """(T, 15) float64 metres: per frame and body part ``p``, the mean of the pooled distances
     of the vertices of part ``p`` (estimate vertices by ``estimate.parts``, ground-truth
     vertices by ``gt.parts``); NaN for a part with no vertex in either."""
-    if gt.parts is None or estimate.parts is None:
-        raise ValueError("part_surface_distance: both surfaces need parts (vertex body parts)")
+    if gt.parts is None or estimate.parts is None:  # a surface whose vertices have no parts
+        return np.full((len(gt.vertices), N_PARTS), np.nan)
     d = surface_distances(gt, estimate)
     parts = np.concatenate([estimate.parts, gt.parts])
     out = np.full((len(d), N_PARTS), np.nan)

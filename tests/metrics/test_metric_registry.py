@@ -16,7 +16,7 @@ from mhhi.metrics.registry import (DIRECTIONS, GROUPS, INPUTS, METRICS, TABLE_NA
 EXPECTED = [
     "marker_mean_mm", "marker_std_mm", "marker_median_mm", "marker_p90_mm", "marker_max_mm", "marker_frame_max_mm",
     "mpjpe_mm", "pa_mpjpe_mm", "pck50", "pck100", "pck150", "pcp",
-    "surface_mean_mm", "surface_p90_mm", "silhouette_iou",
+    "surface_mean_mm", "surface_p90_mm", "surface_part_mean_mm", "silhouette_iou",
     "iou", "iou_fg", "boundary_f",
     "identity_swaps", "penetration_mean_mm", "penetration_max_mm", "seconds_per_frame",
 ]
