@@ -415,3 +415,29 @@ def test_frames_plot_goes_logarithmic_only_when_a_baseline_dwarfs_the_trackers()
     assert frames_yscale(trackers + [0.0, 0.0, 150.0]) == "linear"  # an oracle's zeros, one outlier under 20x
     assert frames_yscale(trackers + [3000.0]) == "symlog"          # a frozen baseline metres off
     assert frames_yscale([0.0, 0.0, np.nan]) == "linear"
+
+
+def test_surface_error_per_body_part_section_means_per_tracker_and_group(tmp_path):
+    """per_part.csv rows (surface_mm): the page's per-part table holds, per tracker and group,
+    the mean over the group's sequences and actors, by hand: alpha's pelvis in group g1 is the
+    mean of 10 and 14 (actors A and B of seq1) = 12.0 mm."""
+    from mhhi.skeleton import PARTS
+
+    d = write_folder(tmp_path / "results")
+    rows = []
+    for s in ("seq1", "seq2"):
+        for t, base in (("alpha", 10.0), ("beta", 20.0)):
+            for a, extra in (("A", 0.0), ("B", 4.0)):
+                for i, p in enumerate(PARTS):
+                    rows.append((s, t, a, p, "surface_mm", base + extra + i + (100.0 if s == "seq2" else 0.0)))
+    pd.DataFrame(rows, columns=["sequence", "tracker", "actor", "part", "metric", "value"]).to_csv(d / "per_part.csv", index=False)
+    (d / "suite.json").write_text(json.dumps({"name": "Test suite", "sequences": [
+        {"name": "seq1", "group": "g1"}, {"name": "seq2", "group": "g2"}]}))
+    md = build_leaderboard(d, tmp_path / "out")["markdown"].read_text()
+    assert "## Surface error per body part" in md
+    section = md.split("## Surface error per body part")[1].split("\n## ")[0]
+    line = next(l for l in section.splitlines() if l.startswith("| alpha | g1 |"))
+    cells = [c.strip() for c in line.strip("|").split("|")]
+    assert cells[2] == "12.0" and cells[3] == "13.0"  # pelvis, then the next part: +1 mm
+    line = next(l for l in section.splitlines() if l.startswith("| beta | g2 |"))
+    assert [c.strip() for c in line.strip("|").split("|")][2] == "122.0"
