@@ -69,6 +69,20 @@ def test_synth_help_lists_the_registered_interactions():
     assert r.returncode == 0 and all(n in "".join(r.stdout.split()) for n in interaction_names())
 
 
+def test_synth_realism_choices_come_from_the_registry(tmp_path):
+    from mhhi.synth.realism import realism_names
+
+    r = mhhi("synth", "--help")
+    assert all(n in r.stdout for n in realism_names())
+    r = mhhi("synth", "--realism", "photo", "--out", str(tmp_path / "x"))
+    assert r.returncode == 2 and "photo" in r.stderr and "studio" in r.stderr and "Traceback" not in r.stderr
+    cfg = tmp_path / "c.json"
+    cfg.write_text('{"realism": "studio", "wardrobe": [["cape"], []]}')
+    r = mhhi("synth", "--config", str(cfg), "--out", str(tmp_path / "y"))
+    assert r.returncode != 0 and "unknown garment 'cape'" in r.stderr and "Traceback" not in r.stderr
+    assert not (tmp_path / "y").exists()
+
+
 def test_track_list_names_the_baselines():
     r = mhhi("track", "--list")
     assert r.returncode == 0
