@@ -434,6 +434,8 @@ def model_error(seq: Sequence, frames: Iterable[int] | None = None) -> dict[str,
 
 
 def _model_error_line(seq: Sequence) -> str | None:
+    if seq.meta.has_ground_truth and (seq.path / "gt" / "surfaces").is_dir() and not seq.gt.has_performers:
+        return "model error   none: the template in actors/ is the rendered performer (no gt/performers/)"
     try:
         err = model_error(seq)
     except (SequenceError, ValueError, OSError) as exc:
