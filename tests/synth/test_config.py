@@ -94,8 +94,9 @@ def test_a_calibration_file_is_embedded_and_round_trips(tmp_path):
 
 def test_preset_configs_save_without_the_calibration_keys():
     d = SynthConfig(preset="tiny").to_dict()
-    assert not {"calibration", "calibration_source", "world_transform"} & set(d)
-    assert list(d)[-1] == "image_ext"
+    assert not {"calibration", "calibration_source", "world_transform", "calibration_error", "wardrobe"} & set(d)
+    # the keys of before, then the realism level (always saved: it says which files are which)
+    assert list(d)[-2:] == ["image_ext", "realism"] and d["realism"] == "clean"
 
 
 @pytest.mark.parametrize("kw, match", [
