@@ -86,6 +86,20 @@ def rasterize(camera, vertices: np.ndarray, faces: np.ndarray) -> Raster:
     return Raster(face_id, depth, bary)
 
 
+def rasterize_2d(corners: np.ndarray, height: int, width: int) -> tuple[np.ndarray, np.ndarray]:
+    """Rasterise flat triangles given by their corners' pixel coordinates ``corners (F, 3, 2)``
+    (x, y; pixel centres at integers) into an ``(height, width)`` image: ``face_id (H, W)``
+    (-1 = none; where triangles overlap, the first one) and ``bary (H, W, 3)``, the pixel
+    centre's barycentric weights in its triangle. For UV atlases (texture space has no depth)."""
+    c = np.ascontiguousarray(np.asarray(corners, dtype=np.float64).reshape(-1, 2))
+    faces = np.arange(len(c), dtype=np.int64).reshape(-1, 3)
+    depth = np.full((int(height), int(width)), np.inf)
+    face_id = np.full((int(height), int(width)), -1, dtype=np.int64)
+    bary = np.zeros((int(height), int(width), 3))
+    _raster_kernel(c, np.ones(len(c)), faces, 0, 0, depth, face_id, bary, True)
+    return face_id, bary
+
+
 def depth_crop(camera, vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, int, int]:
     """``(crop (h, w), x0, y0)``: :func:`depth_map` in the bounding box (within the image) of the
     projected vertices, whose top-left pixel is ``(x0, y0)``; the map is inf everywhere outside

@@ -70,7 +70,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
-from numba import njit
 from scipy import ndimage
 from scipy.sparse.linalg import spsolve
 
@@ -78,7 +77,7 @@ from mhhi.actor import Actor
 from mhhi.camera import Camera
 from mhhi.geometry import connected_components, mesh_volume, vertex_normals
 from mhhi.markers import place_markers
-from mhhi.raster import depth_map
+from mhhi.raster import depth_map, rasterize_2d
 from mhhi.skeleton import JOINT_PART
 
 SOURCE = "mhhi.scan"
@@ -493,33 +492,6 @@ def smooth_noise(points: np.ndarray, rng: np.random.Generator, sigma: float, len
 # ----------------------------------------------------------------------------- texture
 
 
-@njit(cache=True)
-def _uv_raster(uv, size, face_id, bary):  # pragma: no cover - compiled
-    """Texel (row y, column x) centre ((x + 0.5) / size, (y + 0.5) / size) -> covering face and
-    its barycentric weights; ``uv (F, 3, 2)`` in [0, 1]."""
-    for f in range(uv.shape[0]):
-        ax, ay = uv[f, 0, 0] * size - 0.5, uv[f, 0, 1] * size - 0.5
-        bx, by = uv[f, 1, 0] * size - 0.5, uv[f, 1, 1] * size - 0.5
-        cx, cy = uv[f, 2, 0] * size - 0.5, uv[f, 2, 1] * size - 0.5
-        area = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
-        if area == 0.0:
-            continue
-        inv = 1.0 / area
-        x0, x1 = max(int(np.ceil(min(ax, bx, cx))), 0), min(int(np.floor(max(ax, bx, cx))), size - 1)
-        y0, y1 = max(int(np.ceil(min(ay, by, cy))), 0), min(int(np.floor(max(ay, by, cy))), size - 1)
-        for py in range(y0, y1 + 1):
-            for px in range(x0, x1 + 1):
-                w0 = ((bx - px) * (cy - py) - (by - py) * (cx - px)) * inv
-                w1 = ((cx - px) * (ay - py) - (cy - py) * (ax - px)) * inv
-                w2 = 1.0 - w0 - w1
-                if w0 < 0.0 or w1 < 0.0 or w2 < 0.0:
-                    continue
-                face_id[py, px] = f
-                bary[py, px, 0] = w0
-                bary[py, px, 1] = w1
-                bary[py, px, 2] = w2
-
-
 def _barycentric(p, a, b, c):
     """(N, 3) barycentric weights of points ``p`` in triangles (a, b, c), each (N, 3)."""
     v0, v1, v2 = b - a, c - a, p - a
@@ -555,9 +527,8 @@ def transfer_texture(vertices: np.ndarray, faces: np.ndarray, uv: np.ndarray, pe
     (module docstring, step 6); the rest copy their nearest covered texel."""
     import igl
 
-    face_id = np.full((size, size), -1, dtype=np.int64)
-    bary = np.zeros((size, size, 3))
-    _uv_raster(np.ascontiguousarray(uv, dtype=np.float64), size, face_id, bary)
+    # texel (row y, column x) centre ((x + 0.5) / size, (y + 0.5) / size) -> covering face, weights
+    face_id, bary = rasterize_2d(np.asarray(uv, dtype=np.float64) * size - 0.5, size, size)
     cov = face_id >= 0
     fid, w = face_id[cov], bary[cov]
     p = np.einsum("nk,nki->ni", w, vertices[faces[fid]])

@@ -77,3 +77,16 @@ def test_depth_crop_is_the_map_inside_it_and_inf_outside():
         assert not np.isfinite(rest).any()
     crop, _, _ = depth_crop(cam, sphere.vertices + [5.0, 0.0, 2.0], sphere.faces)
     assert crop.size == 0
+
+
+def test_rasterize_2d_covers_pixel_centres_with_barycentrics():
+    """A right triangle (0,0), (4,0), (0,4) in a 6x6 image covers the pixel centres with
+    x + y <= 4 (15 of them), and the barycentric weights rebuild each centre."""
+    from mhhi.raster import rasterize_2d
+
+    corners = np.array([[[0.0, 0.0], [4.0, 0.0], [0.0, 4.0]]])
+    fid, bary = rasterize_2d(corners, 6, 6)
+    ys, xs = np.mgrid[0:6, 0:6]
+    assert np.array_equal(fid == 0, xs + ys <= 4) and (fid[xs + ys > 4] == -1).all()
+    rebuilt = np.einsum("hwk,kc->hwc", bary, corners[0])
+    assert np.allclose(rebuilt[fid == 0], np.stack([xs, ys], -1)[fid == 0])
