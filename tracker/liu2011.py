@@ -380,12 +380,16 @@ class Liu2011Tracker(Tracker):
         the skinned pose."""
         cfg = self.config
         scfg = SurfaceConfig(w_contour=cfg.surface_w_contour, max_offset_mm=cfg.surface_max_offset_mm,
-                             max_match_px=cfg.surface_max_match_px, n_iterations=cfg.surface_iterations)
+                             max_match_px=cfg.surface_max_match_px, n_iterations=cfg.surface_iterations,
+                             occlusion_px=cfg.surface_occlusion_px)
+        skinned = [a.skin(p) for a, p in zip(self.actors, poses)] if cfg.use_surface else []
         verts = []
         for k, actor in enumerate(self.actors):
             if cfg.use_surface:
+                others = [(skinned[j], self.actors[j].faces) for j in range(len(self.actors)) if j != k]
                 verts.append(refine_surface(actor, poses[k], self.cams,
-                                            [c[0] if isinstance(c, tuple) else c for c in contours[k]], scfg))
+                                            [c[0] if isinstance(c, tuple) else c for c in contours[k]], scfg,
+                                            vertices=skinned[k], occluders=others or None))
             else:
                 verts.append(actor.skin(poses[k]))
         return verts

@@ -49,6 +49,9 @@ class Liu2011Config:
         rim re-detections, contour weight, largest displacement and contour match distance
         (:class:`mhhi.tracker.surface.SurfaceConfig` ``n_iterations``, ``w_contour``,
         ``max_offset_mm``, ``max_match_px``)
+    surface_occlusion_px : rim matches within this many pixels of where the other person is in
+        front are dropped (``occlusion_px``; 0 = the surface step before the fix, which pulls a
+        person's rim towards the other person's outline)
     neck_twist_prior : weight (px^2 per rad^2) pulling the head's twist towards the rest pose,
         which the silhouettes barely constrain; 0 = off, as it biases heads that are turned
     texture_search, texture_dofs : the colour search (an addition to the paper,
@@ -76,6 +79,7 @@ class Liu2011Config:
     surface_w_contour: float = param(1.0, gt=0)
     surface_max_offset_mm: float = param(40.0, gt=0)
     surface_max_match_px: float = param(10.0, gt=0)
+    surface_occlusion_px: int = param(2, ge=0)
     global_margin: float = DEFAULT_THRESHOLD
     global_window: int = param(DEFAULT_FLOOR_WINDOW, ge=1)
     stuck_fraction: float = param(DEFAULT_STUCK_FRACTION, ge=0, le=1)

@@ -14,7 +14,11 @@ Per frame and person (:func:`refine_surface`):
    (``|n . d| < rim_cos``) and projecting within ``rim_px`` pixels of a model boundary pixel;
 4. match: ``c_m`` = the model boundary pixel nearest to the vertex's projection ``p``, ``c_t`` =
    the contour pixel (the input ``contours[v]``) nearest to ``c_m``; pairs farther apart than
-   ``max_match_px`` are dropped (e.g. where the person is occluded and has no contour). The 2D
+   ``max_match_px`` are dropped (e.g. where the person is occluded and has no contour). With
+   the other persons' meshes given (``occluders``), a pair is also dropped when another person
+   is nearer than the vertex within ``occlusion_px`` of ``p`` or of ``c_t``: there the outline
+   is the other person's, and pulling this person's rim towards it dents the surface (at the
+   true pose of a hug this alone took the projection's IoU from 1.0 to 0.95). The 2D
    offset ``o = c_t - c_m`` compares pixels of the same discretisation (a contour of the exact
    mesh gives ``o = 0``); with ``normal_only`` it is projected on the vertex's projected normal
    (tangential offsets along a contour carry no information), then shrunk by ``deadzone_px``
@@ -56,7 +60,7 @@ from scipy.sparse.linalg import splu
 from scipy.spatial import cKDTree
 
 from mhhi.geometry import face_normals, vertex_normals
-from mhhi.raster import depth_crop
+from mhhi.raster import depth_crop, depth_map
 
 from .contour_matching import boundary_pixels
 
@@ -74,6 +78,7 @@ class SurfaceConfig:
     rim_px: float = 1.5
     visible_tol_m: float = 0.02
     n_iterations: int = 2
+    occlusion_px: int = 2
 
 
 # ----------------------------------------------------------------------------- geometry
@@ -115,9 +120,11 @@ def _window_min(depth: np.ndarray) -> np.ndarray:
 
 
 def rim_targets(camera, vertices: np.ndarray, faces: np.ndarray, normals: np.ndarray, contour: np.ndarray,
-                config: SurfaceConfig) -> tuple[np.ndarray, np.ndarray]:
+                config: SurfaceConfig, occluder_depth: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Rim vertices of one view and their 3D targets: ``ids (M,)``, ``targets (M, 3)``
-    (module docstring, steps 2-5)."""
+    (module docstring, steps 2-5). ``occluder_depth (H, W)``: the camera depth of the other
+    persons (inf where none); a rim vertex, or its matched contour pixel, within
+    ``occlusion_px`` of a pixel where another person is nearer than the vertex is dropped (step 4)."""
     cfg = config
     empty = (np.zeros(0, np.int64), np.zeros((0, 3)))
     contour = np.asarray(contour, np.float64).reshape(-1, 2)
@@ -147,6 +154,19 @@ def rim_targets(camera, vertices: np.ndarray, faces: np.ndarray, normals: np.nda
     dt, it = cKDTree(contour).query(cm)
     ok = dt <= cfg.max_match_px
     cand, cm, ct = cand[ok], cm[ok], contour[it[ok]]
+    if occluder_depth is not None and cfg.occlusion_px > 0 and len(cand):
+        r = int(cfg.occlusion_px)
+        occ = cv2.erode(np.where(np.isfinite(occluder_depth), occluder_depth, 1e9).astype(np.float32),
+                        np.ones((2 * r + 1, 2 * r + 1), np.uint8), borderType=cv2.BORDER_REPLICATE)
+        H, W = occ.shape
+
+        def nearer(px):
+            u = np.clip(np.rint(px[:, 0]).astype(np.int64), 0, W - 1)
+            v = np.clip(np.rint(px[:, 1]).astype(np.int64), 0, H - 1)
+            return occ[v, u] < z[cand]
+
+        ok = ~(nearer(uv[cand]) | nearer(ct))
+        cand, cm, ct = cand[ok], cm[ok], ct[ok]
     if len(cand) == 0:
         return empty
     off = ct - cm
@@ -209,14 +229,23 @@ def unfold(skinned: np.ndarray, refined: np.ndarray, faces: np.ndarray, rounds: 
 
 
 def refine_surface(actor, pose: np.ndarray, cameras, contours, config: SurfaceConfig | None = None,
-                   *, vertices: np.ndarray | None = None, info: dict | None = None) -> np.ndarray:
+                   *, vertices: np.ndarray | None = None, info: dict | None = None,
+                   occluders: list | None = None) -> np.ndarray:
     """Refined vertices ``(V, 3)`` of ``actor`` in ``pose`` (or of given skinned ``vertices``).
 
     contours: per view ``(N, 2)`` pixel coordinates (u, v) of this person's contour at the
     cameras' resolution (:func:`mhhi.tracker.contour.contour_pixels`, ``order="xy"``); an empty array
     for a view without contour. ``info`` (a dict) receives ``n_rim`` per iteration and
-    ``n_unfolded``, the vertices whose displacement :func:`unfold` reduced."""
+    ``n_unfolded``, the vertices whose displacement :func:`unfold` reduced. ``occluders``: the
+    other persons' meshes ``[(vertices (V', 3), faces (F', 3)), ...]``, whose projections hide
+    this person's outline (:func:`rim_targets`)."""
     cfg = config or SurfaceConfig()
+    occ_depth = [None] * len(cameras)
+    if occluders:
+        ov = np.concatenate([np.asarray(v, np.float64) for v, _ in occluders])
+        offs = np.cumsum([0] + [len(v) for v, _ in occluders])
+        of = np.concatenate([np.asarray(f, np.int64) + o for (_, f), o in zip(occluders, offs)])
+        occ_depth = [depth_map(cam, ov, of) for cam in cameras]
     V = np.asarray(actor.skin(np.asarray(pose, np.float64)) if vertices is None else vertices, np.float64)
     faces = actor.faces
     L = laplacian(V, faces, cfg.laplacian)
@@ -226,8 +255,8 @@ def refine_surface(actor, pose: np.ndarray, cameras, contours, config: SurfaceCo
     for _ in range(max(1, cfg.n_iterations)):
         normals = vertex_normals(cur, faces)
         ids_it, tg_it = [], []
-        for cam, cont in zip(cameras, contours):
-            ids, tg = rim_targets(cam, cur, faces, normals, cont, cfg)
+        for cam, cont, occ in zip(cameras, contours, occ_depth):
+            ids, tg = rim_targets(cam, cur, faces, normals, cont, cfg, occ)
             ids_it.append(ids)
             tg_it.append(tg)
         ids = np.concatenate(ids_it) if ids_it else np.zeros(0, np.int64)
