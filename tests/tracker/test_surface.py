@@ -152,3 +152,32 @@ def test_refined_hand_does_not_fold(scene):
     assert _turned_over(V, R, A.faces) == 0
     assert info["n_unfolded"] > 0  # the contradictory contours did fold it before the guard
     assert np.linalg.norm(R - V, axis=1)[hand].max() > 0.005  # it still moved the hand
+
+
+@pytest.mark.slow
+def test_an_occluders_outline_does_not_dent_the_surface(scene):
+    """A's contours where another body stands in front of half of A: the visible mask's outline
+    runs along the occluder's edge, inside A's own silhouette. Pulling A's rim towards it dents A
+    (without ``occluders``); with the occluder given, those matches are dropped and A at its
+    true pose stays where it is (as in test_identity)."""
+    from mhhi.raster import depth_map
+
+    A, cams, pose, V = scene
+    cams = cams[:4]
+    occ_v = V.copy()
+    occ_v[:, 0] += 0.25  # a second body, shifted sideways and 0.5 m towards each camera below
+    contours, occluders = [], []
+    for c in cams:
+        toward = c.center - V.mean(0)
+        ov = occ_v + 0.5 * toward / np.linalg.norm(toward)
+        dA = depth_map(c, V, A.faces)
+        dO = depth_map(c, ov, A.faces)
+        visible = np.isfinite(dA) & ~(dO < dA)
+        contours.append(boundary_pixels(visible))
+        occluders.append(ov)
+    plain = refine_surface(A, pose, cams, contours)
+    moved_plain = np.linalg.norm(plain - V, axis=1).max()
+    # one occluder mesh per camera is not what refine_surface takes: give all four at once
+    fixed = refine_surface(A, pose, cams, contours, occluders=[(ov, A.faces) for ov in occluders])
+    assert moved_plain > 5e-3
+    assert np.linalg.norm(fixed - V, axis=1).max() < 1e-3
