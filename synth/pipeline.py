@@ -3,11 +3,19 @@
 ``synthesize(config, out)`` does, in order (every file through
 :class:`mhhi.sequence_writer.SequenceWriter`, so atomically):
 
-1. generates the two actors (``mhhi.synth.actors.generator.generate_actor``, seeded);
+1. generates the two actors (``mhhi.synth.actors.generator.generate_actor``, seeded) and, by
+   the realism level (:mod:`mhhi.synth.realism`, :func:`build_cast`), fits their garments
+   (:mod:`mhhi.synth.garments`), joins body and garments into the performer
+   (:mod:`mhhi.synth.performer`) and scans it (:mod:`mhhi.synth.actors.scan`) for the template;
 2. generates the motion with ``mhhi.synth.interactions.generate_interaction`` (or takes the
    ``poses`` given);
 3. writes ``meta.json`` (the generator block holds the full config, the seed and, for given
-   poses, a hash of them), the calibration, the actors and ``gt/markers.json``; with
+   poses, a hash of them), the calibration, the templates (``actors/``), the performers
+   (``gt/performers/``, unless the level is ``clean``: then they are the templates) and
+   ``gt/markers.json``; then the performers' surfaces of every frame (``gt/surfaces/``: the
+   body skinned or deformed, :mod:`mhhi.synth.body_deformation`, and the garments simulated,
+   :mod:`mhhi.synth.cloth_sim`; missing ones only, so a resumed run reuses them), which every
+   frame below is rendered from; with
    ``calibration_error`` ``calibration/`` gets the estimated rig
    (:mod:`mhhi.synth.calibration_error`) and ``gt/calibration/`` the true one, which every
    image, label and marker visibility below is rendered with;
