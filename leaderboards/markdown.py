@@ -97,12 +97,12 @@ def render_markdown(
         out += [markdown_table(overall_table(res, primary)), ""]
     many = isinstance(paired, (list, tuple)) and len(paired) > 1
     for pr in ([] if paired is None else paired if isinstance(paired, (list, tuple)) else [paired]):
-        on = f" on {pr.metric}" if many else ""
-        out += [f"## Paired differences against {escape_md(pr.reference)}{escape_md(on)}", ""]
+        on = f" on {escape_md(pr.metric)}" if many else ""
+        out += [f"## Paired differences against {escape_md(pr.reference)}{on}", ""]
         pt = paired_table(pr)
         out += [markdown_table(pt), ""] + [escape_md(n) for n in pt.notes] + [""]
         if pr.plot is not None:
-            out += [f"![paired differences against {escape_md(pr.reference)}{escape_md(on)}]({pr.plot[0]})", ""]
+            out += [f"![paired differences against {escape_md(pr.reference)}{on}]({pr.plot[0]})", ""]
     part = part_table(folder.per_part, _groups(folder))
     if part is not None:
         out += ["## Surface error per body part", "", markdown_table(part), ""] + [escape_md(n) for n in part.notes] + [""]
