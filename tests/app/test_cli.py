@@ -56,6 +56,10 @@ def test_choices_come_from_the_registries(tmp_path, args, registry):
 
     names = {"interactions": interaction_names(), "presets": list(PRESETS), "variants": list(VARIANTS),
              "trackers": tracker_names()}[registry]
+    if registry == "trackers":  # the subprocess knows only the registered ones, not those a test added here
+        out = subprocess.run([sys.executable, "-c", "from mhhi.tracker.registry import tracker_names; "
+                              "print('\\n'.join(tracker_names()))"], capture_output=True, text=True, timeout=120)
+        names = out.stdout.split()
     r = mhhi(*[a.format(tmp=tmp_path) for a in args])
     assert r.returncode == 2 and "invalid choice" in r.stderr and "Traceback" not in r.stderr, r.stderr
     assert all(repr(n) in r.stderr for n in names)
