@@ -31,6 +31,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from mhhi.geometry import join_meshes
 from mhhi.raster import rasterize
 from mhhi.skeleton import N_PARTS
 from mhhi.surface_distance import point_to_surface
@@ -112,9 +113,7 @@ def project_labels(camera, meshes: list[tuple[np.ndarray, np.ndarray]]) -> np.nd
     (person ``k + 1``, 0 background) seen by ``camera`` (an :class:`mhhi.camera.Camera`): the
     z-buffered rasterisation (:func:`mhhi.raster.rasterize`) of all of them together, so a
     nearer person hides a farther one."""
-    offs = np.cumsum([0] + [len(v) for v, _ in meshes])
-    verts = np.concatenate([np.asarray(v, dtype=np.float64) for v, _ in meshes])
-    faces = np.concatenate([np.asarray(f, dtype=np.int64) + o for (_, f), o in zip(meshes, offs)])
+    verts, faces = join_meshes(meshes)
     owner = np.concatenate([np.full(len(f), k + 1, dtype=np.uint8) for k, (_, f) in enumerate(meshes)])
     r = rasterize(camera, verts, faces)
     return np.where(r.face_id >= 0, owner[np.maximum(r.face_id, 0)], 0).astype(np.uint8)

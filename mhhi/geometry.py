@@ -43,6 +43,19 @@ def vertex_normals(vertices: np.ndarray, faces: np.ndarray, incidence=None) -> n
     return out / np.maximum(np.linalg.norm(out, axis=-1, keepdims=True), 1e-300)
 
 
+def join_meshes(meshes) -> tuple[np.ndarray, np.ndarray]:
+    """One mesh of several ``[(vertices (V_k, 3), faces (F_k, 3)), ...]``: the vertices stacked
+    in order (float64) and each mesh's faces shifted by the vertices before it (int64), so face
+    rows keep their order too."""
+    meshes = list(meshes)
+    if not meshes:
+        return np.zeros((0, 3)), np.zeros((0, 3), np.int64)
+    offs = np.cumsum([0] + [len(v) for v, _ in meshes])
+    V = np.concatenate([np.asarray(v, dtype=np.float64).reshape(-1, 3) for v, _ in meshes])
+    F = np.concatenate([np.asarray(f, dtype=np.int64).reshape(-1, 3) + o for (_, f), o in zip(meshes, offs)])
+    return V, F
+
+
 def face_majority(vertex_labels: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """(F,) label of each face: the label two or three of its corners share, else its first
     corner's (``vertex_labels (V,)`` int)."""

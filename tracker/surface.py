@@ -17,8 +17,8 @@ Per frame and person (:func:`refine_surface`):
    ``max_match_px`` are dropped (e.g. where the person is occluded and has no contour). With
    the other persons' meshes given (``occluders``), a pair is also dropped when another person
    is nearer than the vertex within ``occlusion_px`` of ``p`` or of ``c_t``: there the outline
-   is the other person's, and pulling this person's rim towards it dents the surface (at the
-   true pose of a hug this alone took the projection's IoU from 1.0 to 0.95). The 2D
+   is the other person's, and pulling this person's rim towards it dents the surface
+   (docs/experiments.md, "The surface step at the realism levels"). The 2D
    offset ``o = c_t - c_m`` compares pixels of the same discretisation (a contour of the exact
    mesh gives ``o = 0``); with ``normal_only`` it is projected on the vertex's projected normal
    (tangential offsets along a contour carry no information), then shrunk by ``deadzone_px``
@@ -59,10 +59,10 @@ import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 from scipy.spatial import cKDTree
 
-from mhhi.geometry import face_normals, vertex_normals
+from mhhi.geometry import face_normals, join_meshes, vertex_normals
 from mhhi.raster import depth_crop, depth_map
 
-from .contour_matching import boundary_pixels
+from .contour_matching import _window_min_at, boundary_pixels
 
 
 @dataclass
@@ -156,16 +156,7 @@ def rim_targets(camera, vertices: np.ndarray, faces: np.ndarray, normals: np.nda
     cand, cm, ct = cand[ok], cm[ok], contour[it[ok]]
     if occluder_depth is not None and cfg.occlusion_px > 0 and len(cand):
         r = int(cfg.occlusion_px)
-        occ = cv2.erode(np.where(np.isfinite(occluder_depth), occluder_depth, 1e9).astype(np.float32),
-                        np.ones((2 * r + 1, 2 * r + 1), np.uint8), borderType=cv2.BORDER_REPLICATE)
-        H, W = occ.shape
-
-        def nearer(px):
-            u = np.clip(np.rint(px[:, 0]).astype(np.int64), 0, W - 1)
-            v = np.clip(np.rint(px[:, 1]).astype(np.int64), 0, H - 1)
-            return occ[v, u] < z[cand]
-
-        ok = ~(nearer(uv[cand]) | nearer(ct))
+        ok = ~((_window_min_at(occluder_depth, uv[cand], r) < z[cand]) | (_window_min_at(occluder_depth, ct, r) < z[cand]))
         cand, cm, ct = cand[ok], cm[ok], ct[ok]
     if len(cand) == 0:
         return empty
@@ -241,10 +232,8 @@ def refine_surface(actor, pose: np.ndarray, cameras, contours, config: SurfaceCo
     this person's outline (:func:`rim_targets`)."""
     cfg = config or SurfaceConfig()
     occ_depth = [None] * len(cameras)
-    if occluders:
-        ov = np.concatenate([np.asarray(v, np.float64) for v, _ in occluders])
-        offs = np.cumsum([0] + [len(v) for v, _ in occluders])
-        of = np.concatenate([np.asarray(f, np.int64) + o for (_, f), o in zip(occluders, offs)])
+    if occluders and cfg.occlusion_px > 0:  # the same for every iteration: once per view
+        ov, of = join_meshes(occluders)
         occ_depth = [depth_map(cam, ov, of) for cam in cameras]
     V = np.asarray(actor.skin(np.asarray(pose, np.float64)) if vertices is None else vertices, np.float64)
     faces = actor.faces

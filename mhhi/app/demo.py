@@ -139,12 +139,11 @@ def wave_motion(actors, n_frames: int):
 def studio_views(actors, poses, rig, cameras=(0, 3, 6, 9)) -> np.ndarray:
     """Both actors rasterised together into some studio cameras, each tinted by person."""
     from mhhi.app.preview import PART_COLORS, label
+    from mhhi.geometry import join_meshes
     from mhhi.raster import rasterize, shade
 
     verts = [a.skin(p) for a, p in zip(actors, poses)]
-    offs = np.cumsum([0] + [len(v) for v in verts])[:-1]
-    V = np.concatenate(verts)
-    F = np.concatenate([a.faces + o for a, o in zip(actors, offs)])
+    V, F = join_meshes([(v, a.faces) for v, a in zip(verts, actors)])
     tint = [np.array([0.35, 0.55, 1.0]), np.array([1.0, 0.45, 0.35])]
     colors = np.concatenate([0.5 * PART_COLORS[a.face_parts] + 0.5 * tint[i % 2] for i, a in enumerate(actors)])
     tiles = []

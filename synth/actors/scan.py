@@ -75,7 +75,7 @@ from scipy.sparse.linalg import spsolve
 
 from mhhi.actor import Actor
 from mhhi.camera import Camera
-from mhhi.geometry import connected_components, mesh_volume, vertex_normals
+from mhhi.geometry import connected_components, join_meshes, mesh_volume, vertex_normals
 from mhhi.markers import place_markers
 from mhhi.raster import depth_map, rasterize_2d
 from mhhi.skeleton import JOINT_PART
@@ -208,15 +208,11 @@ def _union_distance(points, comps, half_thickness):
     closed = [(v, f) for v, f, c in comps if c]
     opened = [(v, f) for v, f, c in comps if not c]
     if closed:
-        off = np.cumsum([0] + [len(v) for v, _ in closed])
-        V = np.concatenate([v for v, _ in closed])
-        F = np.concatenate([f + o for (_, f), o in zip(closed, off[:-1])])
+        V, F = join_meshes(closed)
         d, _, _, _ = igl.signed_distance(points, V, F, sign_type=igl.SIGNED_DISTANCE_TYPE_PSEUDONORMAL)
         s = np.minimum(s, d)
     if opened:
-        off = np.cumsum([0] + [len(v) for v, _ in opened])
-        V = np.concatenate([v for v, _ in opened])
-        F = np.concatenate([f + o for (_, f), o in zip(opened, off[:-1])])
+        V, F = join_meshes(opened)
         sq, _, _ = igl.point_mesh_squared_distance(points, V, F)
         s = np.minimum(s, np.sqrt(np.maximum(sq, 0.0)) - half_thickness)
     return s
