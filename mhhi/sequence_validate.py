@@ -423,9 +423,7 @@ def model_error(seq: Sequence, frames: Iterable[int] | None = None) -> dict[str,
         template = seq.actor(name)
         faces_p = seq.gt.performer_faces(name)
         d = []
-        for i, f in enumerate(frames):
-            vt = template.skin(poses[i, k])
-            vp = seq.gt.surface(f, name)
+        for vt, vp in zip(template.skin(poses[:, k]), seq.gt.surfaces(frames, name)):
             d_tp, d_pt = surface_to_surface(vt, template.faces, vp, faces_p)
             d.append(np.concatenate([d_tp, d_pt]))
         d = 1000.0 * np.concatenate(d)
