@@ -82,7 +82,8 @@ def performer_surfaces(bodies: list[Actor], garments: list[list], poses: np.ndar
                        *, deformation: bool, progress: bool = False) -> tuple[list[np.ndarray], dict]:
     """Per actor the performer's world vertices in every frame, ``(T, V_k, 3)`` float32 (body then
     garments, the order of :func:`assemble_performer`), and a report: seconds of the body
-    deformation and of the cloth, and the cloth's per-frame penetration into the bodies (mm).
+    deformation and of the cloth (``deformation_s``, ``cloth_s``) and, with garments, the
+    simulation's per-frame deepest cloth vertex in each body (``penetration_mm`` (T, n_actors)).
 
     bodies : the body actors; garments : per actor its fitted garments (may be empty);
     poses : (T, n_actors, 39); deformation : deform the bodies beyond skinning (else skin them).
@@ -104,11 +105,10 @@ def performer_surfaces(bodies: list[Actor], garments: list[list], poses: np.ndar
         from .cloth_sim import simulate_garments
 
         t0 = time.perf_counter()
-        out = simulate_garments(bodies, garments, body_verts, poses, fps, progress=progress)
+        sim: dict = {}
+        cloth = simulate_garments(bodies, garments, body_verts, poses, fps, progress=progress, stats=sim)
         report["cloth_s"] = time.perf_counter() - t0
-        if isinstance(out, tuple):  # (positions, penetration report)
-            out, report["penetration"] = out
-        cloth = out
+        report["penetration_mm"] = sim.get("penetration_mm")
     surfaces = [np.concatenate([bv] + [np.asarray(c, np.float64) for c in cloth[k]], axis=1).astype(np.float32)
                 for k, bv in enumerate(body_verts)]
     return surfaces, report
