@@ -30,6 +30,14 @@ A suite is a small TOML (or JSON) file::
     reference = "oracle"                    # optional: compare it with this tracker instead of
                                             # the suite's reference on the paired differences
 
+    [[claims]]                              # optional: a claim the leaderboard tests, per group
+    name = "fig3-part-colours"              # unique
+    claim = "per-part colour models beat one per person"
+    figure = "Fig. 3"                       # optional: where the paper shows it
+    tracker = "liu2011-seg-whole-body"      # the alternative the claim says is worse
+    reference = "liu2011-seg"               # the method the claim is about
+    metric = "iou"                          # a metric with per-frame values
+
 A ``synth`` entry is any :class:`mhhi.synth.pipeline.SynthConfig` field set (``name`` defaults to
 the entry's name); the runner synthesizes it once into its sequences folder (resumable) and
 reuses it afterwards. Unknown keys are errors that name the file and the entry.
@@ -44,7 +52,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-__all__ = ["Suite", "SequenceEntry", "TrackerSpec", "SuiteError", "load_suite"]
+__all__ = ["Suite", "SequenceEntry", "TrackerSpec", "ClaimSpec", "SuiteError", "load_suite"]
 
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.+-]*$")
 
@@ -78,6 +86,19 @@ class TrackerSpec:
 
 
 @dataclass(frozen=True)
+class ClaimSpec:
+    """A claim of the form "``reference`` beats ``tracker`` on ``metric``" that the leaderboard
+    tests with paired per-frame differences, per sequence group (:mod:`mhhi.leaderboards.claims`)."""
+
+    name: str
+    claim: str
+    tracker: str
+    reference: str
+    metric: str
+    figure: str = ""
+
+
+@dataclass(frozen=True)
 class Suite:
     name: str
     sequences: tuple[SequenceEntry, ...]
@@ -90,6 +111,8 @@ class Suite:
     reference: str | None = None
     #: the metrics of the paired-differences sections (default: ``rank_by`` alone)
     paired: tuple[str, ...] = ()
+    #: claims its leaderboard tests (:class:`ClaimSpec`)
+    claims: tuple[ClaimSpec, ...] = ()
 
     def to_dict(self) -> dict:
         return {
@@ -99,6 +122,7 @@ class Suite:
             "sequences": [{k: v for k, v in vars(s).items() if v is not None} for s in self.sequences],
             "trackers": [{k: (list(v) if isinstance(v, tuple) else v) for k, v in vars(t).items() if v is not None}
                          for t in self.trackers],
+            **({"claims": [dict(vars(c)) for c in self.claims]} if self.claims else {}),
         }
 
 
@@ -116,7 +140,7 @@ def _check_keys(d: Any, allowed: set[str], required: set[str], where: str) -> di
 
 def parse_suite(d: Any, source: str = "<suite>") -> Suite:
     """Check and build a :class:`Suite` from a parsed TOML/JSON object."""
-    _check_keys(d, {"name", "description", "rank_by", "reference", "paired", "sequences", "trackers"},
+    _check_keys(d, {"name", "description", "rank_by", "reference", "paired", "sequences", "trackers", "claims"},
                 {"name", "sequences", "trackers"}, source)
     name = d["name"]
     rank_by = d.get("rank_by", "marker_mean_mm")
@@ -192,8 +216,39 @@ def parse_suite(d: Any, source: str = "<suite>") -> Suite:
         if t.reference is not None and (t.reference not in names or t.reference == t.name):
             raise SuiteError(f"{source}: trackers[{k}] ({t.name}): reference must name another of the suite's "
                              f"trackers {names}; got {t.reference!r}")
+    claims = _parse_claims(d.get("claims", []), names, source)
     return Suite(name, tuple(seqs), tuple(trks), str(d.get("description", "")), source, rank_by, reference,
-                 tuple(paired))
+                 tuple(paired), claims)
+
+
+def _parse_claims(items: Any, trackers: list[str], source: str) -> tuple[ClaimSpec, ...]:
+    from mhhi.metrics.registry import METRICS
+
+    if not isinstance(items, list):
+        raise SuiteError(f"{source}: claims must be an array of tables ([[claims]])")
+    out = []
+    for k, c in enumerate(items):
+        where = f"{source}: claims[{k}]"
+        _check_keys(c, {"name", "claim", "figure", "tracker", "reference", "metric"},
+                    {"name", "claim", "tracker", "reference", "metric"}, where)
+        if not isinstance(c["name"], str) or not _NAME.match(c["name"]):
+            raise SuiteError(f"{where}: name must be letters, digits, _ . + - (got {c['name']!r})")
+        for key in ("tracker", "reference"):
+            if c[key] not in trackers:
+                raise SuiteError(f"{where} ({c['name']}): {key} must name one of the suite's trackers {trackers}; "
+                                 f"got {c[key]!r}")
+        if c["tracker"] == c["reference"]:
+            raise SuiteError(f"{where} ({c['name']}): tracker and reference are the same ({c['tracker']!r})")
+        if c["metric"] not in METRICS:
+            raise SuiteError(f"{where} ({c['name']}): metric {c['metric']!r} is not a metric, one of {sorted(METRICS)}")
+        for key in ("claim", "figure"):
+            if not isinstance(c.get(key, ""), str):
+                raise SuiteError(f"{where} ({c['name']}): {key} must be text")
+        out.append(ClaimSpec(c["name"], c["claim"], c["tracker"], c["reference"], c["metric"], c.get("figure", "")))
+    dup = sorted({c.name for c in out if [x.name for x in out].count(c.name) > 1})
+    if dup:
+        raise SuiteError(f"{source}: duplicate claims name(s) {dup}")
+    return tuple(out)
 
 
 def load_suite(path: str | os.PathLike) -> Suite:

@@ -84,10 +84,25 @@ def build_leaderboard(results_dir: str | os.PathLike, out_dir: str | os.PathLike
                 written.append(atomic_write_bytes(plot_dir / name, png))
                 pr.plot = (f"plots/{name}", png)
             paired.append(pr)
+    claims = None
+    if folder.suite.get("claims"):
+        from .claims import PAPER, claims_table, group_order, paper_rows, sequence_resolutions
+        from .tables import claims_view, paper_view
+
+        try:
+            rows = claims_table(folder.per_frame, folder.suite)
+        except ValueError as e:
+            raise ValueError(f"leaderboard of {results_dir}: {e}") from None
+        groups = group_order(folder.suite)
+        claims = [claims_view(rows, groups)]
+        ref = reference or folder.suite["claims"][0]["reference"]
+        paper_tracker = next((c["reference"] for c in folder.suite["claims"] if c["metric"].startswith("marker")), ref)
+        claims.append(paper_view(paper_rows(folder.results, folder.suite, paper_tracker, folder.per_frame), paper_tracker, PAPER,
+                                 sequence_resolutions(results_dir, seqs)))
     md = atomic_write_text(out / "leaderboard.md", render_markdown(folder, title=title, primary=primary, plots=md_plots,
-                                                                   paired=paired or None))
+                                                                   paired=paired or None, claims=claims))
     html = atomic_write_text(out / "leaderboard.html", render_html(folder, title=title, primary=primary, plots=html_plots,
-                                                                   paired=paired or None))
+                                                                   paired=paired or None, claims=claims))
     return {
         "markdown": md,
         "html": html,

@@ -72,8 +72,9 @@ def render_html(
     primary: str = "marker_mean_mm",
     plots: dict[str, dict[str, bytes]] | None = None,
     paired=None,
+    claims=None,
 ) -> str:
-    """HTML text of the leaderboard. ``plots``: sequence -> {caption: PNG bytes}; ``paired``:
+    """HTML text of the leaderboard (``claims``: as :func:`mhhi.leaderboards.markdown.render_markdown`). ``plots``: sequence -> {caption: PNG bytes}; ``paired``:
     a :class:`mhhi.leaderboards.paired.PairedResult` for the paired-differences section."""
     page = page_facts(folder, title, primary)
     title, res, ranked, failed, seqs = page.title, folder.results, page.ranked, page.failed, page.sequences
@@ -88,6 +89,12 @@ def render_html(
         '<h2 id="overall">Overall</h2>',
         html_table(overall_table(res, primary), "overall") if not res.empty else "<p>No results.</p>",
     ]
+    if claims:
+        b += ['<h2 id="claims">The paper\'s claims</h2>', html_table(claims[0], "claims")]
+        b += [f"<p>{escape(n)}</p>" for n in claims[0].notes]
+        for t in claims[1:]:
+            b += ['<h3 id="paper">Marker error beside the paper\'s</h3>', html_table(t, "paper")]
+            b += [f"<p>{escape(n)}</p>" for n in t.notes]
     many = isinstance(paired, (list, tuple)) and len(paired) > 1
     for i, pr in enumerate([] if paired is None else paired if isinstance(paired, (list, tuple)) else [paired]):
         on = f" on {pr.metric}" if many else ""

@@ -82,8 +82,10 @@ def render_markdown(
     primary: str = "marker_mean_mm",
     plots: dict[str, dict[str, str]] | None = None,
     paired=None,
+    claims=None,
 ) -> str:
-    """Markdown text of the leaderboard. ``plots``: sequence -> {caption: relative path};
+    """Markdown text of the leaderboard. ``claims``: the tables (claims, paper) of the suite's
+    claims (:mod:`mhhi.leaderboards.claims`), shown after the overall table. ``plots``: sequence -> {caption: relative path};
     ``paired``: a :class:`mhhi.leaderboards.paired.PairedResult` (or a list of them, one per
     metric) for the paired-differences sections."""
     page = page_facts(folder, title, primary)
@@ -95,6 +97,10 @@ def render_markdown(
         out += ["No results.", ""]
     else:
         out += [markdown_table(overall_table(res, primary)), ""]
+    if claims:
+        out += ["## The paper's claims", "", markdown_table(claims[0]), ""] + [escape_md(n) for n in claims[0].notes] + [""]
+        for t in claims[1:]:
+            out += ["### Marker error beside the paper's", "", markdown_table(t), ""] + [escape_md(n) for n in t.notes] + [""]
     many = isinstance(paired, (list, tuple)) and len(paired) > 1
     for pr in ([] if paired is None else paired if isinstance(paired, (list, tuple)) else [paired]):
         on = f" on {escape_md(pr.metric)}" if many else ""

@@ -14,7 +14,7 @@ from .rank import KEY_METRICS, overall, rank
 from .results import DASH, format_value
 
 __all__ = ["Cell", "Table", "overall_table", "sequence_table", "actor_table", "paired_table", "part_table", "failures_table",
-           "definitions", "COLUMN_LABELS", "format_delta"]
+           "claims_view", "paper_view", "definitions", "COLUMN_LABELS", "format_delta"]
 
 #: Short column labels of the metrics.
 COLUMN_LABELS = {
@@ -243,6 +243,51 @@ def paired_table(result) -> Table:
              "better / worse: the interval excludes 0; tie: it does not."
              + (" A group's column pools its sequences the same way." if groups else "")]
     return Table(headers, rows, notes)
+
+
+def claims_view(rows, groups: list[str]) -> Table:
+    """The claims of :func:`mhhi.leaderboards.claims.claims_table`: one row per claim, one column
+    per group with the paired difference (alternative − method), its interval and the verdict."""
+    by: dict[str, dict[str, object]] = {}
+    for r in rows:
+        by.setdefault(r.name, {})[r.group] = r
+    headers = ["Claim", "Figure", "Method", "Alternative", "Metric"] + [f"{g}: Δ [95% CI] verdict" for g in groups]
+    out = []
+    for name, per in by.items():
+        first = next(iter(per.values()))
+        row = [Cell(first.claim, numeric=False), Cell(first.figure or DASH, numeric=False),
+               Cell(first.reference, numeric=False), Cell(first.tracker, numeric=False),
+               Cell(COLUMN_LABELS.get(first.metric, first.metric), numeric=False)]
+        for g in groups:
+            r = per.get(g)
+            if r is None or not np.isfinite(r.delta):
+                row.append(Cell(DASH, numeric=False))
+                continue
+            ci = f" [{format_delta(r.metric, r.ci_low)}, {format_delta(r.metric, r.ci_high)}]" if np.isfinite(r.ci_low) else ""
+            row.append(Cell(f"{format_delta(r.metric, r.delta)}{ci} {r.verdict}", r.verdict == "holds", numeric=False))
+        out.append(row)
+    notes = ["Δ = alternative − method, frame by frame, averaged per sequence and over the group's sequences; "
+             "95% CI: moving-block bootstrap over frames. holds: the interval excludes 0 on the method's side; "
+             "tie: it contains 0 (not resolved, no loss); does not hold: it excludes 0 on the alternative's side."]
+    return Table(headers, out, notes)
+
+
+def paper_view(rows: list[dict], tracker: str, paper: dict, resolutions: list[str]) -> Table:
+    """The reference tracker's marker error per group beside the paper's."""
+    w, h = paper["resolution"]
+    res = ", ".join(resolutions) if resolutions else "not recorded"
+    out = [[Cell(f"paper ({paper['source']})", numeric=False), Cell(f"{w}x{h}", numeric=False), Cell(str(paper["frames"])),
+            Cell(f"{paper['marker_mean_mm']:.2f}"), Cell(f"{paper['marker_std_mm']:.2f}")]]
+    for r in rows:
+        out.append([Cell(f"{tracker} at {r['group']} ({r['sequences']} sequences)", numeric=False), Cell(res, numeric=False),
+                    Cell(str(r.get("frames", 0)) if r.get("frames") else DASH),
+                    Cell(f"{r['marker_mean_mm']:.2f}" if np.isfinite(r["marker_mean_mm"]) else DASH),
+                    Cell(f"{r['marker_std_mm']:.2f}" if np.isfinite(r["marker_std_mm"]) else DASH)])
+    notes = ["Marker mean: mean marker-to-vertex distance, mm (here the mean over the group's sequences, both actors); "
+             "std: over all markers and frames (here pooled over the group's sequences). The paper's number is on real "
+             "footage with raw PhaseSpace markers (their own error included); ours on synthetic sequences at the "
+             "resolution stated."]
+    return Table(["Run", "Resolution", "Frames", "Marker mean (mm)", "Marker std (mm)"], out, notes)
 
 
 def _one_line(text: str, limit: int = 300) -> str:

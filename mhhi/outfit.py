@@ -2,6 +2,13 @@
 
 The description only; :mod:`mhhi.synth.actors.clothing` draws random outfits and paints them
 into a texture atlas.
+
+Patterns: the high-contrast ones of the random outfits ("solid", "stripes", "checks", "dots",
+"camo", each with a scattering of printed marks), the body ones ("skin", "hair", "shoe") and the
+everyday fabrics, low-contrast and without printed marks (:data:`EVERYDAY_PATTERNS`): "knit"
+(``period`` = rib period), "denim" (``period`` = twill line spacing), "print" (``period`` =
+spacing of the sparse motif), "plain" (a solid-colour woven fabric) and "sneaker" (the "shoe"
+layout, sole band and laces, without printed marks).
 """
 from __future__ import annotations
 
@@ -9,7 +16,9 @@ from dataclasses import asdict, dataclass, field
 
 from .skeleton import PARTS
 
-PATTERNS = ("solid", "stripes", "checks", "dots", "camo", "skin", "hair", "shoe")
+PATTERNS = ("solid", "stripes", "checks", "dots", "camo", "skin", "hair", "shoe", "knit", "denim", "print", "plain",
+            "sneaker")
+EVERYDAY_PATTERNS = ("knit", "denim", "print", "plain", "sneaker")
 TOPS = ("tshirt", "longsleeve")
 BOTTOMS = ("trousers", "shorts")
 

@@ -77,6 +77,21 @@ class SynthConfig:
         or dress and a loose top on both actors)
     wardrobe : per actor the garment names to wear (:func:`mhhi.synth.garments.garment_names`)
         instead of the level's seeded draw, e.g. ``[["skirt", "loose_shirt"], []]`` (None = drawn)
+    camera_effects : the cameras' sensor and optics, the fields of
+        :class:`mhhi.synth.sensor.CameraEffects` (shot and read noise, Bayer mosaic, white
+        balance and exposure per camera, vignetting, motion blur, sync jitter; each a named,
+        seeded switch, off when absent), e.g. ``{"noise": true, "exposure_ms": 10}``
+        (None = the realism level's)
+    studio : the studio's lights and props, keyword options of
+        :func:`mhhi.synth.render.studio_scene_dict` (``lights`` ``single`` or ``panels``,
+        ``kelvin``, ``clutter``; None = the level's)
+    appearance : ``{"outfit": "random" | "everyday", "same_colours": bool}``: the clothes painted
+        on the bodies (high-contrast random ones, or everyday knit, denim and print) and whether
+        actor B wears actor A's colours (None = the level's)
+    jpeg_quality : quality (1-100) of ``images/`` when ``image_ext`` is ``jpg`` (None = 95)
+
+    With ``calibration_error`` unset the level's error is used (0.3 px at ``studio`` and
+    ``hard``); ``{"rms_px": 0}`` asks for the exact calibration at any level.
 
     The calibration keys are left out of :meth:`to_dict` while unset, so a preset config
     saves as it did before they existed.
@@ -111,6 +126,10 @@ class SynthConfig:
     calibration_error: dict | None = None
     realism: str = "clean"
     wardrobe: list | None = None
+    camera_effects: dict | None = None
+    studio: dict | None = None
+    appearance: dict | None = None
+    jpeg_quality: int | None = None
 
     def __post_init__(self) -> None:
         if self.preset not in PRESETS:
@@ -155,6 +174,76 @@ class SynthConfig:
         self._check_calibration()
         self._check_calibration_error()
         self._check_realism()
+        self._check_looks()
+
+    def _check_looks(self) -> None:
+        if self.camera_effects is not None:
+            from .sensor import CameraEffects
+
+            if not isinstance(self.camera_effects, dict):
+                raise ConfigError(f"camera_effects must be null or an object of CameraEffects fields, "
+                                  f"got {self.camera_effects!r}")
+            try:
+                full, off = CameraEffects.from_dict(self.camera_effects).to_dict(), CameraEffects().to_dict()
+                # the switches given, validated (fields at their defaults dropped: the same effects)
+                self.camera_effects = {k: v for k, v in full.items() if v != off[k]}
+            except ValueError as exc:
+                raise ConfigError(f"camera_effects: {exc}") from None
+        if self.studio is not None:
+            from .render import check_studio_options
+
+            try:
+                self.studio = check_studio_options(self.studio)
+            except ValueError as exc:
+                raise ConfigError(f"studio: {exc}") from None
+        if self.appearance is not None:
+            a = self.appearance
+            if (not isinstance(a, dict) or set(a) - {"outfit", "same_colours"}
+                    or a.get("outfit", "random") not in ("random", "everyday")
+                    or not isinstance(a.get("same_colours", False), bool)):
+                raise ConfigError(f"appearance must be null or {{'outfit': 'random' | 'everyday', 'same_colours': "
+                                  f"true | false}}, got {a!r}")
+            self.appearance = {"outfit": a.get("outfit", "random"), "same_colours": a.get("same_colours", False)}
+        if self.jpeg_quality is not None:
+            q = self.jpeg_quality
+            if isinstance(q, bool) or not isinstance(q, (int, np.integer)) or not 1 <= q <= 100:
+                raise ConfigError(f"jpeg_quality must be null or an integer in [1, 100], got {q!r}")
+            if self.image_ext != "jpg":
+                raise ConfigError(f"jpeg_quality is given but image_ext is {self.image_ext!r}; set image_ext to 'jpg'")
+            self.jpeg_quality = int(q)
+
+    # ------------------------------------------------------------------ the level's defaults
+
+    def effective_camera_effects(self):
+        """The :class:`mhhi.synth.sensor.CameraEffects` the images are made with: ``camera_effects``
+        or the realism level's."""
+        from .realism import realism_level
+        from .sensor import CameraEffects
+
+        d = self.camera_effects if self.camera_effects is not None else realism_level(self.realism).camera_effects
+        return CameraEffects.from_dict(d)
+
+    def effective_studio(self) -> dict:
+        """Keyword options of :func:`mhhi.synth.render.studio_scene_dict`: ``studio`` or the level's."""
+        from .realism import realism_level
+
+        return dict(self.studio if self.studio is not None else realism_level(self.realism).studio)
+
+    def effective_appearance(self) -> dict:
+        """``{"outfit", "same_colours"}``: ``appearance`` or the level's."""
+        from .realism import realism_level
+
+        return dict(self.appearance if self.appearance is not None else realism_level(self.realism).appearance)
+
+    def effective_calibration_error(self) -> dict | None:
+        """``calibration_error``, or the level's (None = the exact calibration)."""
+        from .realism import realism_level
+
+        ce = self.calibration_error
+        if ce is None:
+            rms = realism_level(self.realism).calibration_rms_px
+            ce = {"rms_px": rms} if rms > 0 else None
+        return None if ce is None or ce["rms_px"] == 0 else ce
 
     def _check_realism(self) -> None:
         from .realism import realism_level
@@ -190,11 +279,11 @@ class SynthConfig:
         if ce is None:
             return
         if not isinstance(ce, dict) or "rms_px" not in ce or set(ce) - {"rms_px", "seed"}:
-            raise ConfigError(f"calibration_error must be null or an object {{'rms_px': px > 0, 'seed': int "
+            raise ConfigError(f"calibration_error must be null or an object {{'rms_px': px >= 0, 'seed': int "
                               f"(optional)}}, got {ce!r}")
         rms = ce["rms_px"]
-        if isinstance(rms, bool) or not isinstance(rms, (int, float)) or not (np.isfinite(rms) and rms > 0):
-            raise ConfigError(f"calibration_error.rms_px must be a positive number of pixels, got {rms!r}")
+        if isinstance(rms, bool) or not isinstance(rms, (int, float)) or not (np.isfinite(rms) and rms >= 0):
+            raise ConfigError(f"calibration_error.rms_px must be a non-negative number of pixels (0 = exact), got {rms!r}")
         out = {"rms_px": float(rms)}
         if "seed" in ce:
             seed = ce["seed"]
@@ -206,11 +295,11 @@ class SynthConfig:
     def estimated_rig(self, rig):
         """The calibration written to ``calibration/``: ``rig`` itself, or with ``calibration_error``
         the estimate of :func:`mhhi.synth.calibration_error.perturb_rig`."""
-        if self.calibration_error is None:
+        ce = self.effective_calibration_error()
+        if ce is None:
             return rig
         from .calibration_error import perturb_rig
 
-        ce = self.calibration_error
         try:
             return perturb_rig(rig, ce["rms_px"], ce.get("seed", self.seed))
         except ValueError as exc:
@@ -297,7 +386,8 @@ class SynthConfig:
         d = dataclasses.asdict(self)
         if d["distortion"] is None:  # absent = pinhole, as in configs saved before the key existed
             del d["distortion"]
-        for key in ("calibration", "calibration_source", "world_transform", "calibration_error", "wardrobe"):
+        for key in ("calibration", "calibration_source", "world_transform", "calibration_error", "wardrobe",
+                    "camera_effects", "studio", "appearance", "jpeg_quality"):
             if d[key] is None:  # absent = the preset's rig, as in configs saved before the keys existed
                 del d[key]
         return json.loads(json.dumps(d, allow_nan=False))  # tuples -> lists, JSON-able

@@ -23,7 +23,9 @@
    (out of every view and below the floor, so they cast no shadow) and the studio is rendered
    at ``plate_spp`` (default 4 x spp);
 5. renders every missing frame (frames are independent jobs on :func:`mhhi.executor.make_executor`):
-   skin both actors, render colour (``spp``), labels and depth of all cameras (batched), derive the
+   skin both actors, render colour (``spp``; through the camera model of :mod:`mhhi.synth.sensor`
+   when the config or its level switches an effect on: sub-frames for motion blur and sync
+   offsets, then noise, mosaic, white balance, exposure, vignetting), labels and depth of all cameras (batched), derive the
    foreground silhouette by background subtraction, and write images, silhouettes, gt labels,
    depth, gt silhouettes (person > 0) and the gt frame (poses, joints, markers, marker
    visibility, ``penetration_mm``);
@@ -85,8 +87,9 @@ from .performer import performer_surfaces
 
 GENERATOR_NAME = "mhhi.synth"
 #: written to meta.json; bumped whenever the same config would render different files
-#: (4: gt/surfaces/ and the realism levels; at `clean` the images and labels are those of 3)
-GENERATOR_VERSION = "4"
+#: (4: gt/surfaces/ and the realism levels; 5: the levels' cameras, lights and appearance;
+#: at `clean` the images and labels are those of 3)
+GENERATOR_VERSION = "5"
 MARKER_DEPTH_TOL_M = 0.02
 #: how far below the floor the actors are put for the background plates (metres)
 PLATE_DROP_M = 50.0
@@ -191,9 +194,11 @@ def _worker_state(path: str) -> dict:
             "seq": seq,
             "rig": true_rig,
             "config": config,
-            "writer": SequenceWriter(path, seq.meta, seq.rig, true_rig=gt_rig),
+            "writer": SequenceWriter(path, seq.meta, seq.rig, true_rig=gt_rig,
+                                     jpeg_quality=config.jpeg_quality or 95),
             "actors": actors,
-            "renderer": Renderer(true_rig, actors),
+            "renderer": Renderer(true_rig, actors, studio=config.effective_studio()),
+            "effects": config.effective_camera_effects(),
             "plates": {},
         }
         _WORKER.clear()  # one sequence at a time per process: free the previous renderer
@@ -214,27 +219,72 @@ def render_plates(path: str, cams: list[int]) -> None:
     drop = np.array([0.0, 0.0, -PLATE_DROP_M])
     r.set_poses([a.vertices + drop for a in st["actors"]])
     # always all cameras in one batch (a camera's noise depends on its batch), write the missing
-    imgs = r.render_colors(spp=cfg.plate_spp or 4 * cfg.spp, seed=frame_seed(cfg.seed, _PLATE))
+    spp, seed = cfg.plate_spp or 4 * cfg.spp, frame_seed(cfg.seed, _PLATE)
+    if _through_camera(st):
+        linear = r.render_colors_linear(spp=spp, seed=seed)
+        imgs = [None] * len(linear)
+        for c in cams:
+            imgs[c] = _plate_through_camera(st, c, linear[c])
+    else:
+        imgs = r.render_colors(spp=spp, seed=seed)
     for c in cams:
         w.write_background(c, imgs[c])
     st["plates"].clear()
 
 
+#: empty frames a background plate averages (through the camera model: its noise is this much lower)
+PLATE_FRAMES = 8
+
+
+def _through_camera(st: dict) -> bool:
+    """Whether the images go through the camera model (:mod:`mhhi.synth.sensor`): some effect is on,
+    or the light is not white (a camera white-balances). Otherwise they are the renders, as before."""
+    return st["effects"].enabled or not np.array_equal(st["renderer"].illuminant, np.ones(3))
+
+
+def _develop(st: dict, c: int, linear: np.ndarray, frame: int) -> np.ndarray:
+    from .sensor import apply_camera
+
+    return apply_camera(linear, st["rig"][c], st["effects"], seed=st["config"].seed, cam_index=c, frame=frame,
+                        illuminant_rgb=st["renderer"].illuminant)
+
+
+def _plate_through_camera(st: dict, c: int, linear: np.ndarray) -> np.ndarray:
+    """A clean plate as a studio makes one: the mean of :data:`PLATE_FRAMES` stored empty frames
+    (each with its own sensor noise), rounded to 8 bits."""
+    acc = np.zeros(linear.shape, np.float64)
+    for i in range(PLATE_FRAMES):
+        acc += _develop(st, c, linear, _PLATE - 1 - i)
+    return np.clip(np.rint(acc / PLATE_FRAMES), 0, 255).astype(np.uint8)
+
+
 def render_frame(job: tuple) -> dict:
     """One frame, every camera: render, derive, write. ``job = (path, frame, poses (2, 39),
-    penetration_mm or None)``. Returns seconds per stage and the number of colour renders."""
-    path, f, poses, penetration = job
+    penetration_mm or None[, neighbours])``, ``neighbours`` the poses of the frames before and after
+    (None at the clip's ends; for motion blur and sync offsets). Returns seconds per stage and the
+    number of colour renders."""
+    path, f, poses, penetration = job[:4]
+    neighbours = job[4] if len(job) > 4 else (None, None)
     t0 = time.perf_counter()
     st = _worker_state(path)
     setup = time.perf_counter() - t0
-    res = render_frame_with(st, f, poses, penetration)
+    res = render_frame_with(st, f, poses, penetration, neighbours)
     res["seconds"]["setup"] = setup
     return res
 
 
-def render_frame_with(st: dict, f: int, poses: np.ndarray, penetration: float | None = None) -> dict:
+def render_frame_with(st: dict, f: int, poses: np.ndarray, penetration: float | None = None,
+                      neighbours: tuple = (None, None)) -> dict:
     """:func:`render_frame` with the worker state ``st`` given (``config``, ``renderer``,
     ``writer``, ``actors``, ``rig`` (the true one) or ``seq``, ``plates``: see :func:`_worker_state`).
+
+    Through the camera model (:func:`_through_camera`) each camera's image is the mean of the
+    linear renders at its exposure's sub-frame times (:func:`mhhi.synth.sensor.exposure_times`:
+    a shutter of ``exposure_ms`` around the frame's time, shifted by the camera's sync offset),
+    the performers' vertices interpolated linearly between the frame and its neighbours
+    (:func:`_vertices_at`), the spp split over the sub-frames; then developed by
+    :func:`mhhi.synth.sensor.apply_camera`. The labels are rendered at the camera's offset time
+    (what it saw), the ground-truth poses and markers are those of the frame's time.
 
     Stages (seconds in the result): ``skin`` (skinning, joints, markers and the vertex update),
     ``color`` (all cameras in one batched render, :meth:`mhhi.synth.render.Renderer.render_colors`),
@@ -245,18 +295,21 @@ def render_frame_with(st: dict, f: int, poses: np.ndarray, penetration: float | 
     rig = st["rig"] if "rig" in st else st["seq"].rig
     t0 = time.perf_counter()
     poses = np.asarray(poses, dtype=np.float64)
-    if cfg.realism == "clean":  # the performer is the template, skinned (generator version 3's files)
-        verts = [a.skin(p) for a, p in zip(actors, poses)]
-    else:  # the simulated performer of gt/surfaces/, written before any frame was rendered
-        verts = [_stored_surface(st, f, a.name) for a in actors]
+    verts = _frame_vertices(st, f, poses)
     joints = np.stack([a.joints(p) for a, p in zip(actors, poses)])
     markers = np.stack([a.marker_positions(p, v) for a, p, v in zip(actors, poses, verts)])
-    r.set_poses(verts)
-    t1 = time.perf_counter()
-    rgbs = r.render_colors(spp=cfg.spp, seed=frame_seed(cfg.seed, f))
-    t2 = time.perf_counter()
-    labels = r.render_all_labels()
-    t3 = time.perf_counter()
+    if "effects" in st and _through_camera(st):
+        t1 = time.perf_counter()
+        rgbs, labels, n_renders = _render_through_cameras(st, f, poses, verts, neighbours)
+        t3 = t2 = time.perf_counter()
+    else:
+        r.set_poses(verts)
+        t1 = time.perf_counter()
+        rgbs = r.render_colors(spp=cfg.spp, seed=frame_seed(cfg.seed, f))
+        t2 = time.perf_counter()
+        labels = r.render_all_labels()
+        t3 = time.perf_counter()
+        n_renders = len(rig)
     t["skin"], t["color"], t["labels"] = t1 - t0, t2 - t1, t3 - t2
     visible = np.zeros((len(rig), len(actors), markers.shape[1]), bool)
     for c, cam in enumerate(rig):
@@ -285,7 +338,84 @@ def render_frame_with(st: dict, f: int, poses: np.ndarray, penetration: float | 
     # the gt frame last: a frame is complete only when all its files exist
     w.write_gt_frame(f, poses=poses, joints=joints, markers=out_markers, marker_visible=visible, **extra)
     t["io"] += time.perf_counter() - t0
-    return {"frame": f, "seconds": t, "color_renders": len(rig)}
+    return {"frame": f, "seconds": t, "color_renders": n_renders}
+
+
+def _frame_vertices(st: dict, f: int, poses: np.ndarray) -> list[np.ndarray]:
+    """The performers' vertices at frame ``f``: skinned at ``clean`` (generator version 3's files),
+    else the simulated surfaces of ``gt/surfaces/`` (written before any frame was rendered)."""
+    if st["config"].realism == "clean":
+        return [a.skin(p) for a, p in zip(st["actors"], poses)]
+    return [_stored_surface(st, f, a.name) for a in st["actors"]]
+
+
+def _vertices_at(at_frame, f: int, tau: float, n_frames: int) -> list[np.ndarray]:
+    """The vertices at time ``f + tau`` (frames, ``|tau| <= 1``), linear between frame ``f`` and the
+    neighbour on ``tau``'s side, ``V(f + tau) = V_f + tau (V_{f+1} - V_f)`` for ``tau >= 0`` and
+    ``V_f + tau (V_f - V_{f-1})`` otherwise; at the clip's ends the other neighbour's velocity is
+    used (linear extrapolation; a one-frame clip stands still). ``at_frame(g)`` gives frame ``g``'s."""
+    tau = float(np.clip(tau, -1.0, 1.0))
+    if tau == 0.0 or n_frames < 2:
+        return at_frame(f)
+    g = f + 1 if (tau > 0 and f + 1 < n_frames) or f == 0 else f - 1
+    vf, vg = at_frame(f), at_frame(g)
+    step = 1.0 if g > f else -1.0  # V_g - V_f spans `step` frames
+    return [a + (tau / step) * (b - a) for a, b in zip(vf, vg)]
+
+
+def _subframe_seed(seed: int, f: int, k: int, cam: int = -1) -> int:
+    return int(np.random.SeedSequence([int(seed), int(f), 5000 + int(k), int(cam) + 1]).generate_state(1)[0])
+
+
+def _render_through_cameras(st: dict, f: int, poses: np.ndarray, verts: list, neighbours: tuple):
+    """(images, labels, number of renders) of frame ``f`` through the camera model
+    (:func:`render_frame_with`'s docstring)."""
+    from .sensor import camera_draws, exposure_times, spp_split
+
+    cfg, r, eff, actors = st["config"], st["renderer"], st["effects"], st["actors"]
+    rig = st["rig"]
+    n_frames = int(st["writer"].meta.n_frames)
+    cache = {f: verts}
+
+    def at_frame(g: int) -> list[np.ndarray]:
+        if g not in cache:
+            if cfg.realism == "clean":
+                nb = neighbours[0] if g < f else neighbours[1]
+                if nb is None:
+                    raise ValueError(f"frame {f}: the poses of frame {g} are needed for motion blur")
+                cache[g] = [a.skin(p) for a, p in zip(actors, np.asarray(nb, np.float64))]
+            else:
+                cache[g] = [_stored_surface(st, g, a.name) for a in actors]
+        return cache[g]
+
+    offsets = [camera_draws(eff, cfg.seed, c)["sync_offset_ms"] for c in range(len(rig))]
+    times = [exposure_times(eff, cfg.fps, o) for o in offsets]
+    split = spp_split(cfg.spp, len(times[0]))
+    linear: list = [None] * len(rig)
+    labels: list = [None] * len(rig)
+    n = 0
+    if not any(offsets):  # synchronised: all cameras in one batch per sub-frame time
+        imgs = []
+        for k, (tau, spp) in enumerate(zip(times[0], split)):
+            r.set_poses(_vertices_at(at_frame, f, tau, n_frames))
+            imgs.append(r.render_colors_linear(spp=spp, seed=_subframe_seed(cfg.seed, f, k)))
+            n += len(rig)
+        for c in range(len(rig)):
+            linear[c] = np.mean([im[c] for im in imgs], axis=0)  # equal weight per sub-frame time
+        r.set_poses(verts)
+        labels = r.render_all_labels()
+    else:  # each camera at its own times
+        for c in range(len(rig)):
+            imgs = []
+            for k, (tau, spp) in enumerate(zip(times[c], split)):
+                r.set_poses(_vertices_at(at_frame, f, tau, n_frames))
+                imgs.append(r.render_colors_linear(spp=spp, seed=_subframe_seed(cfg.seed, f, k, c), cams=[c])[0])
+                n += 1
+            linear[c] = np.mean(imgs, axis=0)
+            r.set_poses(_vertices_at(at_frame, f, offsets[c] * cfg.fps / 1000.0, n_frames))
+            labels[c] = r.render_all_labels(cams=[c])[0]
+    rgbs = [_develop(st, c, linear[c], f) for c in range(len(rig))]
+    return rgbs, labels, n
 
 
 def _stored_surface(st: dict, f: int, actor: str) -> np.ndarray:
@@ -301,16 +431,30 @@ def _stored_surface(st: dict, f: int, actor: str) -> np.ndarray:
 
 
 def generate_actors(config: SynthConfig) -> list:
+    """The two body actors, dressed by the config's appearance (``outfit``; with ``same_colours``
+    actor B repainted in actor A's colours, :func:`mhhi.synth.actors.clothing.same_colours`)."""
     from mhhi.synth.actors.generator import generate_actor
     from mhhi.synth.actors.proportions import ShapeParams
 
-    return [
-        _cached(("body", n, sd, repr(s), config.actor_faces, config.texture_size),
+    look = config.effective_appearance()
+    outfit = look["outfit"]
+    extra = {} if outfit == "random" else {"outfit": outfit}
+    bodies = [
+        _cached(("body", n, sd, repr(s), config.actor_faces, config.texture_size) + ((outfit,) if extra else ()),
                 lambda n=n, sd=sd, s=s: generate_actor(n, None if s is None else ShapeParams(**s), seed=sd,
                                                        target_faces=config.actor_faces,
-                                                       texture_size=config.texture_size))
+                                                       texture_size=config.texture_size, **extra))
         for n, sd, s in zip(config.actor_names, config.actor_seeds, config.actor_shapes)
     ]
+    if look["same_colours"]:
+        from mhhi.synth.actors.clothing import same_colours
+        from mhhi.synth.actors.generator import repaint
+
+        a, b = bodies
+        key = ("same-colours", config.actor_names, config.actor_seeds, repr(config.actor_shapes), config.actor_faces,
+               config.texture_size, outfit)
+        bodies = [a, _cached(key, lambda: repaint(b, same_colours(a.clothing, b.clothing)))]
+    return bodies
 
 
 _ACTOR_CACHE: dict[tuple, Any] = {}
@@ -367,11 +511,18 @@ def build_cast(config: SynthConfig, bodies: list | None = None) -> dict:
             garments.append([fit_garment(g, body, rng) for g in ws])
     else:
         garments = [[] for _ in bodies]
+    if config.effective_appearance()["same_colours"] and len(garments) == 2:
+        import dataclasses
+
+        fabric = {g.name: g for g in garments[0]}  # B's garments in A's fabric where both wear one
+        garments[1] = [dataclasses.replace(g, texture=fabric[g.name].texture.copy(),
+                                           fabric={**g.fabric, "pattern": fabric[g.name].fabric.get("pattern")})
+                       if g.name in fabric else g for g in garments[1]]
     performers = [assemble_performer(b, g) for b, g in zip(bodies, garments)]
     if level.scan:
         from .actors.scan import scan_actor
 
-        key = (config.actor_faces, config.texture_size, config.actor_shapes)
+        key = (config.actor_faces, config.texture_size, config.actor_shapes, repr(config.effective_appearance()))
         templates = [_cached(("scan", n, s, tuple(names[k]), key, config.seed),
                              lambda p=p, k=k: scan_actor(p, seed=_actor_seed(config, k, 13)))
                      for k, (p, n, s) in enumerate(zip(performers, config.actor_names, config.actor_seeds))]
@@ -458,7 +609,8 @@ def synthesize(config: SynthConfig, out: str | os.PathLike, *, poses: np.ndarray
               f"rendered with Mitsuba at {config.spp} spp",
     )
     est_rig = config.estimated_rig(rig)  # what calibration/ holds; the images are rendered with rig
-    w = SequenceWriter(out, meta, est_rig, overwrite=overwrite, true_rig=None if est_rig is rig else rig)
+    w = SequenceWriter(out, meta, est_rig, overwrite=overwrite, true_rig=None if est_rig is rig else rig,
+                       jpeg_quality=config.jpeg_quality or 95)
     for a in cast["templates"]:
         if not w.has_actor(a.name):
             w.write_actor(a)
@@ -484,7 +636,9 @@ def synthesize(config: SynthConfig, out: str | os.PathLike, *, poses: np.ndarray
     stats["plates"] = time.perf_counter() - t0
 
     todo = w.missing_frames()
-    jobs = [(path, f, poses[f], None if pen is None else float(pen[f])) for f in todo]
+    T = config.n_frames
+    jobs = [(path, f, poses[f], None if pen is None else float(pen[f]),
+             (poses[f - 1] if f > 0 else None, poses[f + 1] if f + 1 < T else None)) for f in todo]
     sums = {k: 0.0 for k in ("setup", "skin", "color", "labels", "derive", "io")}
     failures: list[tuple[int, BaseException]] = []
     n_color = 0

@@ -158,6 +158,11 @@ def studio_scene_dict(
     ambient: float = 0.1,
     max_depth: int = 3,
     light_sampling_weight: float = 30.0,
+    lights: str = "single",
+    kelvin: float = 3200.0,
+    clutter: bool = False,
+    seed: int = 0,
+    rig: Rig | None = None,
 ) -> dict:
     """A plain-dict studio scene (without actors): a light-grey floor (square of side
     ``floor_size`` at z = 0), a grey cylindrical backdrop (open, radius ``backdrop_radius``,
@@ -177,7 +182,15 @@ def studio_scene_dict(
     ``light_sampling_weight``: how much more often the path tracer's emitter sampling picks the
     area light than the dim environment (Mitsuba's ``sampling_weight``; uniform = 1). The light
     gives nearly all the illumination, so sampling it 30x as often roughly halves the noise at
-    the same spp, for the same time and the same mean image."""
+    the same spp, for the same time and the same mean image.
+
+    A real studio (the realism levels ``studio`` and ``hard``, :mod:`mhhi.synth.studio`):
+    ``lights="panels"`` replaces the white light by five panels (an overhead one and four tilted
+    softboxes) of a blackbody colour around ``kelvin``, still *one* emitter (one mesh whose
+    radiance texture gives each panel its colour), with the same irradiance at the capture
+    area's centre; ``clutter=True`` adds a textured floor, a tripod and a camera body under
+    every camera of ``rig`` and seeded props behind the camera ring (none blocks a camera's
+    view of the capture volume). ``seed`` draws the panels' temperatures and the props."""
     mi, _ = _mitsuba()
     T = mi.ScalarTransform4f
     grey = lambda a: {"type": "diffuse", "reflectance": {"type": "rgb", "value": [a, a, a]}}  # noqa: E731
@@ -198,6 +211,15 @@ def studio_scene_dict(
         },
         "ambient": {"type": "constant", "radiance": {"type": "rgb", "value": [ambient] * 3}},
     }
+    if lights == "panels":
+        from .studio import lights_shape, studio_panels
+
+        d["light"] = lights_shape(studio_panels(seed, nominal_kelvin=kelvin), light_radiance)
+        if clutter:
+            d.update(_clutter(rig, seed))
+        return d
+    if clutter:
+        d.update(_clutter(rig, seed))
     d["light"] = {
         "type": "rectangle",
         # the rectangle faces +z; turn it over so it shines down
@@ -208,6 +230,44 @@ def studio_scene_dict(
                     "sampling_weight": float(light_sampling_weight)},
     }
     return d
+
+
+def _clutter(rig: Rig | None, seed: int) -> dict:
+    from .studio import clutter_shapes, studio_floor_texture
+
+    if rig is None:
+        raise ValueError("studio clutter needs the rig (the tripods stand under its cameras)")
+    out = dict(clutter_shapes(rig, seed))
+    out["floor_texture"] = studio_floor_texture(seed)
+    return out
+
+
+#: the options of :func:`studio_scene_dict` a config may set (``SynthConfig.studio``)
+STUDIO_OPTIONS = {"lights": ("single", "panels"), "kelvin": (1500.0, 15000.0), "clutter": (False, True), "seed": None}
+
+
+def check_studio_options(d: Any) -> dict:
+    """Validate ``{"lights": "single" | "panels", "kelvin": K, "clutter": bool, "seed": int}``
+    (every key optional); ValueError naming the key."""
+    if not isinstance(d, dict):
+        raise ValueError(f"must be an object with some of {sorted(STUDIO_OPTIONS)}, got {d!r}")
+    bad = set(d) - set(STUDIO_OPTIONS)
+    if bad:
+        raise ValueError(f"unknown keys {sorted(bad)} (valid: {', '.join(STUDIO_OPTIONS)})")
+    out = dict(d)
+    if "lights" in d and d["lights"] not in STUDIO_OPTIONS["lights"]:
+        raise ValueError(f"lights must be 'single' or 'panels', got {d['lights']!r}")
+    if "kelvin" in d:
+        k = d["kelvin"]
+        lo, hi = STUDIO_OPTIONS["kelvin"]
+        if isinstance(k, bool) or not isinstance(k, (int, float)) or not lo <= k <= hi:
+            raise ValueError(f"kelvin must be a colour temperature in [{lo:g}, {hi:g}] K, got {k!r}")
+        out["kelvin"] = float(k)
+    if "clutter" in d and not isinstance(d["clutter"], bool):
+        raise ValueError(f"clutter must be true or false, got {d['clutter']!r}")
+    if "seed" in d and (isinstance(d["seed"], bool) or not isinstance(d["seed"], int) or d["seed"] < 0):
+        raise ValueError(f"seed must be a non-negative integer, got {d['seed']!r}")
+    return out
 
 
 # --------------------------------------------------------------------------- renderer
@@ -257,7 +317,18 @@ class Renderer:
         self._aov = mi.load_dict({"type": "aov", "aovs": "dd:depth,pi:prim_index,si:shape_index"})
         self._batches: dict[tuple, Any] = {}
 
-        scene = studio_scene_dict(**(studio or {}))
+        studio = dict(studio or {})
+        if studio.get("clutter"):
+            studio.setdefault("rig", self.rig)
+        scene = studio_scene_dict(**studio)
+        #: the light's colour at the capture area's centre, linear RGB with G = 1 (what a
+        #: camera's white balance divides by): white for the single light
+        self.illuminant = np.ones(3)
+        if studio.get("lights") == "panels":
+            from .studio import illuminant_rgb, studio_panels
+
+            self.illuminant = np.asarray(illuminant_rgb(studio_panels(studio.get("seed", 0),
+                                                                      nominal_kelvin=studio.get("kelvin", 3200.0))))
         self._vertex_index, self._part_lut, self._keys = [], [], []
         for k, actor in enumerate(self.actors):
             vi, uv, faces = actor.render_arrays()
@@ -381,12 +452,32 @@ class Renderer:
                 out[c] = self._labels_from_aov(c, tile)
         return [out[c] for c in (range(len(self.rig)) if cams is None else cams)]
 
-    def _finish_color(self, c: int, linear: np.ndarray) -> np.ndarray:
+    def _finish_linear(self, c: int, linear: np.ndarray) -> np.ndarray:
         rgb = np.ascontiguousarray(linear[..., :3], dtype=np.float32)
         w = self.warps[c]
         if w is not None:
             rgb = w.color(rgb)  # bilinear, in linear light
-        return _linear_to_srgb8(rgb)
+        return rgb
+
+    def _finish_color(self, c: int, linear: np.ndarray) -> np.ndarray:
+        return _linear_to_srgb8(self._finish_linear(c, linear))
+
+    def render_colors_linear(self, spp: int = 16, seed: int = 0, cams: Sequence[int] | None = None) -> list[np.ndarray]:
+        """:meth:`render_colors` before the sRGB encoding: ``(H, W, 3) float32`` linear RGB
+        (lens-warped like them), for a camera model (:mod:`mhhi.synth.sensor`) to develop;
+        ``_linear_to_srgb8`` of these is :meth:`render_colors`."""
+        mi, _ = _mitsuba()
+        out: dict[int, np.ndarray] = {}
+        for g, group in enumerate(self._groups(cams)):
+            s = (int(seed) + g * 0x9E3779B9) & 0xFFFFFFFF
+            if len(group) == 1:
+                img = mi.render(self.scene, sensor=self._color_sensors[group[0]], spp=int(spp), seed=s)
+                out[group[0]] = self._finish_linear(group[0], np.array(img))
+                continue
+            img = np.array(mi.render(self.scene, sensor=self._batch_sensor(group, False), spp=int(spp), seed=s))
+            for c, tile in zip(group, self._tiles(img, len(group))):
+                out[c] = self._finish_linear(c, tile)
+        return [out[c] for c in (range(len(self.rig)) if cams is None else cams)]
 
     def render_color(self, cam_index: int, spp: int = 16, seed: int = 0) -> np.ndarray:
         """Path-traced colour image ``(H, W, 3) uint8`` sRGB of camera ``cam_index``; the same
