@@ -211,15 +211,17 @@ def studio_scene_dict(
         },
         "ambient": {"type": "constant", "radiance": {"type": "rgb", "value": [ambient] * 3}},
     }
-    if lights == "panels":
-        from .studio import lights_shape, studio_panels
-
-        d["light"] = lights_shape(studio_panels(seed, nominal_kelvin=kelvin), light_radiance)
-        if clutter:
-            d.update(_clutter(rig, seed))
-        return d
     if clutter:
         d.update(_clutter(rig, seed))
+        d["floor"]["bsdf"] = {"type": "diffuse", "reflectance": d.pop("floor_texture")}
+    if lights == "panels":
+        from .studio import ambient_radiance, lights_shape, studio_panels
+
+        panels = studio_panels(seed, nominal_kelvin=kelvin)
+        d["light"] = lights_shape(panels, light_radiance, sampling_weight=light_sampling_weight)
+        # the dim environment in the light's colour (a white one turns blue once white-balanced)
+        d["ambient"]["radiance"]["value"] = [float(x) for x in ambient_radiance(panels, ambient)]
+        return d
     d["light"] = {
         "type": "rectangle",
         # the rectangle faces +z; turn it over so it shines down
