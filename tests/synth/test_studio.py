@@ -409,3 +409,15 @@ def test_prop_rejection_is_what_keeps_views_clear(monkeypatch):
     assert n_hits() == 0
     monkeypatch.setattr(st, "segments_hit_box", lambda a, *_: np.zeros(len(a), bool))
     assert n_hits() > 0
+
+
+def test_lights_shape_needs_one_colour_temperature():
+    """The panels share the studio's measured temperature (one emitter of constant radiance);
+    panels of different temperatures are refused rather than rendered with a textured emitter."""
+    import dataclasses
+
+    panels = st.studio_panels(3)
+    assert len({p.kelvin for p in panels}) == 1
+    mixed = [panels[0]] + [dataclasses.replace(p, kelvin=p.kelvin + 300.0) for p in panels[1:]]
+    with pytest.raises(ValueError, match="one colour temperature"):
+        st.lights_shape(mixed, 4.4)
