@@ -18,6 +18,12 @@
 
 The ``sequence`` and ``tracker`` columns hold the suite's labels (``SequenceEntry.name``,
 ``TrackerSpec.name``).
+
+A job carries its tracker as the string the suite gives (a registered name, a plugin's name,
+``module:Class`` or an absolute ``file.py:Class``), never a class, and each worker resolves it
+again (:func:`mhhi.tracker.registry.tracker_entry`). The driver keeps the ground truth from a
+tracker that does not declare ``uses_ground_truth`` and fails its job, with the reason in
+``failures.csv``, when it reads ``seq.gt`` or opens a file under ``gt/``.
 """
 from __future__ import annotations
 
@@ -101,9 +107,16 @@ def _job_spec(seq_name: str, seq_path: str, spec: TrackerSpec) -> dict:
     from mhhi.tracker.registry import tracker_entry
 
     meta_sha = hashlib.sha256((Path(seq_path) / "meta.json").read_bytes()).hexdigest()[:16]
-    resolved = _as_json({**tracker_entry(spec.tracker).defaults, **spec.params})
-    return {"sequence": seq_name, "sequence_path": str(seq_path), "sequence_meta_sha256": meta_sha, "label": spec.name,
-            "tracker": spec.tracker, "params": spec.params, "resolved_params": resolved, "frames": spec.frames}
+    entry = tracker_entry(spec.tracker)
+    resolved = _as_json({**entry.defaults, **spec.params})
+    job = {"sequence": seq_name, "sequence_path": str(seq_path), "sequence_meta_sha256": meta_sha, "label": spec.name,
+           "tracker": spec.tracker, "params": spec.params, "resolved_params": resolved, "frames": spec.frames}
+    # a name a user's module registered with register(): workers import that module first (a
+    # spawned or Dask worker has not run the code that registered it)
+    module = entry.source.removeprefix("module ") if entry.source.startswith("module ") else None
+    if module and ":" not in spec.tracker and module != "__main__":
+        job["tracker_module"] = module
+    return job
 
 
 def run_job(job: dict) -> dict:
@@ -115,6 +128,16 @@ def run_job(job: dict) -> dict:
     from mhhi.tracker.driver import track_sequence
 
     t0 = time.perf_counter()
+    if job.get("tracker_module"):
+        import importlib
+
+        from mhhi.tracker.interface import TrackerError
+
+        try:
+            importlib.import_module(job["tracker_module"])
+        except Exception as e:  # noqa: BLE001 - this worker cannot see the user's module
+            raise TrackerError(f"tracker {job['tracker']!r} is registered by module {job['tracker_module']!r}, which this "
+                               f"worker cannot import ({type(e).__name__}: {e})") from None
     d = Path(job["dir"])
     d.mkdir(parents=True, exist_ok=True)
     seq = Sequence.open(job["sequence_path"])
@@ -125,6 +148,10 @@ def run_job(job: dict) -> dict:
         # a tracker's run records all its parameters (mhhi.tracker.interface.Tracker.params)
         if run.meta.tracker != job["tracker"] or _as_json(run.meta.params) != job["resolved_params"] or run.frames != want:
             raise RunError("different job")
+        from mhhi.fingerprint import sequence_fingerprint
+
+        if run.meta.sequence_fingerprint and run.meta.sequence_fingerprint != sequence_fingerprint(seq):
+            raise RunError("made on another version of the sequence")
     except RunError:
         run = track_sequence(seq, job["tracker"], d / "run", params=job["params"], frames=frames, overwrite=True, progress=False)
     score = score_run(seq, run)

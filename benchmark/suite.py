@@ -23,7 +23,9 @@ A suite is a small TOML (or JSON) file::
 
     [[trackers]]
     name = "noisy-oracle-5deg"
-    tracker = "noisy-oracle"                # registry name (mhhi.tracker.registry)
+    tracker = "noisy-oracle"                # registry name, plugin name, module:Class or
+                                            # path/to/file.py:Class (relative to the suite file)
+                                            # (mhhi.tracker.registry)
     params = { sigma_deg = 5.0 }
     frames = 20                             # optional: track only the first N frames
     sequences = ["my-capture"]              # optional: run only on these sequences (default: all)
@@ -190,7 +192,13 @@ def parse_suite(d: Any, source: str = "<suite>") -> Suite:
             if isinstance(only, str) or unknown:
                 raise SuiteError(f"{where} ({t['name']}): 'sequences' must list names of this suite's sequences; unknown: {unknown or only}")
             only = tuple(only)
-        spec = TrackerSpec(t["name"], t.get("tracker", t["name"]), dict(t.get("params", {})), t.get("frames"), only,
+        from mhhi.tracker.registry import resolve_file_spec
+
+        tracker = t.get("tracker", t["name"])
+        if not isinstance(tracker, str) or not tracker:
+            raise SuiteError(f"{where} ({t['name']}): tracker must be a tracker name, got {tracker!r}")
+        # path/to/file.py:Class relative to the suite file, made absolute so that workers find it
+        spec = TrackerSpec(t["name"], resolve_file_spec(tracker, base), dict(t.get("params", {})), t.get("frames"), only,
                            t.get("reference"))
         if spec.frames is not None and (not isinstance(spec.frames, int) or spec.frames < 1):
             raise SuiteError(f"{where} ({spec.name}): frames must be a positive integer")

@@ -89,6 +89,10 @@ def render_html(
         '<h2 id="overall">Overall</h2>',
         html_table(overall_table(res, primary), "overall") if not res.empty else "<p>No results.</p>",
     ]
+    if folder.ground_truth_readers:
+        from .markdown import GT_NOTE
+
+        b.append(f"<p>{escape(GT_NOTE + ', '.join(folder.ground_truth_readers) + '.')}</p>")
     if claims:
         b += ['<h2 id="claims">The paper\'s claims</h2>', html_table(claims[0], "claims")]
         b += [f"<p>{escape(n)}</p>" for n in claims[0].notes]

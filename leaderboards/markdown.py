@@ -15,7 +15,10 @@ from .results import ResultsFolder
 from .tables import (RANKING_RULE, Table, actor_table, definitions, failures_table, overall_table, paired_table, part_table,
                      sequence_table)
 
-__all__ = ["render_markdown", "markdown_table", "escape_md"]
+__all__ = ["render_markdown", "markdown_table", "escape_md", "GT_NOTE"]
+
+#: the line under the overall table naming the runs that were given the ground truth
+GT_NOTE = "Given the ground truth (baselines and segmentation from the true previous poses, not trackers): "
 
 _SPECIAL = str.maketrans({c: "\\" + c for c in "\\|*<>`[]"})
 
@@ -97,6 +100,8 @@ def render_markdown(
         out += ["No results.", ""]
     else:
         out += [markdown_table(overall_table(res, primary)), ""]
+    if folder.ground_truth_readers:
+        out += [escape_md(GT_NOTE + ", ".join(folder.ground_truth_readers) + "."), ""]
     if claims:
         out += ["## The paper's claims", "", markdown_table(claims[0]), ""] + [escape_md(n) for n in claims[0].notes] + [""]
         for t in claims[1:]:

@@ -30,6 +30,7 @@ import pandas as pd
 from mhhi.metrics.registry import METRICS, PAIR
 
 __all__ = [
+    "ground_truth_readers",
     "RESULTS_COLUMNS",
     "ResultsFolder",
     "load_results_folder",
@@ -64,6 +65,9 @@ class ResultsFolder:
     per_part: pd.DataFrame = field(default_factory=lambda: pd.DataFrame(columns=_DETAIL_COLUMNS["per_part.csv"]))
     failures: pd.DataFrame = field(default_factory=lambda: pd.DataFrame(columns=_FAILURE_COLUMNS))
     suite: dict[str, Any] = field(default_factory=dict)
+    #: labels of the trackers whose runs were given the ground truth (``run.json``
+    #: ``uses_ground_truth``: baselines such as ``oracle``, not trackers), from ``jobs/``
+    ground_truth_readers: list[str] = field(default_factory=list)
 
 
 def _read_csv(path: Path, columns: list[str], *, text_columns: list[str]) -> pd.DataFrame:
@@ -149,6 +153,7 @@ def load_results_folder(results_dir: str | os.PathLike) -> ResultsFolder:
     if not d.is_dir():
         raise ValueError(f"{d}: results folder not found")
     folder = ResultsFolder(path=d, results=read_results_csv(d / "results.csv"))
+    folder.ground_truth_readers = ground_truth_readers(d)
     for name, cols in _DETAIL_COLUMNS.items():
         p = d / name
         if p.is_file():
@@ -218,3 +223,21 @@ def format_value(metric_or_unit: str, value: Any, *, with_unit: bool = False) ->
     if with_unit and unit != "fraction":
         s += f" {unit}"
     return s
+
+
+def ground_truth_readers(folder: str | os.PathLike) -> list[str]:
+    """Labels of the trackers of a results folder whose runs were given the ground truth: a
+    ``jobs/<sequence>/<label>/run/run.json`` with ``uses_ground_truth`` true (or, from a driver of
+    before the key, ``extra.uses_ground_truth``). Sorted; empty without ``jobs/``."""
+    out: set[str] = set()
+    for p in sorted(Path(folder).glob("jobs/*/*/run/run.json")):
+        try:
+            d = json.loads(p.read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            continue
+        flag = d.get("uses_ground_truth")
+        if flag is None and isinstance(d.get("extra"), dict):
+            flag = d["extra"].get("uses_ground_truth")
+        if flag is True:
+            out.add(p.parent.parent.name)
+    return sorted(out)

@@ -41,13 +41,15 @@ from __future__ import annotations
 
 import json
 import os
+import warnings
 from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
 import pandas as pd
 
-from mhhi.run import Run
+from mhhi.run import Run, RunError
+from mhhi.run_validate import RunSequenceWarning, sequence_problems
 from mhhi.sequence import Sequence
 from mhhi.skeleton import PARTS
 
@@ -263,16 +265,21 @@ def score_run(sequence: str | os.PathLike | Sequence, run: str | os.PathLike | R
     ``silhouette_camera_stride=s`` projects the estimate into cameras ``0, s, 2s, ...`` only
     (``silhouette_iou``; the other views have no sample).
     Raises ValueError naming the sequence or run when the sequence has no ground truth or
-    the run does not belong to it (actors, cameras or frames differ).
+    the run does not belong to it (:func:`mhhi.run_validate.sequence_problems`: another
+    sequence's fingerprint, naming both sequences; actors, cameras or frames differ). A run
+    without a fingerprint (older) is matched by sequence name and frames, with a
+    :class:`~mhhi.run_validate.RunSequenceWarning`.
     """
     seq = sequence if isinstance(sequence, Sequence) else Sequence.open(sequence)
     run = run if isinstance(run, Run) else Run.open(run)
     if not seq.has_ground_truth:
         raise ValueError(f"{seq.path}: the sequence has no ground truth to score against")
-    if list(run.meta.actors) != list(seq.actor_names):
-        raise ValueError(f"{run.path}: run actors {run.meta.actors} differ from the sequence's {list(seq.actor_names)}")
-    if run.meta.frames[-1] >= seq.n_frames:
-        raise ValueError(f"{run.path}: run frames go to {run.meta.frames[-1]}, the sequence has {seq.n_frames}")
+    problems = sequence_problems(run.meta, run.path, seq)
+    errors = [p.message for p in problems if p.severity == "error"]
+    if errors:
+        raise RunError("; ".join(errors))
+    for p in problems:
+        warnings.warn(p.message, RunSequenceWarning, stacklevel=2)
     if isinstance(silhouette_camera_stride, bool) or not isinstance(silhouette_camera_stride, int) \
             or silhouette_camera_stride < 1:
         raise ValueError(f"silhouette_camera_stride must be an integer >= 1, got {silhouette_camera_stride!r}")

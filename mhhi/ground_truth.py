@@ -15,18 +15,22 @@
 checks (:func:`check_frame_arrays`, :func:`check_markers_dict`) are shared with the writer
 (:mod:`mhhi.sequence_writer`) and the validator (:mod:`mhhi.sequence_validate`), so what is
 written is what is read (likewise :func:`check_gt_surfaces` for ``gt/surfaces/``). Depth z (metres) is stored as ``clip(rint(z * DEPTH_SCALE), 1, 65535)``
-millimetres, 0 where there is no surface.
+millimetres, 0 where there is no surface. :class:`GroundTruthGuard` detects a tracker that opens
+files under ``gt/`` by path (the driver runs trackers that do not declare ``uses_ground_truth``
+under it).
 """
 from __future__ import annotations
 
 import os
+import sys
+import threading
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Iterable, Mapping
 
 import numpy as np
 
-from .sequence_meta import (ACTORS_DIR, GT_CALIBRATION_DIR, SequenceError, SequenceMeta, frame_file, mask_to_bool,
+from .sequence_meta import (ACTORS_DIR, GT_CALIBRATION_DIR, GT_DIR, SequenceError, SequenceMeta, frame_file, mask_to_bool,
                             parse_frame_file, read_json_file)
 from .skeleton import N_DOFS, N_JOINTS
 
@@ -431,6 +435,80 @@ def check_markers_dict(d: Any, meta: SequenceMeta, where: str) -> None:
 
 
 
+# --------------------------------------------------------------------------- withholding gt/ from trackers
+
+
+class GroundTruthAccessError(PermissionError):
+    """A guarded tracker opened a file under a sequence's ``gt/`` (:class:`GroundTruthGuard`)."""
+
+
+#: thread id -> the guard active in that thread (the audit hook is process-wide, the guards are not)
+_ACTIVE_GUARDS: dict[int, "GroundTruthGuard"] = {}
+_HOOK_INSTALLED = False
+
+
+def _audit_open(event: str, args: tuple) -> None:
+    """``sys.addaudithook`` hook: an ``open`` of a path under the active guard's ``gt/`` raises."""
+    if event != "open" or not _ACTIVE_GUARDS:
+        return
+    guard = _ACTIVE_GUARDS.get(threading.get_ident())
+    if guard is not None and not guard._inside:
+        guard._check(args[0] if args else None)
+
+
+class GroundTruthGuard:
+    """Detects a tracker that opens files under a sequence's ``gt/`` by path (the sequence view
+    of :meth:`mhhi.sequence.Sequence.without_ground_truth` offers none). ``guard.call(fn, *a)``
+    runs ``fn`` with an audit hook (``sys.addaudithook``, event ``open``: ``open()``, ``io.open``,
+    ``os.open`` and everything built on them, e.g. ``np.load``) active in the calling thread that
+    raises :class:`GroundTruthAccessError` for such a path (symbolic links resolved) and records
+    it, so a tracker that catches the error is still found: ``violation`` holds the first path.
+
+    Native code that opens files itself (OpenCV's ``imread``, a subprocess) raises no audit
+    event and is not seen. The hook is installed once per process and costs one dict look-up
+    per audited event while no guard is active.
+    """
+
+    def __init__(self, seq_path: str | os.PathLike, tracker: str = "tracker") -> None:
+        self.root = os.path.realpath(os.path.join(os.fspath(seq_path), GT_DIR))
+        self.tracker = tracker
+        self.violation: str | None = None
+        self._inside = False
+
+    def _check(self, path: Any) -> None:
+        if not isinstance(path, (str, bytes, os.PathLike)):
+            return  # a file descriptor: opened before, by path
+        self._inside = True
+        try:
+            p = os.path.realpath(os.fsdecode(path))
+        except (OSError, ValueError):  # e.g. a deleted current directory: not ours to judge
+            return
+        finally:
+            self._inside = False
+        if p == self.root or p.startswith(self.root + os.sep):
+            if self.violation is None:
+                self.violation = p
+            raise GroundTruthAccessError(13, f"ground truth is withheld from tracker {self.tracker!r} (it does not "
+                                             "declare uses_ground_truth = True)", p)
+
+    def call(self, fn, *args, **kwargs):
+        """``fn(*args, **kwargs)`` with the guard active in this thread."""
+        global _HOOK_INSTALLED
+        if not _HOOK_INSTALLED:
+            sys.addaudithook(_audit_open)
+            _HOOK_INSTALLED = True
+        me = threading.get_ident()
+        outer = _ACTIVE_GUARDS.get(me)
+        _ACTIVE_GUARDS[me] = self
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            if outer is None:
+                _ACTIVE_GUARDS.pop(me, None)
+            else:
+                _ACTIVE_GUARDS[me] = outer
+
+
 __all__ = [
     "DEPTH_MAX_M",
     "DEPTH_SCALE",
@@ -440,6 +518,8 @@ __all__ = [
     "MARKERS_FILE",
     "FrameTruth",
     "GroundTruth",
+    "GroundTruthAccessError",
+    "GroundTruthGuard",
     "actor_vertex_count",
     "check_frame_arrays",
     "check_gt_surfaces",

@@ -5,7 +5,8 @@ optionally its estimated surface, optionally per-view person labels (trackers th
 and per-frame timings split by stage. The layout (``docs/format.md``, section *Run format*)::
 
     RUN/
-      run.json                       metadata: tracker, params, sequence, actors, frames, stages
+      run.json                       metadata: tracker, params, sequence (path, name, fingerprint),
+                                     actors, frames, stages
       poses.npy                      (T, n_actors, 39) float64 estimated pose vectors
       vertices/<actor>.npy           (T, V, 3) float32 estimated surface (optional; without it
                                      the surface is the actor model skinned with ``poses``)
@@ -33,6 +34,7 @@ from typing import Any
 import numpy as np
 
 from .atomic import atomic_path, atomic_write_text, write_image_atomic, write_json_atomic
+from .fingerprint import is_fingerprint, sequence_fingerprint
 from .sequence import decode_file
 from .sequence_meta import ACTORS_DIR, frame_file, now_iso
 from .skeleton import DOFS
@@ -44,7 +46,8 @@ RUN_FORMAT_VERSION = 2
 #: Versions :meth:`Run.open` reads (a version-1 run has no faces files; it reads unchanged).
 SUPPORTED_RUN_VERSIONS = (1, 2)
 
-__all__ = ["RunError", "RunMeta", "RunWriter", "Run", "RUN_FORMAT", "RUN_FORMAT_VERSION", "SUPPORTED_RUN_VERSIONS"]
+__all__ = ["RunError", "RunMeta", "RunWriter", "Run", "RUN_FORMAT", "RUN_FORMAT_VERSION", "SUPPORTED_RUN_VERSIONS",
+           "load_npy"]
 
 
 class RunError(ValueError):
@@ -60,6 +63,8 @@ class RunMeta:
     actors, cameras : names, in the sequence's order. frames : sequence frame indices of the
     rows of ``poses.npy`` (contiguous, increasing). stages : timing stage names.
     has_vertices, has_labels : which optional parts exist.
+    sequence_fingerprint : :func:`mhhi.fingerprint.sequence_fingerprint` of the sequence the run
+    was made on ("" in runs written before it: those are matched by name and frames only).
     """
 
     tracker: str
@@ -76,6 +81,10 @@ class RunMeta:
     format: str = RUN_FORMAT
     format_version: int = RUN_FORMAT_VERSION
     extra: dict = field(default_factory=dict)
+    sequence_fingerprint: str = ""
+    #: whether the tracker declares ``uses_ground_truth`` (it was given the sequence's ground
+    #: truth: the oracle baselines, ``liu2011-seg*``); None in runs written before this was recorded
+    uses_ground_truth: bool | None = None
 
     def to_dict(self) -> dict:
         return {k: getattr(self, k) for k in self.__dataclass_fields__}
@@ -95,6 +104,9 @@ class RunMeta:
         missing = [k for k in ("tracker", "params", "sequence", "sequence_name", "actors", "cameras", "frames") if k not in d]
         if missing:
             raise RunError(f"{where}: missing key(s) {missing}")
+        fp = d.get("sequence_fingerprint", "")
+        if fp != "" and not is_fingerprint(fp):
+            raise RunError(f"{where}: sequence_fingerprint must be 64 lowercase hex digits, got {fp!r}")
         return cls(**d)
 
 
@@ -106,7 +118,8 @@ class RunWriter:
     an unfinished folder (no ``run.json``) is reused.
     """
 
-    def __init__(self, path: str | os.PathLike, *, tracker: str, params: dict, sequence, frames, overwrite: bool = False):
+    def __init__(self, path: str | os.PathLike, *, tracker: str, params: dict, sequence, frames, overwrite: bool = False,
+                 uses_ground_truth: bool | None = None):
         self.path = Path(path)
         if (self.path / "run.json").exists() and not overwrite:
             raise RunError(f"{self.path}: already holds a finished run (run.json); choose another --out or remove it")
@@ -118,7 +131,8 @@ class RunWriter:
             raise RunError(f"{self.path}: frames must be a non-empty contiguous increasing range, got {self.frames[:5]}...")
         self.meta = RunMeta(tracker=str(tracker), params=_jsonable(params), sequence=str(sequence.path),
                             sequence_name=sequence.name, actors=list(sequence.actor_names),
-                            cameras=list(sequence.camera_names), frames=self.frames)
+                            cameras=list(sequence.camera_names), frames=self.frames,
+                            sequence_fingerprint=sequence_fingerprint(sequence), uses_ground_truth=uses_ground_truth)
         self._labels: set[tuple[str, int]] = set()
         self._seq_path = Path(sequence.path)
 
@@ -237,17 +251,28 @@ class Run:
             raise RunError(f"{mj}: missing; the run is unfinished (the tracker did not complete) or this is not a run folder")
         try:
             meta = RunMeta.from_dict(json.loads(mj.read_text(encoding="utf-8")), str(mj))
-        except json.JSONDecodeError as e:
+        except (json.JSONDecodeError, UnicodeDecodeError) as e:
             raise RunError(f"{mj}: invalid JSON ({e})") from None
         pp = path / "poses.npy"
-        try:
-            poses = np.load(pp, allow_pickle=False)
-        except (OSError, ValueError) as e:
-            raise RunError(f"{pp}: cannot read ({e})") from None
+        poses = load_npy(pp)
         want = (len(meta.frames), len(meta.actors), len(DOFS))
         if poses.shape != want:
             raise RunError(f"{pp}: shape {poses.shape}, run.json implies {want}")
+        if poses.dtype.kind != "f" or not np.all(np.isfinite(poses)):
+            raise RunError(f"{pp}: poses must be finite floats, got {poses.dtype}"
+                           + (" with NaN or inf" if poses.dtype.kind == "f" else ""))
         return cls(path, meta, poses)
+
+    @property
+    def sequence_name(self) -> str:
+        """``meta.name`` of the sequence the run was made on."""
+        return self.meta.sequence_name
+
+    @property
+    def sequence_fingerprint(self) -> str | None:
+        """:func:`mhhi.fingerprint.sequence_fingerprint` of the sequence the run was made on;
+        None for a run written before runs recorded it."""
+        return self.meta.sequence_fingerprint or None
 
     @property
     def tracker(self) -> str:
@@ -267,7 +292,7 @@ class Run:
         p = self.path / "vertices" / f"{name}.npy"
         if not self.meta.has_vertices or not p.is_file():
             return None
-        return np.load(p, allow_pickle=False).astype(np.float64)
+        return load_npy(p).astype(np.float64)
 
     def faces(self, actor: str | int) -> np.ndarray | None:
         """(F, 3) int64 triangles of the run's surface of ``actor`` (``vertices/<actor>.faces.npy``),
@@ -277,10 +302,7 @@ class Run:
         p = self.path / "vertices" / f"{name}.faces.npy"
         if not self.meta.has_vertices or not p.is_file():
             return None
-        try:
-            f = np.load(p, allow_pickle=False)
-        except (OSError, ValueError) as e:
-            raise RunError(f"{p}: cannot read ({e})") from None
+        f = load_npy(p)
         if f.ndim != 2 or f.shape[1] != 3 or f.dtype.kind not in "iu":
             raise RunError(f"{p}: faces must be (F, 3) integers, got {f.dtype} {f.shape}")
         return f.astype(np.int64)
@@ -315,16 +337,45 @@ class Run:
         return decode_file(self.path / "labels" / name / frame_file(frame, "png"), "label")
 
     def timings(self):
-        """pandas DataFrame (frame, stage, seconds)."""
+        """pandas DataFrame (frame, stage, seconds); RunError naming ``timings.csv`` when it is
+        missing, unparsable or lacks those columns."""
         import pandas as pd
 
-        return pd.read_csv(self.path / "timings.csv")
+        p = self.path / "timings.csv"
+        try:
+            df = pd.read_csv(p)
+        except (OSError, ValueError, UnicodeDecodeError) as e:  # pandas' parser errors are ValueErrors
+            raise RunError(f"{p}: cannot read ({type(e).__name__}: {e})") from None
+        if list(df.columns) != ["frame", "stage", "seconds"]:
+            raise RunError(f"{p}: the header must be frame,stage,seconds, got {','.join(map(str, df.columns))}")
+        if len(df) and not (pd.api.types.is_integer_dtype(df["frame"]) and pd.api.types.is_numeric_dtype(df["seconds"])):
+            raise RunError(f"{p}: frame must be integers and seconds numbers")
+        return df
 
     def seconds_per_frame(self) -> np.ndarray:
         """(T,) total seconds per frame over all stages (zeros if no timings)."""
         df = self.timings()
         tot = df.groupby("frame")["seconds"].sum()
         return np.array([float(tot.get(f, 0.0)) for f in self.frames])
+
+
+def load_npy(path: Path, *, mmap: bool = False) -> np.ndarray:
+    """``np.load`` of one ``.npy`` file of a run (no pickles; memory-mapped read-only with
+    ``mmap``); RunError naming the file when it is missing, empty (0 bytes), truncated or not
+    an ``.npy`` array."""
+    path = Path(path)
+    if not path.is_file():
+        raise RunError(f"{path}: missing file")
+    if path.stat().st_size == 0:
+        raise RunError(f"{path}: empty file (0 bytes)")
+    try:
+        arr = np.load(path, allow_pickle=False, mmap_mode="r" if mmap else None)
+    except (OSError, ValueError, EOFError) as e:
+        raise RunError(f"{path}: cannot read as a .npy array (truncated or not .npy: {e})") from None
+    if not isinstance(arr, np.ndarray):  # an .npz archive under a .npy name
+        arr.close()
+        raise RunError(f"{path}: an .npz archive, not a .npy array")
+    return arr
 
 
 def _jsonable(obj: Any) -> Any:

@@ -14,6 +14,9 @@ the folder structure by *listing* directories; nothing else is read until asked 
 and every accessor reads exactly one file, through :func:`decode_file`. Problems raise
 :class:`SequenceError` (a ``ValueError``) whose message names the offending file.
 
+``seq.without_ground_truth(tracker)`` is the :class:`SequenceView` a tracker that does not declare
+``uses_ground_truth`` gets: the same reader with the ground truth withheld.
+
 The metadata is :mod:`mhhi.sequence_meta` and the ground truth :mod:`mhhi.ground_truth`
 (their names a reader needs are re-exported here); writing is :mod:`mhhi.sequence_writer`,
 validation and ``mhhi inspect`` :mod:`mhhi.sequence_validate`.
@@ -32,6 +35,7 @@ from .sequence_meta import (
     BACKGROUNDS_DIR,
     CALIBRATION_DIR,
     EXTRI_FILE,
+    GT_DIR,
     INTRI_FILE,
     META_FILE,
     STREAMS,
@@ -369,6 +373,13 @@ class Sequence:
             self._gt = GroundTruth(self)
         return self._gt
 
+    def without_ground_truth(self, tracker: str = "tracker") -> "SequenceView":
+        """This sequence as a tracker that does not declare ``uses_ground_truth`` sees it: a
+        :class:`SequenceView` (no ``gt``, no ground-truth streams, actors shared with this one)."""
+        view = SequenceView(self.path, self.meta, self.rig, tracker=tracker)
+        view._actors = self._actors
+        return view
+
     # ------------------------------------------------------------------ actors
 
     def actor_name(self, actor: int | str) -> str:
@@ -437,6 +448,84 @@ class Sequence:
         return summary_text(self, report if report is not None else self.validate(deep=deep))
 
 
+class GroundTruthWithheldError(AttributeError):
+    """``view.gt`` of a :class:`SequenceView`: the ground truth is withheld from this tracker."""
+
+
+class SequenceView(Sequence):
+    """A sequence with its ground truth withheld, as the driver gives it to a tracker that does
+    not declare ``uses_ground_truth`` (:meth:`Sequence.without_ground_truth`).
+
+    It reads images, silhouettes, background plates, the calibration and the actors as
+    :class:`Sequence` does. It has no ``gt`` (``hasattr(view, "gt")`` is False; reading it raises
+    :class:`GroundTruthWithheldError` naming the tracker); its ``meta`` says
+    ``has_ground_truth = False``, lists no ground-truth stream and has no ``generator`` (a
+    synthetic sequence's recipe and seed); ``path_of``, ``read_stream`` and ``require_stream``
+    refuse the ``gt/`` streams; ``validate`` and ``summary`` (which read ``gt/``) are refused;
+    ``disk_usage`` leaves ``gt/`` out. No method returns or opens a path under ``gt/``. ``path`` is
+    the sequence folder, so a tracker that wants to can still open ``gt/`` files by path: the
+    driver detects that (:class:`mhhi.ground_truth.GroundTruthGuard`).
+    """
+
+    def __init__(self, path: str | os.PathLike, meta: SequenceMeta, rig: "Rig", *, tracker: str = "tracker") -> None:
+        import dataclasses
+
+        own = dataclasses.replace(meta, has_ground_truth=False, generator=None,
+                                  streams=tuple(s for s in (meta.streams or ()) if not STREAMS[s].ground_truth))
+        super().__init__(path, own, rig)
+        self.tracker = tracker
+        del self._gt
+
+    def _withheld(self) -> str:
+        return (f"ground truth is withheld from tracker {self.tracker!r}; declare uses_ground_truth = True on its class "
+                "to read it (the oracle baselines do)")
+
+    @property
+    def gt(self) -> GroundTruth:
+        raise GroundTruthWithheldError(f"{self.path}: seq.gt: {self._withheld()}")
+
+    def without_ground_truth(self, tracker: str | None = None) -> "SequenceView":
+        view = SequenceView(self.path, self.meta, self.rig, tracker=tracker or self.tracker)
+        view._actors = self._actors
+        return view
+
+    def _refuse_gt_stream(self, stream: str) -> None:
+        spec = STREAMS.get(stream)
+        if spec is not None and spec.ground_truth:
+            raise SequenceError(f"{self.path}: stream {stream!r}: {self._withheld()}")
+
+    def require_stream(self, stream: str) -> None:
+        self._refuse_gt_stream(stream)
+        super().require_stream(stream)
+
+    def path_of(self, stream: str, cam: int | str | None, frame: int) -> Path:
+        self._refuse_gt_stream(stream)
+        return super().path_of(stream, cam, frame)
+
+    def validate(self, *, deep: bool = False) -> "ValidationReport":
+        raise SequenceError(f"{self.path}: validation reads gt/; {self._withheld()}")
+
+    def summary(self, *, deep: bool = False, report: "ValidationReport | None" = None) -> str:
+        raise SequenceError(f"{self.path}: the summary reads gt/; {self._withheld()}")
+
+    def disk_usage(self) -> tuple[int, int]:
+        """(bytes, files) under the sequence folder, ``gt/`` left out."""
+        total = n = 0
+        for dirpath, dirs, files in os.walk(self.path):
+            if Path(dirpath) == self.path and GT_DIR in dirs:
+                dirs.remove(GT_DIR)
+            for f in files:
+                try:
+                    total += os.stat(os.path.join(dirpath, f)).st_size
+                    n += 1
+                except OSError:
+                    pass
+        return total, n
+
+    def __repr__(self) -> str:
+        return super().__repr__().replace("Sequence(", "SequenceView(", 1)[:-1] + f", ground truth withheld from {self.tracker!r})"
+
+
 def open_sequence(path: str | os.PathLike, *, check: bool = True) -> Sequence:
     """Same as :meth:`Sequence.open`."""
     return Sequence.open(path, check=check)
@@ -447,9 +536,11 @@ __all__ = [
     "FrameTruth",
     "GeneratorInfo",
     "GroundTruth",
+    "GroundTruthWithheldError",
     "Sequence",
     "SequenceError",
     "SequenceMeta",
+    "SequenceView",
     "check_image_size",
     "decode_file",
     "open_sequence",

@@ -6,7 +6,9 @@ and at the end writes poses, surfaces and timings (:class:`mhhi.run.RunWriter`) 
 overlay picture of the last frame (``overlays/last_frame.png``, :mod:`mhhi.tracker.overlay`: the
 images of up to four cameras tinted with the estimated person labels (or the projected
 estimated meshes' for trackers that do not segment), with each person's estimated mesh
-outline and skeleton).
+outline and skeleton). A tracker that does not declare ``uses_ground_truth`` is given the
+sequence without its ground truth and is watched for opening ``gt/`` files; the driver reads
+the first poses and writes the run from the full sequence.
 """
 from __future__ import annotations
 
@@ -17,8 +19,9 @@ from typing import Any
 
 import numpy as np
 
+from mhhi.ground_truth import GroundTruthGuard
 from mhhi.run import Run, RunWriter
-from mhhi.sequence import Sequence
+from mhhi.sequence import GroundTruthWithheldError, Sequence
 
 from .interface import FrameEstimate, Tracker, TrackerError
 from .overlay import draw_estimate, tile
@@ -64,6 +67,32 @@ def _first_poses(seq, first: int, init: str | os.PathLike | np.ndarray | None) -
     return arr
 
 
+class _Calls:
+    """Calls of a tracker's ``start``/``step``: under ``guard`` (a
+    :class:`mhhi.ground_truth.GroundTruthGuard`, or None for a tracker that declares
+    ``uses_ground_truth``), with a read of the view's ``gt`` or an open of a ``gt/`` file
+    turned into one TrackerError naming the tracker (also when the tracker caught the error)."""
+
+    def __init__(self, name: str, guard: GroundTruthGuard | None) -> None:
+        self.name, self.guard = name, guard
+
+    def __call__(self, fn, *args):
+        if self.guard is None:
+            return fn(*args)
+        try:
+            out = self.guard.call(fn, *args)
+        except GroundTruthWithheldError as e:  # the message names the sequence, the tracker and the remedy
+            raise TrackerError(str(e)) from None
+        except Exception:
+            if self.guard.violation is None:
+                raise
+            out = None
+        if self.guard.violation is not None:
+            raise TrackerError(f"tracker {self.name!r} opened {self.guard.violation}, a ground-truth file: ground truth is "
+                               "withheld from trackers that do not declare uses_ground_truth = True") from None
+        return out
+
+
 def track_sequence(
     sequence: str | os.PathLike | Sequence,
     tracker: str | Tracker,
@@ -80,7 +109,11 @@ def track_sequence(
     ``params``, or a Tracker) and write the run to ``out``. Returns the opened run.
 
     The first tracked frame's poses come from ``init`` (array or .npy file, (n_actors, 39))
-    or, by default, the sequence's ground truth. Refuses an ``out`` that holds a finished
+    or, by default, the sequence's ground truth, read here before the tracker runs. A tracker
+    that does not declare ``uses_ground_truth = True`` gets ``seq.without_ground_truth()``
+    and runs under a :class:`mhhi.ground_truth.GroundTruthGuard`: reading ``seq.gt`` or
+    opening a file under ``gt/`` fails the run with a TrackerError naming the tracker.
+    ``run.json`` records ``uses_ground_truth``. Refuses an ``out`` that holds a finished
     run unless ``overwrite``. ``overlays``: ``"last"`` writes ``overlays/last_frame.png``,
     ``"all"`` also one picture per frame (``overlays/frames/<frame>.png``), ``"none"``.
     """
@@ -90,9 +123,15 @@ def track_sequence(
     frames = range(seq.n_frames) if frames is None else frames
     if len(frames) == 0 or frames.step != 1 or frames.start < 0 or frames.stop > seq.n_frames:
         raise TrackerError(f"frames {frames} must be a non-empty step-1 range inside 0..{seq.n_frames - 1}")
-    writer = RunWriter(out, tracker=name, params=trk.params, sequence=seq, frames=list(frames), overwrite=overwrite)
-    first = _first_poses(seq, frames.start, init)
-    trk.start(seq, frames.start, first)
+    uses_gt = bool(getattr(trk, "uses_ground_truth", False))
+    writer = RunWriter(out, tracker=name, params=trk.params, sequence=seq, frames=list(frames), overwrite=overwrite,
+                       uses_ground_truth=uses_gt)
+    first = _first_poses(seq, frames.start, init)  # read here, before the tracker runs
+    # the tracker's sequence: the full one for those that declare uses_ground_truth, else the view
+    # without it, and their calls watched for opens of gt/ files; the driver keeps `seq` for itself
+    call = _Calls(name, None if uses_gt else GroundTruthGuard(seq.path, name))
+    tseq = seq if uses_gt else seq.without_ground_truth(name)
+    call(trk.start, tseq, frames.start, first)
     T = len(frames)
     poses = np.zeros((T, seq.n_actors, 39))
     verts: dict[str, list] = {}
@@ -106,7 +145,7 @@ def track_sequence(
     try:
         for k, f in enumerate(frames):
             t0 = time.perf_counter()
-            est = trk.step(f)
+            est = call(trk.step, f)
             total = time.perf_counter() - t0
             p = np.asarray(est.poses, dtype=np.float64)
             if p.shape != (seq.n_actors, 39):

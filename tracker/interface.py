@@ -10,7 +10,10 @@ A tracker is driven frame by frame by :func:`mhhi.tracker.driver.track_sequence`
 2. ``tracker.step(frame) -> FrameEstimate`` for every tracked frame in increasing order,
    the first frame included. A tracker must only read what a real tracker could: images,
    silhouettes, calibration and actor models of frames <= ``frame``. Ground truth (``seq.gt``)
-   is reserved for the baselines that say so (``oracle``, ``noisy-oracle``).
+   is reserved for the classes that declare ``uses_ground_truth = True`` (``oracle``,
+   ``noisy-oracle``, ``liu2011-seg*``); every other tracker gets
+   ``seq.without_ground_truth()`` (:class:`mhhi.sequence.SequenceView`, no ``gt``) and runs
+   under :class:`mhhi.ground_truth.GroundTruthGuard`, so reading ``gt/`` fails its run.
 
 The driver times each ``step``, writes labels as they come and the run folder at the end
 (:mod:`mhhi.run`). A tracker that reports its own stage timings returns them in
@@ -51,7 +54,8 @@ class FrameEstimate:
 class Tracker:
     """Base class of trackers. Subclasses set ``name``, ``defaults`` (parameter -> default
     value; the registry checks user parameters against it) and implement :meth:`start`
-    and :meth:`step`. ``segments`` says whether ``step`` returns labels."""
+    and :meth:`step`. ``segments`` says whether ``step`` returns labels; ``uses_ground_truth``
+    whether it reads the sequence's ground truth (only then is it given it)."""
 
     name: ClassVar[str] = "tracker"
     defaults: ClassVar[dict[str, Any]] = {}

@@ -55,6 +55,18 @@ def _score(args: argparse.Namespace) -> int:
     return run_score(args)
 
 
+def _check_run(args: argparse.Namespace) -> int:
+    from mhhi.app.score_cmd import run_check_run
+
+    return run_check_run(args)
+
+
+def _export(args: argparse.Namespace) -> int:
+    from mhhi.app.export_cmd import run_export
+
+    return run_export(args)
+
+
 def _bench(args: argparse.Namespace) -> int:
     from mhhi.app.bench_cmd import run_bench
 
@@ -117,10 +129,13 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--bvh", nargs=2, metavar=("A.bvh", "B.bvh"), default=None, help="drive the two actors from two BVH files (interaction bvh)")
     s.set_defaults(func=_synth)
 
+    from .track_cmd import TrackerChoices  # stdlib only: the registry is asked when argparse checks a name
+
     s = sub.add_parser("track", help="run a tracker on a sequence and write a run folder")
     s.add_argument("sequence", nargs="?", help="sequence folder")
-    s.add_argument("--tracker", default="liu2011", choices=RegistryChoices(choices.trackers), metavar="NAME",
-                   help="registered tracker (see --list; default liu2011)")
+    s.add_argument("--tracker", default="liu2011", choices=TrackerChoices(choices.trackers), metavar="NAME",
+                   help="a registered or plugin tracker (see --list), module:Class or path/to/file.py:Class "
+                        "(default liu2011)")
     s.add_argument("--out", help="run folder to write")
     s.add_argument("--param", action="append", metavar="KEY=VALUE", help="tracker parameter (repeatable; VALUE read as JSON)")
     s.add_argument("--first", type=int, default=0, help="first frame to track (default 0)")
@@ -129,7 +144,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--overwrite", action="store_true", help="replace a finished run in --out")
     s.add_argument("--overlays", choices=("last", "all", "none"), default="last",
                    help="inspection pictures: the last frame (default), also every frame and view, or none")
-    s.add_argument("--list", action="store_true", help="list the registered trackers and exit")
+    s.add_argument("--list", action="store_true",
+                   help="list the built-in, registered and plugin trackers with where each comes from, and exit")
     s.set_defaults(func=_track)
 
     s = sub.add_parser("segment", help="segment a sequence into the two persons (paper section 4), given ground-truth previous poses")
@@ -149,6 +165,24 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--json", action="store_true", help="machine-readable JSON instead of the table")
     s.add_argument("--details", action="store_true", help="with --json: also per-frame, per-marker and per-view tables")
     s.set_defaults(func=_score)
+
+    s = sub.add_parser("check-run", help="validate a run folder (the submission check); exit 1 when it has errors")
+    s.add_argument("run", help="run folder")
+    s.add_argument("--sequence", default=None, metavar="SEQ", help="also check that the run was made on this sequence and fits it")
+    s.add_argument("--deep", action="store_true", help="decode every label image (default: the first of each camera)")
+    s.set_defaults(func=_check_run)
+
+    s = sub.add_parser("export", help="write a run's motion (or a sequence's ground truth) as BVH, glTF, C3D or CSV")
+    s.add_argument("source", help="run folder (written by mhhi track); with --ground-truth a sequence folder")
+    s.add_argument("--format", required=True, metavar="FORMAT",
+                   help="bvh (one file per actor), gltf (motion.glb, both actors skinned and animated), "
+                        "c3d (markers.c3d, the 38 markers per actor in mm) or csv (joints.csv in mm, poses.csv)")
+    s.add_argument("--out", required=True, help="output folder (created; existing files are refused unless --overwrite)")
+    s.add_argument("--ground-truth", action="store_true", help="export the ground truth of the sequence SOURCE")
+    s.add_argument("--sequence", default=None, metavar="SEQ", help="the run's sequence (default: the folder recorded in run.json)")
+    s.add_argument("--bvh-units", choices=("cm", "m"), default="cm", help="BVH lengths in centimetres (default) or metres")
+    s.add_argument("--overwrite", action="store_true", help="replace existing export files in --out")
+    s.set_defaults(func=_export)
 
     s = sub.add_parser("bench", help="run a benchmark suite of (sequence, tracker) jobs into one results table")
     s.add_argument("suite", help="suite file (.toml or .json; see benchmark/suites/)")

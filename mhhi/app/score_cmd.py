@@ -1,19 +1,40 @@
-"""``mhhi score SEQ RUN [--json]``: :func:`mhhi.metrics.score.score_run`, printed as a table or JSON."""
+"""``mhhi score SEQ RUN [--json]``: :func:`mhhi.run_validate.validate_run` (every problem, exit 2),
+then :func:`mhhi.metrics.score.score_run` printed as a table or JSON; ``mhhi check-run RUN
+[--sequence SEQ] [--deep]``: the validator alone."""
 from __future__ import annotations
 
 import argparse
 import json
 import sys
+import warnings
 
 
 def run_score(args: argparse.Namespace) -> int:
     from mhhi.run import RunError
+    from mhhi.run_validate import RunSequenceWarning, validate_run
+    from mhhi.sequence import Sequence
     from mhhi.sequence_meta import SequenceError
 
     from mhhi.metrics.score import score_run
 
     try:
-        score = score_run(args.sequence, args.run)
+        seq = Sequence.open(args.sequence)
+    except SequenceError as exc:
+        print(f"mhhi score: {exc}", file=sys.stderr)
+        return 2
+    problems = validate_run(args.run, seq)
+    for p in problems:
+        if p.severity == "warning":
+            print(f"mhhi score: warning: {p.message}", file=sys.stderr)
+    errors = [p for p in problems if p.severity == "error"]
+    if errors:
+        for p in errors:
+            print(f"mhhi score: {p.message}", file=sys.stderr)
+        return 2
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RunSequenceWarning)  # printed above
+            score = score_run(seq, args.run)
     except (RunError, SequenceError, ValueError) as exc:
         print(f"mhhi score: {exc}", file=sys.stderr)
         return 2
@@ -26,3 +47,29 @@ def run_score(args: argparse.Namespace) -> int:
     else:
         print(score.table())
     return 0
+
+
+def run_check_run(args: argparse.Namespace) -> int:
+    """Print every problem of a run folder (``error: ...`` / ``warning: ...``) and a verdict.
+    Exit 0 when valid (warnings allowed), 1 with errors (as ``mhhi inspect``), 2 when the
+    ``--sequence`` folder is not a sequence."""
+    from mhhi.run_validate import validate_run
+    from mhhi.sequence import Sequence
+    from mhhi.sequence_meta import SequenceError
+
+    seq = None
+    if args.sequence is not None:
+        try:
+            seq = Sequence.open(args.sequence)
+        except SequenceError as exc:
+            print(f"mhhi check-run: {exc}", file=sys.stderr)
+            return 2
+    problems = validate_run(args.run, seq, deep=args.deep)
+    for p in problems:
+        print(p)
+    n_err = sum(p.severity == "error" for p in problems)
+    n_warn = len(problems) - n_err
+    against = f" against {args.sequence}" if seq is not None else " (format only; --sequence SEQ also checks it belongs to SEQ)"
+    verdict = "valid" if not n_err else f"invalid: {n_err} error(s)"
+    print(f"{args.run}: {verdict}{f', {n_warn} warning(s)' if n_warn else ''}{against}")
+    return 1 if n_err else 0

@@ -5,6 +5,36 @@ import argparse
 import json
 import sys
 
+from .choices import RegistryChoices
+
+
+class TrackerChoices(RegistryChoices):
+    """``--tracker``'s choices: the registered and plugin names (listed by ``--help`` and an
+    invalid choice), and any ``module:Class`` or ``path/to/file.py:Class``, resolved by the driver."""
+
+    def __contains__(self, name: object) -> bool:
+        return (isinstance(name, str) and ":" in name) or super().__contains__(name)
+
+
+def list_trackers() -> None:
+    """``mhhi track --list``: every registered and plugin tracker, where it comes from, its
+    one-line description (marked when it declares ``uses_ground_truth``); a plugin that cannot be
+    loaded shows why, the others list as usual."""
+    from mhhi.tracker.interface import TrackerError
+    from mhhi.tracker.registry import tracker_entry, tracker_sources
+
+    rows = []
+    for n, source in tracker_sources().items():
+        try:
+            e = tracker_entry(n)
+            doc = ("[reads ground truth] " if getattr(e.cls, "uses_ground_truth", False) else "") + e.doc
+        except TrackerError as err:
+            doc = f"BROKEN: {err}"
+        rows.append((n, source, doc))
+    wn, ws = (max(len(r[k]) for r in rows) for k in (0, 1))
+    for n, source, doc in rows:
+        print(f"{n:<{wn}}  {source:<{ws}}  {doc}")
+
 
 def parse_params(items: list[str] | None) -> dict:
     """``["sigma_deg=5", "labels=false"]`` -> {"sigma_deg": 5, "labels": False}: each value is
@@ -27,11 +57,8 @@ def run_track(args: argparse.Namespace) -> int:
 
     from mhhi.tracker.driver import track_sequence
     from mhhi.tracker.interface import TrackerError
-    from mhhi.tracker.registry import tracker_entry, tracker_names
-
     if args.list:
-        for n in tracker_names():
-            print(f"{n:<24} {tracker_entry(n).doc}")
+        list_trackers()
         return 0
     if not args.sequence or not args.out:
         print("mhhi track: SEQUENCE and --out are required (or --list)", file=sys.stderr)

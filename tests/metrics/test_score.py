@@ -72,8 +72,11 @@ def test_score_refuses_a_run_of_another_sequence(tiny_sequence, tmp_path, ci_ben
     other = Sequence.open(ci_bench / "sequences" / "tiny-dance")
     seq = Sequence.open(tiny_sequence)
     run = _write_run(seq, tmp_path / "run", seq.gt.poses())
+    with pytest.raises(ValueError, match=r"was made on sequence '\S+' \(fingerprint \w+\), not on 'tiny-dance'"):
+        score_run(other, run)
     run.meta.frames = list(range(40))  # pretend it ran past the sequence's end
-    with pytest.raises(ValueError, match="frames go to 39"):
+    run.meta.sequence_fingerprint = ""  # an older run: checked by name and frames
+    with pytest.raises(ValueError, match="frames go to 39|was made on sequence"):
         score_run(other, run)
 
 
