@@ -179,16 +179,22 @@ def _write_csv(path: Path, df: pd.DataFrame) -> None:
 
 
 def run_suite(suite: Suite | str | os.PathLike, out: str | os.PathLike, *, workers: int | None = None,
-              scheduler: Any = None, sequences_dir: str | os.PathLike | None = None, progress: bool = True) -> BenchResult:
+              scheduler: Any = None, sequences_dir: str | os.PathLike | None = None, progress: bool = True,
+              release: str | os.PathLike | None = None) -> BenchResult:
     """Run ``suite`` into ``out`` (see the module docstring). Returns a :class:`BenchResult`;
-    failed jobs are listed in it and in ``failures.csv``, never raised."""
+    failed jobs are listed in it and in ``failures.csv``, never raised. A suite in a release
+    folder (and ``release``, when given) must verify first (:func:`mhhi.benchmark.release.check_suite_release`:
+    ReleaseError naming the changed, missing or extra file, before any job runs)."""
     from mhhi.executor import make_executor
 
     T0 = time.perf_counter()
     suite = suite if isinstance(suite, Suite) else load_suite(suite)
-    out = Path(out)
+    from .release import check_suite_release
+
+    check_suite_release(suite, release, progress=progress)
+    out = Path(out).absolute()  # workers on other machines or folders get absolute paths
     out.mkdir(parents=True, exist_ok=True)
-    seq_root = Path(sequences_dir) if sequences_dir else out / "sequences"
+    seq_root = Path(sequences_dir).absolute() if sequences_dir else out / "sequences"
     seq_root.mkdir(parents=True, exist_ok=True)
     failures: list[tuple[str, str, str]] = []
     jobs: list[dict] = []

@@ -13,8 +13,9 @@ Backends
   (module-level functions).
 * ``scheduler="tcp://host:8786"`` (or a ``dask.distributed.LocalCluster`` / ``Client``
   object, handy in tests): a Dask distributed ``Client``; ``workers`` is then ignored (the
-  cluster decides). Dask is imported only here; without it a clear error says
-  ``pip install "dask[distributed]"``.
+  cluster decides). Dask is imported only here; without it :class:`DaskMissingError` says
+  ``pip install "mhhi[distributed]"`` (it is also a ``ValueError``, so the CLI reports it as
+  bad input: one line, exit status 2).
 
 Workers may keep per-process caches (module globals) between jobs, e.g. a renderer that
 cannot be pickled: each process builds it once.
@@ -25,7 +26,30 @@ import os
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any
 
-DASK_HINT = 'pip install "dask[distributed]"'
+DASK_HINT = 'pip install "mhhi[distributed]"'
+
+
+class DaskMissingError(ImportError, ValueError):
+    """A Dask scheduler was given but ``dask.distributed`` cannot be imported.
+
+    An ``ImportError`` (what it is) and a ``ValueError`` (the ``scheduler`` argument cannot be
+    used here), so the commands that report bad input (``mhhi bench``, ``mhhi synth``) print
+    it as one line instead of a traceback."""
+
+
+def require_dask(scheduler: Any = None) -> None:
+    """Raise :class:`DaskMissingError` (with the install command) unless ``dask.distributed``
+    imports; callers may run it before long work that ends on a Dask executor."""
+    import importlib
+
+    try:
+        importlib.import_module("dask.distributed")
+    except ImportError as exc:
+        given = f" ({scheduler!r})" if isinstance(scheduler, str) else ""
+        raise DaskMissingError(
+            f"a Dask scheduler was given{given} but dask.distributed is not installed "
+            f"({exc}); install it with: {DASK_HINT}"
+        ) from None
 
 
 class Executor:
@@ -110,13 +134,9 @@ class DaskExecutor(Executor):
     kind = "dask"
 
     def __init__(self, scheduler: Any) -> None:
-        try:
-            from dask.distributed import Client
-        except ImportError as exc:
-            raise ImportError(
-                f"a Dask scheduler was given ({scheduler!r}) but dask.distributed is not installed "
-                f"({exc}); install it with: {DASK_HINT}"
-            ) from None
+        require_dask(scheduler)
+        from dask.distributed import Client
+
         self.scheduler = scheduler
         self._own = not isinstance(scheduler, Client)
         self.client = Client(scheduler) if self._own else scheduler
@@ -164,4 +184,5 @@ def make_executor(workers: int | None = None, scheduler: Any = None) -> Executor
     return InlineExecutor() if workers == 1 else ProcessExecutor(workers)
 
 
-__all__ = ["Executor", "InlineExecutor", "ProcessExecutor", "DaskExecutor", "make_executor", "DASK_HINT"]
+__all__ = ["Executor", "InlineExecutor", "ProcessExecutor", "DaskExecutor", "make_executor", "require_dask",
+           "DaskMissingError", "DASK_HINT"]

@@ -12,6 +12,10 @@ def run_bench(args: argparse.Namespace) -> int:
     from mhhi.benchmark.suite import SuiteError
 
     try:
+        if args.scheduler:
+            from mhhi.executor import require_dask
+
+            require_dask(args.scheduler)
         res = run_suite(args.suite, args.out, workers=args.workers, scheduler=args.scheduler, sequences_dir=args.sequences)
     except (SuiteError, SequenceError, ValueError) as exc:
         print(f"mhhi bench: {exc}", file=sys.stderr)

@@ -36,6 +36,10 @@ def run_synth(args: argparse.Namespace) -> int:
     from mhhi.synth.pipeline import ConfigError, synthesize
 
     try:
+        if args.scheduler:
+            from mhhi.executor import require_dask
+
+            require_dask(args.scheduler)  # before any work: the cluster is the first thing needed
         cfg = config_from_args(args)
         timings: dict = {}
         out = synthesize(cfg, args.out, workers=args.workers, scheduler=args.scheduler, timings=timings)
