@@ -190,14 +190,16 @@ def _yaml_int(fs: cv2.FileStorage, path: Path, key: str) -> int | None:
     return int(node.real())
 
 
-def read_easymocap(folder: str | os.PathLike, image_size: tuple[int, int] | None = None) -> Rig:
+def read_easymocap(folder: str | os.PathLike, image_size: Any = None) -> Rig:
     """Read EasyMocap's ``intri.yml`` / ``extri.yml`` from ``folder``.
 
     Cameras come in the order of ``names`` in ``intri.yml``. Rotation: ``Rot_<name>`` if
     present (it must then agree with the Rodrigues vector ``R_<name>`` to 1e-6), else
     ``cv2.Rodrigues(R_<name>)``. ``dist_<name>`` may have 4 or 5 coefficients (k3 = 0
     if 4). Image sizes come from ``W_<name>`` / ``H_<name>``; for cameras without them
-    ``image_size = (width, height)`` must be given (it must agree where the file has sizes).
+    ``image_size = (width, height)`` must be given (it must agree where the file has sizes),
+    or a function of the camera name returning that camera's ``(width, height)`` (or None), asked
+    only for the cameras without them.
 
     Returns
     -------
@@ -210,13 +212,20 @@ def read_easymocap(folder: str | os.PathLike, image_size: tuple[int, int] | None
             raise CalibrationFileNotFoundError(
                 f"EasyMocap calibration {p} does not exist (expected {INTRI_NAME} and {EXTRI_NAME} in {folder})"
             )
-    if image_size is not None:
+    def size_of(name: str) -> tuple[int, int] | None:
+        size = image_size(name) if callable(image_size) else image_size
+        if size is None:
+            return None
         try:
-            iw, ih = (int(v) for v in image_size)
+            iw, ih = (int(v) for v in size)
         except (TypeError, ValueError) as exc:
-            raise CalibrationError(f"image_size must be (width, height) integers, got {image_size!r}") from exc
+            raise CalibrationError(f"image_size must be (width, height) integers, got {size!r}") from exc
         if iw <= 0 or ih <= 0:
-            raise CalibrationError(f"image_size must be positive (width, height), got {image_size!r}")
+            raise CalibrationError(f"image_size must be positive (width, height), got {size!r}")
+        return iw, ih
+
+    if image_size is not None and not callable(image_size):
+        size_of("")  # a bad fixed size is an error even when every camera has W_/H_
     intri = _open_yaml(intri_p)
     extri = _open_yaml(extri_p)
     names = _yaml_names(intri, intri_p)
@@ -250,17 +259,18 @@ def read_easymocap(folder: str | os.PathLike, image_size: tuple[int, int] | None
         if (W is None) != (H is None):
             missing = f"W_{n}" if W is None else f"H_{n}"
             raise CalibrationError(f"{intri_p}: has one image-size key for camera {n!r} but is missing {missing!r}")
+        given = size_of(n) if image_size is not None and (W is None or not callable(image_size)) else None
         if W is None:
-            if image_size is None:
+            if given is None:
                 raise CalibrationError(
                     f"{intri_p}: no image size (W_{n}/H_{n}) for camera {n!r}; "
                     f"pass image_size=(width, height) to read_easymocap"
                 )
-            W, H = iw, ih
-        elif image_size is not None and (W, H) != (iw, ih):
+            W, H = given
+        elif given is not None and (W, H) != given:
             raise CalibrationError(
                 f"{intri_p}: camera {n!r} has image size {W}x{H} (W_{n}/H_{n}) but "
-                f"image_size={tuple(image_size)!r} was passed"
+                f"image_size={given!r} was passed"
             )
         cams.append(_camera(folder, name=n, K=K, dist=dist, R=Rot, t=T.reshape(3), width=W, height=H))
     return _rig(folder, cams)

@@ -10,8 +10,11 @@
     SEQ/gt/calibration/{intri,extri}.yml        the true calibration (only when calibration/ is an estimate)
     SEQ/gt/performers/<actor>/                  the rendered person (body + garments), an actor folder (optional)
     SEQ/gt/surfaces/<frame:06d>.npz             the performers' posed vertices, one (V, 3) float32 per actor (optional)
+    SEQ/gt-apart.json                           instead of gt/: the ground truth is stored apart (a release's hidden part)
 
-:class:`GroundTruth` (``Sequence.gt``) reads these lazily, one file per call; the array
+:class:`GroundTruth` (``Sequence.gt``) reads these lazily, one file per call, under the
+sequence's ``gt_root`` (the sequence folder, or the folder holding its ``gt/`` elsewhere:
+``Sequence.open(path, gt_root=...)``); the array
 checks (:func:`check_frame_arrays`, :func:`check_markers_dict`) are shared with the writer
 (:mod:`mhhi.sequence_writer`) and the validator (:mod:`mhhi.sequence_validate`), so what is
 written is what is read (likewise :func:`check_gt_surfaces` for ``gt/surfaces/``). Depth z (metres) is stored as ``clip(rint(z * DEPTH_SCALE), 1, 65535)``
@@ -48,6 +51,23 @@ DEPTH_SCALE = 1000.0  # stored units per metre (millimetres)
 DEPTH_MAX_M = 65535 / DEPTH_SCALE
 #: Reserved array names of gt/frames/<frame>.npz.
 GT_FRAME_KEYS: tuple[str, ...] = ("poses", "joints", "markers", "marker_visible")
+#: In a sequence folder instead of ``gt/``: the sequence has ground truth (``has_ground_truth``
+#: stays true) but it is stored apart, e.g. in the hidden part of a benchmark release.
+GT_APART_FILE = "gt-apart.json"
+GT_APART_FORMAT = "mhhi-gt-apart"
+
+
+def read_gt_apart(seq_path: str | os.PathLike) -> dict | None:
+    """The contents of ``SEQ/gt-apart.json`` (``{"format": "mhhi-gt-apart", "version": 1, ...}``;
+    other keys say where the ground truth went), or None when the file is absent. SequenceError
+    naming the file when it is not such an object."""
+    p = Path(seq_path) / GT_APART_FILE
+    if not p.is_file():
+        return None
+    d = read_json_file(p)
+    if not isinstance(d, Mapping) or d.get("format") != GT_APART_FORMAT or d.get("version") != 1:
+        raise SequenceError(f"{p}: expected a JSON object with format {GT_APART_FORMAT!r} and version 1")
+    return dict(d)
 
 
 
@@ -132,10 +152,11 @@ def actor_vertex_count(folder: Path) -> int | None:
     return n
 
 
-def performer_folder(seq_path: Path, actor: str) -> Path:
-    """The folder of actor ``actor``'s performer: ``gt/performers/<actor>/`` when it holds a
-    finished actor (``actor.json``), else ``actors/<actor>/`` (the performer is the actor)."""
-    p = Path(seq_path) / GT_PERFORMERS_DIR / actor
+def performer_folder(seq_path: Path, actor: str, gt_root: Path | None = None) -> Path:
+    """The folder of actor ``actor``'s performer: ``gt/performers/<actor>/`` (under ``gt_root``,
+    default ``seq_path``) when it holds a finished actor (``actor.json``), else ``actors/<actor>/``
+    (the performer is the actor)."""
+    p = Path(gt_root if gt_root is not None else seq_path) / GT_PERFORMERS_DIR / actor
     return p if (p / "actor.json").is_file() else Path(seq_path) / ACTORS_DIR / actor
 
 
@@ -162,10 +183,12 @@ def check_gt_surfaces(arrays: Mapping[str, np.ndarray], actors: Iterable[str],
 
 
 class GroundTruth:
-    """Lazy access to ``gt/`` of a sequence (``seq.gt``). Every call reads one file."""
+    """Lazy access to ``gt/`` of a sequence (``seq.gt``), under its ``gt_root``. Every call reads one file."""
 
     def __init__(self, seq: "Sequence") -> None:
         self._seq = seq
+        #: the folder holding gt/: the sequence's own, or the one it was opened with (``gt_root``)
+        self._root = Path(getattr(seq, "gt_root", seq.path))
         self._markers_info: dict | None = None
         self._performers: dict[str, "Actor"] = {}
         self._counts: dict[str, int | None] | None = None
@@ -176,9 +199,9 @@ class GroundTruth:
         in ``meta.cameras`` order; None when the folder is absent (``calibration/`` is exact)."""
         from .sequence import read_calibration
 
-        if not (self._seq.path / GT_CALIBRATION_DIR).is_dir():
+        if not (self._root / GT_CALIBRATION_DIR).is_dir():
             return None
-        return read_calibration(self._seq.path, self._seq.meta, GT_CALIBRATION_DIR)
+        return read_calibration(self._root, self._seq.meta, GT_CALIBRATION_DIR)
 
     def _labels(self, stream: str, cam: int | str, frame: int) -> np.ndarray:
         return self._seq.read_stream(stream, cam, frame)
@@ -279,12 +302,12 @@ class GroundTruth:
     def has_performers(self) -> bool:
         """True when ``gt/performers/`` holds a performer of at least one actor (else every
         performer is the actor of ``actors/``: old sequences, the ``clean`` level)."""
-        return any((self._seq.path / GT_PERFORMERS_DIR / a / "actor.json").is_file() for a in self._seq.actor_names)
+        return any((self._root / GT_PERFORMERS_DIR / a / "actor.json").is_file() for a in self._seq.actor_names)
 
     def performer_path(self, actor: int | str) -> Path:
         """Folder of the actor's performer: ``gt/performers/<actor>/``, or ``actors/<actor>/``
         when the sequence has none for it."""
-        return performer_folder(self._seq.path, self._seq.actor_name(actor))
+        return performer_folder(self._seq.path, self._seq.actor_name(actor), self._root)
 
     def performer(self, actor: int | str) -> "Actor":
         """The rendered person of ``actor`` (body plus garments; its own topology), an
@@ -292,7 +315,7 @@ class GroundTruth:
         ``actors/<actor>/`` when that folder is absent. Loaded once, cached."""
         name = self._seq.actor_name(actor)
         if name not in self._performers:
-            folder = self._seq.path / GT_PERFORMERS_DIR / name
+            folder = self._root / GT_PERFORMERS_DIR / name
             if not (folder / "actor.json").is_file():
                 self._performers[name] = self._seq.actor(name)
             else:
@@ -315,11 +338,12 @@ class GroundTruth:
         """Actor name -> vertex count of its performer (from ``actor.json``; None when neither
         ``gt/performers/<actor>/`` nor ``actors/<actor>/`` holds an actor)."""
         if self._counts is None:
-            self._counts = {a: actor_vertex_count(performer_folder(self._seq.path, a)) for a in self._seq.actor_names}
+            self._counts = {a: actor_vertex_count(performer_folder(self._seq.path, a, self._root))
+                            for a in self._seq.actor_names}
         return dict(self._counts)
 
     def surface_path(self, frame: int) -> Path:
-        return self._seq.path / GT_SURFACES_DIR / frame_file(self._seq.frame_index(frame), "npz")
+        return self._root / GT_SURFACES_DIR / frame_file(self._seq.frame_index(frame), "npz")
 
     def has_surface(self, frame: int) -> bool:
         """Whether ``gt/surfaces/<frame>.npz`` exists (else :meth:`surface` skins the performer)."""
@@ -327,7 +351,7 @@ class GroundTruth:
 
     def surface_frames(self) -> list[int]:
         """Frames that have a ``gt/surfaces/`` file, ascending (one directory listing)."""
-        d = self._seq.path / GT_SURFACES_DIR
+        d = self._root / GT_SURFACES_DIR
         if not d.is_dir():
             return []
         n = self._seq.n_frames
@@ -381,7 +405,7 @@ class GroundTruth:
         """Contents of ``gt/markers.json``: ``{"names": [...], "actors": {actor:
         {"vertex_ids": [...], "offsets": [...]}}}`` (validated, cached)."""
         if self._markers_info is None:
-            self._markers_info = read_markers_json(self._seq.path / MARKERS_FILE, self._seq.meta)
+            self._markers_info = read_markers_json(self._root / MARKERS_FILE, self._seq.meta)
         return self._markers_info
 
     @property
@@ -512,6 +536,8 @@ class GroundTruthGuard:
 __all__ = [
     "DEPTH_MAX_M",
     "DEPTH_SCALE",
+    "GT_APART_FILE",
+    "GT_APART_FORMAT",
     "GT_FRAME_KEYS",
     "GT_PERFORMERS_DIR",
     "GT_SURFACES_DIR",
@@ -526,5 +552,6 @@ __all__ = [
     "check_markers_dict",
     "depth_to_metres",
     "performer_folder",
+    "read_gt_apart",
     "read_markers_json",
 ]

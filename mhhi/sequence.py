@@ -17,6 +17,11 @@ and every accessor reads exactly one file, through :func:`decode_file`. Problems
 ``seq.without_ground_truth(tracker)`` is the :class:`SequenceView` a tracker that does not declare
 ``uses_ground_truth`` gets: the same reader with the ground truth withheld.
 
+A sequence whose ground truth is stored apart (``SEQ/gt-apart.json`` instead of ``gt/``, as in the
+public part of a hidden benchmark release) opens as one without ground truth
+(``has_ground_truth`` False, ``gt`` refused saying where it went);
+``Sequence.open(path, gt_root=FOLDER)`` reads its ``gt/`` from ``FOLDER/gt/`` instead.
+
 The metadata is :mod:`mhhi.sequence_meta` and the ground truth :mod:`mhhi.ground_truth`
 (their names a reader needs are re-exported here); writing is :mod:`mhhi.sequence_writer`,
 validation and ``mhhi inspect`` :mod:`mhhi.sequence_validate`.
@@ -29,7 +34,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .ground_truth import FrameTruth, GroundTruth
+from .ground_truth import GT_APART_FILE, FrameTruth, GroundTruth, read_gt_apart
 from .sequence_meta import (
     ACTORS_DIR,
     BACKGROUNDS_DIR,
@@ -182,17 +187,23 @@ class Sequence:
     Cameras may be given as an index or a name everywhere; frames are 0-based ints.
     """
 
-    def __init__(self, path: str | os.PathLike, meta: SequenceMeta, rig: "Rig") -> None:
+    def __init__(self, path: str | os.PathLike, meta: SequenceMeta, rig: "Rig", *,
+                 gt_root: str | os.PathLike | None = None) -> None:
         self.path = Path(path)
         self.meta = meta
         self.rig = rig
+        #: the folder whose ``gt/`` holds the ground truth: ``path``, or the one given to :meth:`open`
+        self.gt_root = Path(gt_root) if gt_root is not None else self.path
+        self._gt_elsewhere = gt_root is not None
+        #: whether the folder says its ground truth is stored apart (``gt-apart.json``)
+        self.gt_stored_apart = (self.path / GT_APART_FILE).is_file()
         self._actors: dict[str, "Actor"] = {}
         self._gt: GroundTruth | None = None
 
     # ------------------------------------------------------------------ opening
 
     @classmethod
-    def open(cls, path: str | os.PathLike, *, check: bool = True) -> "Sequence":
+    def open(cls, path: str | os.PathLike, *, check: bool = True, gt_root: str | os.PathLike | None = None) -> "Sequence":
         """Open a sequence: read meta.json and the calibration.
 
         With ``check`` (default) also verify the structure by listing directories (every
@@ -200,6 +211,9 @@ class Sequence:
         files, actors and background plates present); no image is decoded. Raises
         :class:`SequenceError` on the first error found (see
         :func:`mhhi.sequence_validate.validate_sequence` for the full report).
+
+        ``gt_root``: a folder holding this sequence's ``gt/`` (its ground truth stored apart);
+        the sequence must declare ``has_ground_truth`` and hold no ``gt/`` of its own.
         """
         root = Path(path)
         if not root.is_dir():
@@ -208,11 +222,21 @@ class Sequence:
             raise SequenceError(f"{root}: no such sequence folder")
         meta = SequenceMeta.load(root / META_FILE)
         rig = read_calibration(root, meta)
-        seq = cls(root, meta, rig)
+        if gt_root is not None:
+            gt_root = Path(gt_root)
+            if not meta.has_ground_truth:
+                raise SequenceError(f"{root / META_FILE}: has_ground_truth is false, so there is no ground truth to "
+                                    f"read from {gt_root}")
+            if (root / GT_DIR).exists():
+                raise SequenceError(f"{root / GT_DIR}: the sequence holds its own ground truth; a gt root ({gt_root}) "
+                                    "is for a sequence whose ground truth is stored apart")
+            if not (gt_root / GT_DIR).is_dir():
+                raise SequenceError(f"{gt_root}: no {GT_DIR}/ folder here (the ground truth of {root})")
+        seq = cls(root, meta, rig, gt_root=gt_root)
         if check:
             from .sequence_validate import structure_problems
 
-            errs = [p for p in structure_problems(root, meta, rig) if p.severity == "error"]
+            errs = [p for p in structure_problems(root, meta, rig, gt_root=gt_root) if p.severity == "error"]
             if errs:
                 more = f" (and {len(errs) - 1} more problem(s); run `mhhi inspect {root}`)" if len(errs) > 1 else ""
                 raise SequenceError(f"{errs[0].message}{more}")
@@ -265,7 +289,22 @@ class Sequence:
 
     @property
     def has_ground_truth(self) -> bool:
-        return self.meta.has_ground_truth
+        """``meta.has_ground_truth``, unless the ground truth is stored apart and was not given
+        (:meth:`open` with ``gt_root``)."""
+        return self.meta.has_ground_truth and (not self.gt_stored_apart or self._gt_elsewhere)
+
+    def _no_ground_truth(self) -> str:
+        if self.meta.has_ground_truth and self.gt_stored_apart:
+            try:
+                info = read_gt_apart(self.path) or {}
+            except SequenceError as exc:
+                info = {"problem": str(exc)}
+            where = ", ".join(f"{k} {info[k]}" for k in ("release", "suite", "sequence") if k in info)
+            return (f"{self.path / GT_APART_FILE}: the ground truth of this sequence is stored apart"
+                    + (f" ({where})" if where else "")
+                    + "; give the folder that holds it: mhhi score SEQ RUN --gt-from HIDDEN_DIR (Python: "
+                      "Sequence.open(SEQ, gt_root=FOLDER_WITH_GT))")
+        return f"{self.path / META_FILE}: sequence has no ground truth (has_ground_truth is false)"
 
     def has_stream(self, stream: str) -> bool:
         return stream in self.streams
@@ -319,7 +358,7 @@ class Sequence:
         if stream not in self.streams:
             spec = STREAMS.get(stream)
             if spec is not None and spec.ground_truth and not self.has_ground_truth:
-                raise SequenceError(f"{self.path / META_FILE}: sequence has no ground truth (has_ground_truth is false)")
+                raise SequenceError(self._no_ground_truth())
             raise SequenceError(
                 f"{self.path / META_FILE}: sequence has no {stream!r} stream (streams: {list(self.streams)})"
             )
@@ -329,9 +368,10 @@ class Sequence:
         spec = STREAMS[stream]
         f = self.frame_index(frame)
         name = frame_file(f, self.meta.ext_of(stream))
+        base = self.gt_root if spec.ground_truth else self.path
         if spec.per_camera:
-            return self.path / stream / self.meta.cameras[self.camera_index(cam)] / name
-        return self.path / stream / name
+            return base / stream / self.meta.cameras[self.camera_index(cam)] / name
+        return base / stream / name
 
     def background_path(self, cam: int | str) -> Path:
         return self.path / BACKGROUNDS_DIR / f"{self.meta.cameras[self.camera_index(cam)]}.png"
@@ -366,9 +406,10 @@ class Sequence:
 
     @property
     def gt(self) -> GroundTruth:
-        """Ground-truth accessor; SequenceError when the sequence has none."""
+        """Ground-truth accessor; SequenceError when the sequence has none (or it is stored apart
+        and was not given: the message says so)."""
         if not self.has_ground_truth:
-            raise SequenceError(f"{self.path / META_FILE}: sequence has no ground truth (has_ground_truth is false)")
+            raise SequenceError(self._no_ground_truth())
         if self._gt is None:
             self._gt = GroundTruth(self)
         return self._gt
@@ -426,7 +467,7 @@ class Sequence:
     def validate(self, *, deep: bool = False) -> "ValidationReport":
         from .sequence_validate import validate_sequence
 
-        return validate_sequence(self.path, deep=deep)
+        return validate_sequence(self.path, deep=deep, gt_root=self.gt_root if self._gt_elsewhere else None)
 
     def disk_usage(self) -> tuple[int, int]:
         """(bytes, files) under the sequence folder."""
@@ -526,9 +567,9 @@ class SequenceView(Sequence):
         return super().__repr__().replace("Sequence(", "SequenceView(", 1)[:-1] + f", ground truth withheld from {self.tracker!r})"
 
 
-def open_sequence(path: str | os.PathLike, *, check: bool = True) -> Sequence:
+def open_sequence(path: str | os.PathLike, *, check: bool = True, gt_root: str | os.PathLike | None = None) -> Sequence:
     """Same as :meth:`Sequence.open`."""
-    return Sequence.open(path, check=check)
+    return Sequence.open(path, check=check, gt_root=gt_root)
 
 
 __all__ = [

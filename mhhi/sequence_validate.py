@@ -16,6 +16,11 @@ Three levels of checking (see docs/format.md, "Validation"):
 
 Problems are errors (the sequence is invalid) or warnings (leftover temporary files
 from an interrupted write, unexpected extra files, undeclared folders).
+
+Ground truth stored apart: a sequence with ``has_ground_truth`` and a ``gt-apart.json``
+(:data:`mhhi.ground_truth.GT_APART_FILE`) instead of ``gt/`` is valid without its ground truth,
+which is then not checked (a ``gt/`` beside that file is an error); with ``gt_root`` (the folder
+holding its ``gt/``) the ground truth is checked there.
 """
 from __future__ import annotations
 
@@ -29,7 +34,7 @@ import numpy as np
 
 from .atomic import is_temp_name
 from .calibration_compare import reprojection_rms
-from .ground_truth import MARKERS_FILE, check_frame_arrays, read_markers_json
+from .ground_truth import GT_APART_FILE, MARKERS_FILE, check_frame_arrays, read_gt_apart, read_markers_json
 from .sequence import Sequence, check_image_size, decode_file, read_calibration
 from .sequence_meta import (
     ACTORS_DIR,
@@ -164,17 +169,42 @@ def _frame_listing(folder: Path, ext: str, n_frames: int, rep: ValidationReport,
     return present
 
 
-def structure_problems(root: Path, meta: SequenceMeta, rig=None, rep: ValidationReport | None = None) -> list[Problem]:
-    """Directory-listing checks (no file is decoded). See module docstring."""
+def _gt_apart_problems(root: Path, meta: SequenceMeta, rep: ValidationReport) -> bool:
+    """Check ``gt-apart.json``; True when the sequence's ground truth is stored apart (has
+    ground truth, the file is present), so its ``gt/`` is not looked for here."""
+    marker = root / GT_APART_FILE
+    if not marker.exists():
+        return False
+    try:
+        read_gt_apart(root)
+    except SequenceError as exc:
+        rep.error(marker, str(exc))
+    if not meta.has_ground_truth:
+        rep.warning(marker, f"{marker}: present but has_ground_truth is false (ignored)")
+        return False
+    if (root / GT_DIR).exists():
+        rep.error(root / GT_DIR, f"{root / GT_DIR}: present although {marker} says the ground truth is stored apart "
+                                 "(keep one of them)")
+    return True
+
+
+def structure_problems(root: Path, meta: SequenceMeta, rig=None, rep: ValidationReport | None = None, *,
+                       gt_root: Path | None = None) -> list[Problem]:
+    """Directory-listing checks (no file is decoded). See module docstring. ``gt_root``: the
+    folder holding the sequence's ``gt/`` when it is stored apart (default: ``root``)."""
     root = Path(root)
     rep = rep if rep is not None else ValidationReport(str(root))
     start = len(rep.problems)
     n = meta.n_frames
     declared = set(meta.streams or ())
+    gt_base = Path(gt_root) if gt_root is not None else root
+    apart = gt_root is None and _gt_apart_problems(root, meta, rep)
     for stream in meta.streams or ():
         spec = STREAMS[stream]
+        if spec.ground_truth and apart:
+            continue  # stored apart: checked together with the folder that holds it
         ext = meta.ext_of(stream)
-        base = root / stream
+        base = (gt_base if spec.ground_truth else root) / stream
         if spec.per_camera:
             if not base.is_dir():
                 rep.error(base, f"{base}: missing {stream} folder (meta.json streams lists {stream!r})")
@@ -190,8 +220,9 @@ def structure_problems(root: Path, meta: SequenceMeta, rig=None, rep: Validation
             _frame_listing(base, ext, n, rep, stream)
     # folders of undeclared streams
     for stream, spec in STREAMS.items():
-        if stream not in declared and (root / stream).exists():
-            rep.warning(root / stream, f"{root / stream}: folder present but {stream!r} is not in meta.json streams (ignored)")
+        folder = (gt_base if spec.ground_truth else root) / stream
+        if stream not in declared and folder.exists():
+            rep.warning(folder, f"{folder}: folder present but {stream!r} is not in meta.json streams (ignored)")
     if not meta.has_ground_truth and (root / GT_DIR).exists():
         rep.warning(root / GT_DIR, f"{root / GT_DIR}: present but has_ground_truth is false (ignored)")
     # backgrounds (optional as a whole; complete if present)
@@ -221,7 +252,7 @@ def structure_problems(root: Path, meta: SequenceMeta, rig=None, rep: Validation
             if not entry.name.startswith(".") and entry.name not in meta.actors:
                 rep.warning(Path(root, ACTORS_DIR, entry.name), f"{Path(root, ACTORS_DIR, entry.name)}: not an actor of meta.json (ignored)")
     # temp files at the top level and in calibration/ or gt/
-    for d in (root, root / CALIBRATION_DIR, root / GT_DIR, root / GT_CALIBRATION_DIR):
+    for d in (root, root / CALIBRATION_DIR, gt_base / GT_DIR, gt_base / GT_CALIBRATION_DIR):
         if d.is_dir():
             for entry in os.scandir(d):
                 if is_temp_name(entry.name):
@@ -264,20 +295,22 @@ def _check_gt_frame(seq: Sequence, frame: int, rep: ValidationReport, n_markers:
     except SequenceError as exc:
         rep.error(p, str(exc))
         return
-    if "markers" in arrays and not (seq.path / MARKERS_FILE).is_file():
-        rep.error(seq.path / MARKERS_FILE, f"{seq.path / MARKERS_FILE}: missing, but {p} stores markers")
+    if "markers" in arrays and not (seq.gt_root / MARKERS_FILE).is_file():
+        rep.error(seq.gt_root / MARKERS_FILE, f"{seq.gt_root / MARKERS_FILE}: missing, but {p} stores markers")
     for k in ("poses", "joints", "markers"):
         if k in arrays and not np.all(np.isfinite(arrays[k])):
             rep.error(p, f"{p}: {k} contains NaN or inf")
 
 
-def _check_true_calibration(root: Path, meta: SequenceMeta, rig, rep: ValidationReport) -> None:
-    """``gt/calibration/`` (optional): parses, and has the cameras and image sizes of ``calibration/``."""
-    folder = root / GT_CALIBRATION_DIR
+def _check_true_calibration(root: Path, meta: SequenceMeta, rig, rep: ValidationReport, gt_base: Path | None = None) -> None:
+    """``gt/calibration/`` (optional, under ``gt_base``, default ``root``): parses, and has the
+    cameras and image sizes of ``calibration/``."""
+    gt_base = root if gt_base is None else gt_base
+    folder = gt_base / GT_CALIBRATION_DIR
     if not folder.exists():
         return
     try:
-        true_rig = read_calibration(root, meta, GT_CALIBRATION_DIR)
+        true_rig = read_calibration(gt_base, meta, GT_CALIBRATION_DIR)
     except SequenceError as exc:
         rep.error(folder, str(exc))
         return
@@ -287,16 +320,20 @@ def _check_true_calibration(root: Path, meta: SequenceMeta, rig, rep: Validation
                       f"but {est.width}x{est.height} in {root / CALIBRATION_DIR / INTRI_FILE}")
 
 
-def validate_sequence(path: str | os.PathLike, *, deep: bool = False) -> ValidationReport:
+def validate_sequence(path: str | os.PathLike, *, deep: bool = False, gt_root: str | os.PathLike | None = None) -> ValidationReport:
     """Check a sequence folder; never raises for a bad sequence (problems are reported).
 
     ``deep=False`` decodes the first frame of every camera and stream; ``deep=True``
-    decodes every file and loads every actor.
+    decodes every file and loads every actor. ``gt_root``: the folder holding the
+    sequence's ``gt/`` when its ground truth is stored apart (checked there).
     """
     root = Path(path)
     rep = ValidationReport(str(root), deep=deep)
     if not root.is_dir():
         rep.error(root, f"{root}: no such sequence folder")
+        return rep
+    if gt_root is not None and not (Path(gt_root) / GT_DIR).is_dir():
+        rep.error(gt_root, f"{gt_root}: no {GT_DIR}/ folder here (the ground truth of {root})")
         return rep
     try:
         meta = SequenceMeta.load(root / META_FILE)
@@ -308,15 +345,18 @@ def validate_sequence(path: str | os.PathLike, *, deep: bool = False) -> Validat
     except SequenceError as exc:
         rep.error(root / CALIBRATION_DIR, str(exc))
         rig = None
-    structure_problems(root, meta, rig, rep)
+    structure_problems(root, meta, rig, rep, gt_root=Path(gt_root) if gt_root is not None else None)
     if rig is None:
         return rep
-    _check_true_calibration(root, meta, rig, rep)
-    seq = Sequence(root, meta, rig)
+    seq = Sequence(root, meta, rig, gt_root=gt_root)
+    if seq.has_ground_truth or not meta.has_ground_truth:  # not when stored apart
+        _check_true_calibration(root, meta, rig, rep, seq.gt_root)
     frames = range(meta.n_frames) if deep else range(1)
-    # images and per-camera ground truth
+    # images and per-camera ground truth (not when it is stored apart)
     for stream in meta.streams or ():
         if not STREAMS[stream].per_camera or stream == "gt/part_labels":
+            continue
+        if STREAMS[stream].ground_truth and not seq.has_ground_truth:
             continue
         for c in range(meta.n_cameras):
             for f in frames:
@@ -328,7 +368,7 @@ def validate_sequence(path: str | os.PathLike, *, deep: bool = False) -> Validat
                         if mismatch.any():
                             p = seq.path_of("gt/part_labels", c, f)
                             rep.error(p, f"{p}: {int(mismatch.sum())} pixels where exactly one of person and part label is background")
-    if "gt/part_labels" in (meta.streams or ()) and "gt/person_labels" not in meta.streams:
+    if seq.has_ground_truth and "gt/part_labels" in (meta.streams or ()) and "gt/person_labels" not in meta.streams:
         for c in range(meta.n_cameras):
             for f in frames:
                 _check_image(seq, "gt/part_labels", c, f, rep, deep)
@@ -342,9 +382,9 @@ def validate_sequence(path: str | os.PathLike, *, deep: bool = False) -> Validat
                 except SequenceError as exc:
                     rep.error(p, str(exc))
     # frame ground truth and markers
-    if meta.has_ground_truth:
+    if seq.has_ground_truth:
         n_markers = None
-        mpath = root / MARKERS_FILE
+        mpath = seq.gt_root / MARKERS_FILE
         if mpath.is_file():
             try:
                 n_markers = len(read_markers_json(mpath, meta)["names"])
@@ -382,7 +422,7 @@ def _size(n: int) -> str:
 def _calibration_error_line(seq: Sequence) -> str | None:
     """With ``gt/calibration/``: the reprojection RMS of ``calibration/`` against it over the
     capture volume (:func:`mhhi.calibration_compare.reprojection_rms`), mean over cameras and worst."""
-    if not (seq.path / GT_CALIBRATION_DIR).exists():
+    if not seq.has_ground_truth or not (seq.gt_root / GT_CALIBRATION_DIR).exists():
         return None
     try:
         true_rig = seq.gt.calibration
@@ -409,7 +449,7 @@ def model_error(seq: Sequence, frames: Iterable[int] | None = None) -> dict[str,
     without ground-truth surfaces. ``frames`` default: :data:`MODEL_ERROR_FRAMES` evenly spaced."""
     from .surface_distance import surface_to_surface
 
-    if not seq.meta.has_ground_truth or not (seq.path / "gt" / "surfaces").is_dir():
+    if not seq.has_ground_truth or not (seq.gt_root / "gt" / "surfaces").is_dir():
         return None
     n = seq.meta.n_frames
     if frames is None:
@@ -432,7 +472,7 @@ def model_error(seq: Sequence, frames: Iterable[int] | None = None) -> dict[str,
 
 
 def _model_error_line(seq: Sequence) -> str | None:
-    if seq.meta.has_ground_truth and (seq.path / "gt" / "surfaces").is_dir() and not seq.gt.has_performers:
+    if seq.has_ground_truth and (seq.gt_root / "gt" / "surfaces").is_dir() and not seq.gt.has_performers:
         return "model error   none: the template in actors/ is the rendered performer (no gt/performers/)"
     try:
         err = model_error(seq)
@@ -455,14 +495,26 @@ def summary_text(seq: Sequence, report: ValidationReport | None) -> str:
         cam_line = f"{m.n_cameras} at {w}x{h}: {', '.join(m.cameras)}"
     else:
         cam_line = f"{m.n_cameras}: {', '.join(cams)}"
-    if m.has_ground_truth:
+    if m.has_ground_truth and not seq.has_ground_truth:  # stored apart, not given
+        try:
+            info = read_gt_apart(seq.path) or {}
+        except SequenceError:
+            info = {}
+        where = ", ".join(f"{k} {info[k]}" for k in ("release", "suite", "sequence") if k in info)
+        gt_line = (f"stored apart ({GT_APART_FILE}{': ' + where if where else ''}); score runs with "
+                   f"mhhi score SEQ RUN --gt-from HIDDEN_DIR")
+    elif m.has_ground_truth:
         gt = [s for s in (m.streams or ()) if STREAMS[s].ground_truth]
-        extra = " + gt/markers.json" if (seq.path / MARKERS_FILE).is_file() else ""
+        extra = " + gt/markers.json" if (seq.gt_root / MARKERS_FILE).is_file() else ""
         gt_line = "yes: " + ", ".join(gt) + extra
+        if seq.gt_root != seq.path:
+            gt_line += f" (in {seq.gt_root})"
     else:
         gt_line = "no"
     g = m.generator
     gen_line = "none (real footage)" if g is None else f"{g.name} {g.version}, seed {g.seed}"
+    if g is None and m.has_ground_truth and seq.gt_stored_apart:
+        gen_line = "none given (kept with the ground truth)"
     nbytes, nfiles = seq.disk_usage()
     lines = [
         f"sequence      {m.name}   ({seq.path})",

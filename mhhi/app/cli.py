@@ -37,6 +37,12 @@ def _synth(args: argparse.Namespace) -> int:
     return run_synth(args)
 
 
+def _import(args: argparse.Namespace) -> int:
+    from mhhi.app.import_cmd import run_import
+
+    return run_import(args)
+
+
 def _track(args: argparse.Namespace) -> int:
     from mhhi.app.track_cmd import run_track
 
@@ -68,9 +74,21 @@ def _export(args: argparse.Namespace) -> int:
 
 
 def _bench(args: argparse.Namespace) -> int:
+    if getattr(args, "release", None):
+        from mhhi.app.release_cmd import check_bench_release
+
+        rc = check_bench_release(args)
+        if rc:
+            return rc
     from mhhi.app.bench_cmd import run_bench
 
     return run_bench(args)
+
+
+def _release(args: argparse.Namespace) -> int:
+    from mhhi.app.release_cmd import run_release
+
+    return run_release(args)
 
 
 def _leaderboard(args: argparse.Namespace) -> int:
@@ -129,6 +147,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--bvh", nargs=2, metavar=("A.bvh", "B.bvh"), default=None, help="drive the two actors from two BVH files (interaction bvh)")
     s.set_defaults(func=_synth)
 
+    from .import_cmd import add_import_parser  # stdlib only at import time
+
+    add_import_parser(sub).set_defaults(func=_import)
+
     from .track_cmd import TrackerChoices  # stdlib only: the registry is asked when argparse checks a name
 
     s = sub.add_parser("track", help="run a tracker on a sequence and write a run folder")
@@ -164,6 +186,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("run", help="run folder (written by mhhi track)")
     s.add_argument("--json", action="store_true", help="machine-readable JSON instead of the table")
     s.add_argument("--details", action="store_true", help="with --json: also per-frame, per-marker and per-view tables")
+    s.add_argument("--gt-from", default=None, metavar="HIDDEN_DIR",
+                   help="the ground truth of a sequence that stores it apart: a release's hidden/ part (mhhi release "
+                        "--hidden) or a folder holding its gt/")
     s.set_defaults(func=_score)
 
     s = sub.add_parser("check-run", help="validate a run folder (the submission check); exit 1 when it has errors")
@@ -190,7 +215,23 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--workers", type=int, default=None, help="local worker processes (1 = in this process; default: one per core)")
     s.add_argument("--scheduler", default=None, help="Dask scheduler address (tcp://host:8786) to run jobs on a cluster")
     s.add_argument("--sequences", default=None, help="folder for synthesized suite sequences (default OUT/sequences)")
+    s.add_argument("--release", default=None, metavar="DIR",
+                   help="verify this release folder before any job runs (a suite inside a release is always verified)")
     s.set_defaults(func=_bench)
+
+    s = sub.add_parser("release", help="freeze a suite into a release folder (sequences, suite, SHA-256 manifest), or verify one")
+    s.add_argument("suite", nargs="?", help="suite file (.toml or .json)")
+    s.add_argument("--out", default=None, help="release folder to write (new or empty; a folder holding a release is refused)")
+    s.add_argument("--version", dest="release_version", default="1", metavar="V", help="the release's version string (default 1)")
+    s.add_argument("--hidden", action="store_true",
+                   help="split into OUT/public (sequences without gt/, first poses) and OUT/hidden (each gt/ folder)")
+    s.add_argument("--verify", default=None, metavar="DIR",
+                   help="check every file of the release DIR against its manifest, print each problem; exit 1 if any")
+    s.add_argument("--sequences", default=None,
+                   help="folder for synthesized suite sequences (default OUT/sequences; with --hidden OUT/synthesized)")
+    s.add_argument("--workers", type=int, default=None, help="local worker processes for synthesis (default: one per core)")
+    s.add_argument("--scheduler", default=None, help="Dask scheduler address (tcp://host:8786) to synthesize on a cluster")
+    s.set_defaults(func=_release)
 
     s = sub.add_parser("leaderboard", help="rank trackers (Markdown + HTML), or gate CI on a baseline")
     s.add_argument("action", nargs="?", choices=["build", "check", "baseline"], default="build",

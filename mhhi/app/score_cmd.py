@@ -1,6 +1,8 @@
-"""``mhhi score SEQ RUN [--json]``: :func:`mhhi.run_validate.validate_run` (every problem, exit 2),
-then :func:`mhhi.metrics.score.score_run` printed as a table or JSON; ``mhhi check-run RUN
-[--sequence SEQ] [--deep]``: the validator alone."""
+"""``mhhi score SEQ RUN [--json] [--gt-from HIDDEN_DIR]``: :func:`mhhi.run_validate.validate_run`
+(every problem, exit 2), then :func:`mhhi.metrics.score.score_run` printed as a table or JSON; a
+sequence whose ground truth is stored apart is scored with it read from ``--gt-from`` (a release's
+hidden part, :func:`mhhi.benchmark.release.resolve_gt_root`). ``mhhi check-run RUN [--sequence SEQ]
+[--deep]``: the validator alone."""
 from __future__ import annotations
 
 import argparse
@@ -17,11 +19,23 @@ def run_score(args: argparse.Namespace) -> int:
 
     from mhhi.metrics.score import score_run
 
+    gt_from = getattr(args, "gt_from", None)
     try:
-        seq = Sequence.open(args.sequence)
-    except SequenceError as exc:
+        if gt_from is not None:
+            from mhhi.benchmark.release import resolve_gt_root
+
+            seq = Sequence.open(args.sequence, gt_root=resolve_gt_root(gt_from, args.sequence))
+        else:
+            seq = Sequence.open(args.sequence)
+    except (SequenceError, ValueError) as exc:  # ReleaseError is a ValueError
         print(f"mhhi score: {exc}", file=sys.stderr)
         return 2
+    if seq.meta.has_ground_truth and not seq.has_ground_truth:  # stored apart and not given: say where it is
+        try:
+            seq.gt  # noqa: B018 - raises, naming gt-apart.json and --gt-from
+        except SequenceError as exc:
+            print(f"mhhi score: {exc}", file=sys.stderr)
+            return 2
     problems = validate_run(args.run, seq)
     for p in problems:
         if p.severity == "warning":

@@ -77,8 +77,12 @@ def run_track(args: argparse.Namespace) -> int:
         print(f"mhhi track: {exc}", file=sys.stderr)
         return 2
     spf = run.seconds_per_frame()
+    from mhhi.sequence import Sequence
+
+    has_gt = Sequence.open(args.sequence, check=False).has_ground_truth
+    then = f"score it with: mhhi score {args.sequence} {run.path}" if has_gt else "the sequence has no ground truth to score against"
     print(f"mhhi track: {run.path}: {args.tracker} on {run.meta.sequence_name}, {run.n_frames} frames, "
-          f"median {float(sorted(spf)[len(spf) // 2]):.3f} s/frame; score it with: mhhi score {args.sequence} {run.path}")
+          f"median {float(sorted(spf)[len(spf) // 2]):.3f} s/frame; {then}")
     return 0
 
 
