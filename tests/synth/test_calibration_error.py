@@ -86,11 +86,12 @@ def test_config_round_trips_and_uses_its_seed(tmp_path):
 
 
 @pytest.mark.parametrize("value, names", [
-    ({"rms_px": 0}, "calibration_error.rms_px"), ({"rms_px": -1.0}, "calibration_error.rms_px"),
+    ({"rms_px": float("nan")}, "calibration_error.rms_px"), ({"rms_px": -1.0}, "calibration_error.rms_px"),
     ({"rms_px": True}, "calibration_error.rms_px"), ({}, "calibration_error"), (0.3, "calibration_error"),
     ({"rms_px": 0.3, "sigma": 1}, "calibration_error"), ({"rms_px": 0.3, "seed": 1.5}, "calibration_error.seed"),
 ])
 def test_bad_calibration_error_names_the_key(value, names):
+    # ({"rms_px": 0} is valid: the exact calibration at any level, test_camera_pipeline.py)
     with pytest.raises(ConfigError, match=names.replace(".", r"\.")):
         SynthConfig(calibration_error=value)
 
