@@ -471,15 +471,7 @@ class Sequence:
 
     def disk_usage(self) -> tuple[int, int]:
         """(bytes, files) under the sequence folder."""
-        total = n = 0
-        for dirpath, _dirs, files in os.walk(self.path):
-            for f in files:
-                try:
-                    total += os.stat(os.path.join(dirpath, f)).st_size
-                    n += 1
-                except OSError:
-                    pass
-        return total, n
+        return _disk_usage(self.path)
 
     def summary(self, *, deep: bool = False, report: "ValidationReport | None" = None) -> str:
         """Text shown by ``mhhi inspect``: name, frames, cameras, actors, ground truth,
@@ -551,17 +543,7 @@ class SequenceView(Sequence):
 
     def disk_usage(self) -> tuple[int, int]:
         """(bytes, files) under the sequence folder, ``gt/`` left out."""
-        total = n = 0
-        for dirpath, dirs, files in os.walk(self.path):
-            if Path(dirpath) == self.path and GT_DIR in dirs:
-                dirs.remove(GT_DIR)
-            for f in files:
-                try:
-                    total += os.stat(os.path.join(dirpath, f)).st_size
-                    n += 1
-                except OSError:
-                    pass
-        return total, n
+        return _disk_usage(self.path, skip=GT_DIR)
 
     def __repr__(self) -> str:
         return super().__repr__().replace("Sequence(", "SequenceView(", 1)[:-1] + f", ground truth withheld from {self.tracker!r})"
@@ -587,3 +569,18 @@ __all__ = [
     "open_sequence",
     "read_calibration",
 ]
+
+
+def _disk_usage(root: Path, skip: str | None = None) -> tuple[int, int]:
+    """(bytes, files) under ``root``, its top-level folder ``skip`` left out."""
+    total = n = 0
+    for dirpath, dirs, files in os.walk(root):
+        if skip is not None and Path(dirpath) == Path(root) and skip in dirs:
+            dirs.remove(skip)
+        for f in files:
+            try:
+                total += os.stat(os.path.join(dirpath, f)).st_size
+                n += 1
+            except OSError:
+                pass
+    return total, n

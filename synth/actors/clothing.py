@@ -48,6 +48,16 @@ def random_clothing(rng: np.random.Generator) -> Clothing:
     bot_pat = str(rng.choice(["checks", "camo", "dots", "stripes"]))
     top_period = float(rng.uniform(0.05, 0.12))
     bot_period = float(rng.uniform(0.06, 0.14))
+    return _dress(rng, top, bottom, skin, hair, (top_base, top_acc, top_pat, top_period),
+                  (bot_base, bot_acc, bot_pat, bot_period), (shoe_base, (0.9, 0.9, 0.9), "shoe"))
+
+
+def _dress(rng: np.random.Generator, top: str, bottom: str, skin, hair, top_look: tuple, bottom_look: tuple,
+           shoe_look: tuple) -> Clothing:
+    """The outfit's parts: hair on the head, skin on the hands (and the forearms under a t-shirt,
+    the shins under shorts), ``top_look`` / ``bottom_look`` ``(base, accent, pattern, period)`` on
+    the top's and bottom's parts, ``shoe_look`` ``(base, accent, pattern)`` on the feet; one seed
+    per part drawn from ``rng`` in :data:`mhhi.skeleton.PARTS` order."""
     seed = lambda: int(rng.integers(2**31))  # noqa: E731
     parts: dict[str, PartClothing] = {}
     for p in PARTS:
@@ -56,11 +66,11 @@ def random_clothing(rng: np.random.Generator) -> Clothing:
         elif p.startswith("hand") or (p.startswith("forearm") and top == "tshirt") or (p.startswith("shin") and bottom == "shorts"):
             parts[p] = PartClothing("skin", skin, skin, "skin", 0.05, seed())
         elif p in ("torso",) or p.startswith("upper_arm") or p.startswith("forearm"):
-            parts[p] = PartClothing(top, top_base, top_acc, top_pat, top_period, seed())
+            parts[p] = PartClothing(top, *top_look, seed())
         elif p.startswith("foot"):
-            parts[p] = PartClothing("shoe", shoe_base, (0.9, 0.9, 0.9), "shoe", 0.04, seed())
+            parts[p] = PartClothing("shoe", *shoe_look, 0.04, seed())
         else:
-            parts[p] = PartClothing(bottom, bot_base, bot_acc, bot_pat, bot_period, seed())
+            parts[p] = PartClothing(bottom, *bottom_look, seed())
     return Clothing(parts, top, bottom)
 
 
@@ -152,20 +162,8 @@ def everyday_clothing(rng: np.random.Generator) -> Clothing:
     else:  # white sneakers with a light grey sole
         _, shoe_base = _everyday_colour(rng, ("white",))
         shoe_acc = np.array([0.70, 0.70, 0.70])
-    seed = lambda: int(rng.integers(2**31))  # noqa: E731
-    parts: dict[str, PartClothing] = {}
-    for p in PARTS:
-        if p == "head":
-            parts[p] = PartClothing("skin", skin, hair, "hair", 0.05, seed())
-        elif p.startswith("hand") or (p.startswith("forearm") and top == "tshirt") or (p.startswith("shin") and bottom == "shorts"):
-            parts[p] = PartClothing("skin", skin, skin, "skin", 0.05, seed())
-        elif p in ("torso",) or p.startswith("upper_arm") or p.startswith("forearm"):
-            parts[p] = PartClothing(top, top_base, top_acc, top_pat, top_period, seed())
-        elif p.startswith("foot"):
-            parts[p] = PartClothing("shoe", shoe_base, shoe_acc, "sneaker", 0.04, seed())
-        else:
-            parts[p] = PartClothing(bottom, bot_base, bot_acc, bot_pat, bot_period, seed())
-    return Clothing(parts, top, bottom)
+    return _dress(rng, top, bottom, skin, hair, (top_base, top_acc, top_pat, top_period),
+                  (bot_base, bot_acc, bot_pat, bot_period), (shoe_base, shoe_acc, "sneaker"))
 
 
 def same_colours(source: Clothing, target: Clothing) -> Clothing:
