@@ -20,7 +20,8 @@ metric's direction: higher is worse for errors, lower is worse for PCK / IoU / .
 *improvement* when it is better by more than the tolerance (the gate passes; the baseline can
 be tightened). The gate fails on any regression and on any *missing* entry (a baseline entry
 with no finite result: the tracker failed or the metric disappeared). Results not in the
-baseline are *new* (informational).
+baseline are *new* (informational). A baseline that gates nothing (no entries), or none of the
+results' (sequence, tracker) pairs, fails too (``GateReport.reason``): it would check nothing.
 
 Default tolerances (``write_baseline``), per unit:
 
@@ -213,6 +214,8 @@ class GateReport:
     new: list[tuple[str, str, str, str]] = field(default_factory=list)
     checked: int = 0
     notes: list[str] = field(default_factory=list)
+    #: why the gate failed without comparing anything (empty baseline, no shared pairs); "" otherwise
+    reason: str = ""
 
     def text(self) -> str:
         n_bad = len(self.regressions) + len(self.missing)
@@ -220,6 +223,8 @@ class GateReport:
         out = [f"{head} ({self.checked} baseline entries: {len(self.regressions)} regression(s), "
                f"{len(self.missing)} missing, {len(self.improvements)} improvement(s), {len(self.new)} new)"]
         out += [f"note: {n}" for n in self.notes]
+        if self.reason:
+            return "\n".join([*out, "", self.reason]) + "\n"
         if self.regressions:
             out += ["", "Regressions (worse than baseline beyond tolerance):"]
             out += [f"  {d.line()}" for d in self.regressions]
@@ -233,16 +238,29 @@ class GateReport:
         if self.new:
             out += ["", "New results not in the baseline (not gated):"]
             out += [f"  {' / '.join(k)}" for k in self.new]
-        if n_bad == 0 and not self.improvements:
+        if self.ok and n_bad == 0 and not self.improvements:
             out += ["", "All gated numbers are within tolerance of the baseline."]
         return "\n".join(out) + "\n"
 
 
-def check(results, baseline, *, suite: str | None = None) -> GateReport:
+def _pairs_text(pairs) -> str:
+    pairs = sorted(pairs)
+    s = ", ".join(f"{a} / {b}" for a, b in pairs[:4])
+    return s + (f" and {len(pairs) - 4} more" if len(pairs) > 4 else "")
+
+
+def check(results, baseline, *, suite: str | None = None, gated_metrics_only: bool = False) -> GateReport:
     """Compare ``results`` (DataFrame, results folder or results.csv) with ``baseline``
-    (a baseline dict or the path of a baseline file)."""
+    (a baseline dict or the path of a baseline file). Fails (``reason``) when the baseline has
+    no entries or gates none of the results' (sequence, tracker) pairs. ``gated_metrics_only``:
+    results of metrics the baseline does not gate are not listed as new."""
     df, suite = _as_results(results, suite)
     base = _check_baseline(baseline, "baseline") if isinstance(baseline, dict) else read_baseline(baseline)
+    if gated_metrics_only:
+        res_pairs = set(zip(df["sequence"], df["tracker"]))
+        df = df[df["metric"].isin({e["metric"] for e in base["entries"]})].reset_index(drop=True)
+    else:
+        res_pairs = None
     values = {tuple(k): float(v) for k, v in zip(df[list(_KEY)].itertuples(index=False, name=None), df["value"])}
     report = GateReport(ok=True)
     if suite and base.get("suite") and suite != base["suite"]:
@@ -265,4 +283,16 @@ def check(results, baseline, *, suite: str | None = None) -> GateReport:
     report.new = sorted(k for k, v in values.items()
                         if k not in in_base and math.isfinite(v) and (k[3] in gated_metrics or k[3] not in UNGATED_BY_DEFAULT))
     report.ok = not report.regressions and not report.missing
+    if res_pairs is None:
+        res_pairs = set(zip(df["sequence"], df["tracker"]))
+    base_pairs = {(str(e["sequence"]), str(e["tracker"])) for e in base["entries"]}
+    if not base["entries"]:
+        report.reason = ("The baseline gates nothing (no entries), so it cannot catch a regression; write one from "
+                         "trusted results with `mhhi leaderboard baseline RESULTS --baseline FILE`.")
+    elif res_pairs and not (res_pairs & base_pairs):
+        report.reason = (f"The baseline gates none of the results' (sequence, tracker) pairs: it gates "
+                         f"{_pairs_text(base_pairs)}; the results have {_pairs_text(res_pairs)}. Wrong baseline "
+                         "or results folder? (`mhhi leaderboard baseline` rewrites the baseline.)")
+    if report.reason:
+        report.ok = False
     return report

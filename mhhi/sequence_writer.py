@@ -6,11 +6,22 @@ apart from ``created``, and same calibration: nothing is rewritten and
 :meth:`SequenceWriter.missing_frames` tells what is left) or refuses with a
 :class:`~mhhi.sequence_meta.SequenceError` saying what differs, touching nothing; with
 ``overwrite=True`` the old sequence is removed first.
+
+With ``lock=True`` the writer also holds the exclusive lock file ``<path>/.mhhi-writer.lock``
+(pid, host, meta hash) until :meth:`SequenceWriter.close`: a second locking writer with another
+meta fails at once, one with the same meta waits for the first and then resumes, a lock of a
+dead process on this host is taken over with a :class:`WriterLockWarning`.
 """
 from __future__ import annotations
 
+import hashlib
+import json
 import os
+import secrets
 import shutil
+import socket
+import time
+import warnings
 from collections.abc import Mapping, Sequence as SequenceABC
 from pathlib import Path
 from typing import Any
@@ -39,8 +50,191 @@ from .sequence_meta import (
 )
 from .skeleton import N_PARTS
 
+#: the writer lock file inside a sequence folder (a dot-file: readers and the validator ignore it)
+LOCK_FILE = ".mhhi-writer.lock"
+#: how long a writer with the same meta waits for the lock by default (seconds)
+LOCK_TIMEOUT_S = 3600.0
+
+
+class WriterLockWarning(RuntimeWarning):
+    """A stale writer lock was taken over, or a writer waits for another one."""
+
+
+def meta_digest(meta: SequenceMeta) -> str:
+    """SHA-256 (hex) of ``meta`` as JSON with sorted keys, ``created`` left out."""
+    d = meta.to_dict()
+    d.pop("created", None)
+    return hashlib.sha256(json.dumps(d, sort_keys=True, allow_nan=False).encode()).hexdigest()
+
+
+def _differing_keys(a: Any, b: Any, prefix: str = "") -> list[str]:
+    """Dotted keys where two JSON objects differ (``created`` at the top ignored)."""
+    if isinstance(a, Mapping) and isinstance(b, Mapping):
+        out: list[str] = []
+        for k in list(a) + [k for k in b if k not in a]:
+            if not prefix and k == "created":
+                continue
+            key = f"{prefix}{k}"
+            if k not in a or k not in b:
+                out.append(key)
+            elif a[k] != b[k]:
+                out += _differing_keys(a[k], b[k], key + ".")
+        return out
+    return [] if a == b else [prefix[:-1] or "meta"]
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    except (OSError, OverflowError, ValueError):
+        return False
+    return True
+
+
+class _WriterLock:
+    """The lock file of one sequence folder (see the module doc). ``acquire`` takes it with
+    ``os.open(O_CREAT | O_EXCL)``; ``release`` removes it if it is still this one's."""
+
+    def __init__(self, root: Path, meta: SequenceMeta, timeout: float, poll: float) -> None:
+        self.path = root / LOCK_FILE
+        self.root = root
+        self.meta = meta
+        self.timeout = float(timeout)
+        self.poll = float(poll)
+        self.token = secrets.token_hex(8)
+        self.held = False
+
+    def _payload(self) -> bytes:
+        d = {"pid": os.getpid(), "host": socket.gethostname(), "meta_sha256": meta_digest(self.meta),
+             "token": self.token, "since": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "meta": self.meta.to_dict()}
+        return (json.dumps(d, allow_nan=False, ensure_ascii=False) + "\n").encode()
+
+    def _try_create(self) -> bool:
+        try:
+            fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+        except FileExistsError:
+            return False
+        try:
+            os.write(fd, self._payload())
+        finally:
+            os.close(fd)
+        self.held = True
+        return True
+
+    def _read(self) -> dict | None:
+        """The holder's record; None when the file is gone; {} when unreadable (being written)."""
+        try:
+            text = self.path.read_text(encoding="utf-8")
+        except FileNotFoundError:
+            return None
+        except OSError:
+            return {}
+        try:
+            d = json.loads(text)
+        except ValueError:
+            return {}
+        return d if isinstance(d, dict) else {}
+
+    def _take_over(self, old: dict, why: str) -> None:
+        warnings.warn(f"{self.root}: taking over the writer lock {self.path} ({why})", WriterLockWarning, stacklevel=4)
+        if self._read() == old:  # still the stale one (not replaced by another taker meanwhile)
+            try:
+                self.path.unlink()
+            except FileNotFoundError:
+                pass
+
+    def acquire(self) -> None:
+        mine = meta_digest(self.meta)
+        host = socket.gethostname()
+        t0 = time.monotonic()
+        told = False
+        while not self._try_create():
+            old = self._read()
+            if old is None:
+                continue  # released meanwhile: try again
+            if not old or "pid" not in old:
+                try:
+                    age = time.time() - self.path.stat().st_mtime
+                except FileNotFoundError:
+                    continue
+                if age > 10.0:  # a writer killed between creating and filling it
+                    self._take_over(old, "unreadable and 10 s old")
+                    continue
+            else:
+                pid, ohost = old.get("pid"), old.get("host")
+                if ohost == host and isinstance(pid, int) and not _pid_alive(pid):
+                    self._take_over(old, f"its writer, pid {pid} on {ohost}, is no longer running")
+                    continue
+                who = f"pid {pid} on host {ohost}"
+                if old.get("meta_sha256") != mine:
+                    keys = _differing_keys(old.get("meta") or {}, self.meta.to_dict()) or ["meta"]
+                    raise SequenceError(
+                        f"{self.root}: another writer ({who}, lock {self.path}) is writing a sequence with a "
+                        f"different meta into this folder (differing keys: {', '.join(keys)}); nothing was "
+                        f"written. Choose another folder, or wait for it to finish"
+                    )
+                if not told:
+                    warnings.warn(f"{self.root}: another writer ({who}) is writing the same sequence; waiting up "
+                                  f"to {self.timeout:g} s for it to finish, then resuming", WriterLockWarning,
+                                  stacklevel=3)
+                    told = True
+            if time.monotonic() - t0 > self.timeout:
+                holder = f"pid {old.get('pid')} on host {old.get('host')}" if old else "an unknown writer"
+                raise SequenceError(
+                    f"{self.root}: timed out after {self.timeout:g} s waiting for the writer lock {self.path} "
+                    f"held by {holder}; if that writer is no longer running, remove the file"
+                )
+            time.sleep(self.poll)
+
+    def release(self) -> None:
+        if not self.held:
+            return
+        self.held = False
+        old = self._read()
+        if old and old.get("token") == self.token:
+            try:
+                self.path.unlink()
+            except FileNotFoundError:
+                pass
+
+
 #: entries of a sequence folder that ``overwrite=True`` removes (meta.json last)
 _LAYOUT_ENTRIES = (CALIBRATION_DIR, ACTORS_DIR, BACKGROUNDS_DIR, "images", "silhouettes", GT_DIR)
+
+
+def _short(v: Any, limit: int = 60) -> str:
+    r = repr(v)
+    return r if len(r) <= limit else r[: limit - 3] + "..."
+
+
+def _meta_diff(old: Mapping[str, Any], new: Mapping[str, Any], *, ignore=("created",), prefix: str = "",
+              limit: int = 8) -> list[str]:
+    """The keys that differ between two meta dicts, as ``key: old -> new`` with nested keys
+    dotted (``generator.config.seed: 0 -> 1``); a key on one side only reads ``(absent)``.
+    Lists compare whole; values are shortened; at most ``limit`` lines (then ``... and N more``)."""
+    out: list[str] = []
+
+    def walk(a: Mapping[str, Any], b: Mapping[str, Any], pre: str) -> None:
+        for k in list(a) + [k for k in b if k not in a]:
+            key = f"{pre}{k}"
+            if not pre and k in ignore:
+                continue
+            va, vb = a.get(k, _ABSENT), b.get(k, _ABSENT)
+            if isinstance(va, Mapping) and isinstance(vb, Mapping):
+                walk(va, vb, key + ".")
+            elif va != vb or type(va) is not type(vb) and (isinstance(va, bool) or isinstance(vb, bool)):
+                out.append(f"{key}: {'(absent)' if va is _ABSENT else _short(va)} -> "
+                           f"{'(absent)' if vb is _ABSENT else _short(vb)}")
+
+    walk(old, new, prefix)
+    return out if len(out) <= limit else out[:limit] + [f"... and {len(out) - limit} more"]
+
+
+_ABSENT = object()
 
 
 class SequenceWriter:
@@ -57,10 +251,16 @@ class SequenceWriter:
     overwrite : replace an existing sequence whose meta or calibration differs
     jpeg_quality : quality of ``images/`` when ``meta.image_ext == "jpg"``
     fsync : fsync every file (power-loss durability; slow)
+    lock : hold the folder's writer lock (:data:`LOCK_FILE`, see the module doc) until
+        :meth:`close` (or the end of a ``with`` block); taken before anything is read or
+        written. Only the main writer of a run locks; workers that reopen the folder do not.
+    lock_timeout, lock_poll : seconds to wait at most for a writer of the same meta, and
+        between looks at its lock
     """
 
     def __init__(self, path: str | os.PathLike, meta: SequenceMeta, rig: Any, *, overwrite: bool = False,
-                 jpeg_quality: int = 95, fsync: bool = False, true_rig: Any = None) -> None:
+                 jpeg_quality: int = 95, fsync: bool = False, true_rig: Any = None, lock: bool = False,
+                 lock_timeout: float = LOCK_TIMEOUT_S, lock_poll: float = 0.5) -> None:
         if not isinstance(meta, SequenceMeta):
             raise TypeError(f"meta must be a SequenceMeta, got {type(meta).__name__}")
         names = list(rig.names)
@@ -77,9 +277,26 @@ class SequenceWriter:
         self.jpeg_quality = int(jpeg_quality)
         self.fsync = fsync
         self.resumed = False
+        self._lock: _WriterLock | None = None
         root = self.path
         if root.exists() and not root.is_dir():
             raise SequenceError(f"{root}: exists and is not a directory")
+        made = not root.exists()
+        if lock:
+            root.mkdir(parents=True, exist_ok=True)
+            self._lock = _WriterLock(root, meta, lock_timeout, lock_poll)
+        try:
+            if self._lock is not None:
+                self._lock.acquire()
+            self._open(overwrite)
+        except BaseException:
+            self.close()
+            if made and root.is_dir() and not any(os.scandir(root)):
+                root.rmdir()
+            raise
+
+    def _open(self, overwrite: bool) -> None:
+        root = self.path
         meta_p = root / META_FILE
         if meta_p.exists():
             diffs = self._differences()
@@ -92,7 +309,8 @@ class SequenceWriter:
                 raise SequenceError(
                     f"{root}: already holds a sequence whose meta differs from the new one ("
                     + "; ".join(diffs)
-                    + "); nothing was written. Pass overwrite=True to replace it, or choose another folder"
+                    + "); nothing was written. Rerun with --overwrite to replace it (overwrite=True in Python), "
+                    "or choose another folder"
                 )
         elif root.is_dir() and any(not e.name.startswith(".") for e in os.scandir(root)):
             raise SequenceError(
@@ -108,7 +326,7 @@ class SequenceWriter:
             old = SequenceMeta.load(root / META_FILE)
         except SequenceError as exc:
             return [f"existing meta.json is unreadable: {exc}"]
-        diffs = old.differences(self.meta)
+        diffs = _meta_diff(old.to_dict(), self.meta.to_dict())
         if diffs:
             return diffs
         calib = root / CALIBRATION_DIR
@@ -487,8 +705,24 @@ class SequenceWriter:
         report.raise_if_invalid()
         return report
 
+    @property
+    def locked(self) -> bool:
+        """Whether this writer holds the folder's lock."""
+        return self._lock is not None and self._lock.held
+
+    def close(self) -> None:
+        """Release the writer lock (if held; idempotent). Writing stays possible."""
+        if self._lock is not None:
+            self._lock.release()
+
+    def __enter__(self) -> "SequenceWriter":
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
+
     def __repr__(self) -> str:
         return f"SequenceWriter({str(self.path)!r}, name={self.meta.name!r}, resumed={self.resumed})"
 
 
-__all__ = ["SequenceWriter"]
+__all__ = ["LOCK_FILE", "LOCK_TIMEOUT_S", "SequenceWriter", "WriterLockWarning", "meta_digest"]

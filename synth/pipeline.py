@@ -194,8 +194,9 @@ def _worker_state(path: str) -> dict:
             "seq": seq,
             "rig": true_rig,
             "config": config,
+            # the main writer of synthesize holds the folder's lock; workers never take it
             "writer": SequenceWriter(path, seq.meta, seq.rig, true_rig=gt_rig,
-                                     jpeg_quality=config.jpeg_quality or 95),
+                                     jpeg_quality=config.jpeg_quality or 95, lock=False),
             "actors": actors,
             "renderer": Renderer(true_rig, actors, studio=config.effective_studio()),
             "effects": config.effective_camera_effects(),
@@ -570,8 +571,11 @@ def synthesize(config: SynthConfig, out: str | os.PathLike, *, poses: np.ndarray
     timings : a dict filled with ``frames_rendered``, ``color_renders``, per-stage seconds
         summed over frames (``skin``, ``color``, ``labels``, ``derive``, ``io``, ``setup``),
         ``actors``, ``motion``, ``plates`` and ``total`` seconds
+    The main writer holds ``out/.mhhi-writer.lock`` for the whole run (removed at the end, on errors
+    and Ctrl-C too): a concurrent run with another config fails at once, one with the same waits
+    for it and then resumes (:class:`mhhi.sequence_writer.SequenceWriter`, ``lock=True``).
     Returns the sequence folder. Raises :class:`mhhi.sequence.SequenceError` when ``out``
-    holds a different sequence or the result does not validate, RuntimeError when frames
+    holds a different sequence, another run writes another sequence into it, or the result does not validate, RuntimeError when frames
     failed (after the others were written).
     """
     from mhhi.executor import make_executor
@@ -610,67 +614,70 @@ def synthesize(config: SynthConfig, out: str | os.PathLike, *, poses: np.ndarray
     )
     est_rig = config.estimated_rig(rig)  # what calibration/ holds; the images are rendered with rig
     w = SequenceWriter(out, meta, est_rig, overwrite=overwrite, true_rig=None if est_rig is rig else rig,
-                       jpeg_quality=config.jpeg_quality or 95)
-    for a in cast["templates"]:
-        if not w.has_actor(a.name):
-            w.write_actor(a)
-    if cast["level"].name != "clean":
-        for p in cast["performers"]:
-            w.write_performer(p)
-    if not (out / "gt" / "markers.json").is_file():
-        w.write_markers_json([a.markers for a in cast["performers"]])
-    t0 = time.perf_counter()
-    todo_surfaces = [f for f in range(config.n_frames) if not w.has_gt_surfaces(f)]
-    if todo_surfaces:
-        surfaces, rep = performer_surfaces(cast["bodies"], cast["garments"], poses, config.fps, config.seed,
-                                           deformation=cast["level"].deformation, progress=progress)
-        stats["deformation"], stats["cloth"] = rep["deformation_s"], rep["cloth_s"]
-        for f in todo_surfaces:
-            w.write_gt_surfaces(f, {a: surfaces[k][f] for k, a in enumerate(config.actor_names)})
-    stats["surfaces"] = time.perf_counter() - t0
-    path = str(out.resolve())
-    t0 = time.perf_counter()
-    missing_plates = [c for c in range(len(rig)) if not (out / "backgrounds" / f"{rig.names[c]}.png").is_file()]
-    if missing_plates:
-        render_plates(path, missing_plates)
-    stats["plates"] = time.perf_counter() - t0
+                       jpeg_quality=config.jpeg_quality or 95, lock=True)
+    try:  # the lock (OUT/.mhhi-writer.lock) is held until the end, errors and Ctrl-C included
+        for a in cast["templates"]:
+            if not w.has_actor(a.name):
+                w.write_actor(a)
+        if cast["level"].name != "clean":
+            for p in cast["performers"]:
+                w.write_performer(p)
+        if not (out / "gt" / "markers.json").is_file():
+            w.write_markers_json([a.markers for a in cast["performers"]])
+        t0 = time.perf_counter()
+        todo_surfaces = [f for f in range(config.n_frames) if not w.has_gt_surfaces(f)]
+        if todo_surfaces:
+            surfaces, rep = performer_surfaces(cast["bodies"], cast["garments"], poses, config.fps, config.seed,
+                                               deformation=cast["level"].deformation, progress=progress)
+            stats["deformation"], stats["cloth"] = rep["deformation_s"], rep["cloth_s"]
+            for f in todo_surfaces:
+                w.write_gt_surfaces(f, {a: surfaces[k][f] for k, a in enumerate(config.actor_names)})
+        stats["surfaces"] = time.perf_counter() - t0
+        path = str(out.resolve())
+        t0 = time.perf_counter()
+        missing_plates = [c for c in range(len(rig)) if not (out / "backgrounds" / f"{rig.names[c]}.png").is_file()]
+        if missing_plates:
+            render_plates(path, missing_plates)
+        stats["plates"] = time.perf_counter() - t0
 
-    todo = w.missing_frames()
-    T = config.n_frames
-    jobs = [(path, f, poses[f], None if pen is None else float(pen[f]),
-             (poses[f - 1] if f > 0 else None, poses[f + 1] if f + 1 < T else None)) for f in todo]
-    sums = {k: 0.0 for k in ("setup", "skin", "color", "labels", "derive", "io")}
-    failures: list[tuple[int, BaseException]] = []
-    n_color = 0
-    bar = None
-    if progress and jobs:
-        from tqdm import tqdm
+        todo = w.missing_frames()
+        T = config.n_frames
+        jobs = [(path, f, poses[f], None if pen is None else float(pen[f]),
+                 (poses[f - 1] if f > 0 else None, poses[f + 1] if f + 1 < T else None)) for f in todo]
+        sums = {k: 0.0 for k in ("setup", "skin", "color", "labels", "derive", "io")}
+        failures: list[tuple[int, BaseException]] = []
+        n_color = 0
+        bar = None
+        if progress and jobs:
+            from tqdm import tqdm
 
-        bar = tqdm(total=len(jobs) * len(rig), unit="view", desc=f"synth {meta.name}")
-    # with one job or one worker, render here (the plates' renderer is already built)
-    ex = make_executor(1 if len(jobs) <= 1 and scheduler is None else workers, scheduler)
-    try:
-        for job, res in ex.map(render_frame, jobs):
-            if isinstance(res, BaseException):
-                failures.append((job[1], res))
-            else:
-                n_color += res["color_renders"]
-                for k, v in res["seconds"].items():
-                    sums[k] = sums.get(k, 0.0) + v
+            bar = tqdm(total=len(jobs) * len(rig), unit="view", desc=f"synth {meta.name}")
+        # with one job or one worker, render here (the plates' renderer is already built)
+        ex = make_executor(1 if len(jobs) <= 1 and scheduler is None else workers, scheduler)
+        try:
+            for job, res in ex.map(render_frame, jobs):
+                if isinstance(res, BaseException):
+                    failures.append((job[1], res))
+                else:
+                    n_color += res["color_renders"]
+                    for k, v in res["seconds"].items():
+                        sums[k] = sums.get(k, 0.0) + v
+                if bar is not None:
+                    bar.update(len(rig))
+        finally:
+            ex.close()
             if bar is not None:
-                bar.update(len(rig))
+                bar.close()
+        stats.update(sums)
+        stats["frames_rendered"] = len(jobs) - len(failures)
+        stats["color_renders"] = n_color
+        if failures:
+            f, exc = failures[0]
+            raise RuntimeError(f"{len(failures)} of {len(jobs)} frames failed (first: frame {f}: {exc!r}); "
+                               f"rerun with the same config to resume") from exc
+        w.finalize()
     finally:
-        ex.close()
-        if bar is not None:
-            bar.close()
-    stats.update(sums)
-    stats["frames_rendered"] = len(jobs) - len(failures)
-    stats["color_renders"] = n_color
-    if failures:
-        f, exc = failures[0]
-        raise RuntimeError(f"{len(failures)} of {len(jobs)} frames failed (first: frame {f}: {exc!r}); "
-                           f"rerun with the same config to resume") from exc
-    w.finalize()
+        w.close()
     stats["total"] = time.perf_counter() - T0
     return out
 

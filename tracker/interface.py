@@ -24,9 +24,11 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
+import numbers
+
 import numpy as np
 
-__all__ = ["FrameEstimate", "Tracker", "TrackerError", "check_non_negative"]
+__all__ = ["FrameEstimate", "Tracker", "TrackerError", "check_non_negative", "check_param_type"]
 
 
 class TrackerError(ValueError):
@@ -63,10 +65,16 @@ class Tracker:
     uses_ground_truth: ClassVar[bool] = False
 
     def __init__(self, **params: Any) -> None:
+        """Check ``params`` against ``defaults`` and store ``self.params`` (defaults overlaid).
+
+        Unknown names, and values of the wrong type for a parameter whose default is a bool,
+        int or float, raise one :class:`TrackerError` naming the tracker and the parameter
+        (:func:`check_param_type`); other defaults (str, None, lists) are the subclass's to check."""
         unknown = sorted(set(params) - set(self.defaults))
         if unknown:
             raise TrackerError(f"tracker {self.name!r}: unknown parameter(s) {unknown}; valid: {sorted(self.defaults) or 'none'}")
-        self.params = {**self.defaults, **params}
+        checked = {k: check_param_type(self.name, k, v, self.defaults[k]) for k, v in params.items()}
+        self.params = {**self.defaults, **checked}
 
     def start(self, seq, first_frame: int, first_poses: np.ndarray) -> None:  # pragma: no cover - interface
         raise NotImplementedError
@@ -82,3 +90,32 @@ def check_non_negative(tracker: str, params: dict[str, Any], keys) -> None:
         v = params[k]
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or v < 0:
             raise TrackerError(f"tracker {tracker!r}: {k} must be a number >= 0, got {v!r}")
+
+
+def check_param_type(tracker: str, key: str, value: Any, default: Any) -> Any:
+    """``value`` of parameter ``key`` checked against the type of its ``default``; one
+    :class:`TrackerError` naming the tracker and the parameter otherwise. NumPy scalars are
+    returned as the Python value they hold; anything else is returned unchanged.
+
+    - bool default: only ``True`` / ``False``.
+    - int default (not bool): an integer, not a bool. A float is refused even when integral
+      (``2.0``): an int parameter is a count, an index or a seed, and a float there usually
+      means a mistyped value or a scale put in the wrong place (``seed=1.5`` used to run as
+      seed 1), so the user writes the integer.
+    - float default: an int or a float, not a bool.
+    - other defaults (str, None, ...): not checked here.
+    """
+    is_bool = isinstance(value, (bool, np.bool_))
+    if isinstance(default, (bool, np.bool_)):
+        if not is_bool:
+            raise TrackerError(f"tracker {tracker!r}: parameter {key} must be true or false, got {value!r}")
+    elif isinstance(default, numbers.Integral):
+        if is_bool or not isinstance(value, numbers.Integral):
+            why = " (an integer parameter; write it without a decimal point)" if isinstance(value, float) and float(value).is_integer() else ""
+            raise TrackerError(f"tracker {tracker!r}: parameter {key} must be an integer, got {value!r}{why}")
+    elif isinstance(default, numbers.Real):
+        if is_bool or not isinstance(value, numbers.Real):
+            raise TrackerError(f"tracker {tracker!r}: parameter {key} must be a number, got {value!r}")
+    else:
+        return value
+    return value.item() if isinstance(value, np.generic) else value

@@ -145,6 +145,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--workers", type=int, default=None, help="local worker processes (1 = in this process; default: one per core)")
     s.add_argument("--scheduler", default=None, help="Dask scheduler address (tcp://host:8786) to render frames on a cluster")
     s.add_argument("--bvh", nargs=2, metavar=("A.bvh", "B.bvh"), default=None, help="drive the two actors from two BVH files (interaction bvh)")
+    s.add_argument("--overwrite", action="store_true",
+                   help="replace an existing sequence in --out made with other settings (default: refuse, naming what differs)")
     s.set_defaults(func=_synth)
 
     from .import_cmd import add_import_parser  # stdlib only at import time

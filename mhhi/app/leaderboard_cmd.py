@@ -29,10 +29,8 @@ def run_leaderboard(args: argparse.Namespace) -> int:
             from mhhi.leaderboards.gate import read_baseline
 
             base = read_baseline(args.baseline)
-            gated = {e["metric"] for e in base["entries"]}
             res = load_results_folder(args.results).results
-            report = check(res[res["metric"].isin(gated)].reset_index(drop=True), base,
-                           suite=base.get("suite"))
+            report = check(res, base, suite=base.get("suite"), gated_metrics_only=True)
             print(report.text(), end="")
             return 0 if report.ok else 1
         folder = load_results_folder(args.results)

@@ -42,7 +42,8 @@ def run_synth(args: argparse.Namespace) -> int:
             require_dask(args.scheduler)  # before any work: the cluster is the first thing needed
         cfg = config_from_args(args)
         timings: dict = {}
-        out = synthesize(cfg, args.out, workers=args.workers, scheduler=args.scheduler, timings=timings)
+        out = synthesize(cfg, args.out, workers=args.workers, scheduler=args.scheduler, timings=timings,
+                         overwrite=bool(getattr(args, "overwrite", False)))
     except (ConfigError, SequenceError, ImportError, ValueError, RuntimeError) as exc:
         print(f"mhhi synth: {exc}", file=sys.stderr)
         return 2

@@ -499,7 +499,7 @@ def test_writer_refuses_different_meta_and_touches_nothing(copy):
     path, data = copy
     before = snapshot(path)
     rig = data["rig"]
-    with pytest.raises(SequenceError, match=esc(path) + ": already holds a sequence whose meta differs.*fps: 44.0 != 25.0"):
+    with pytest.raises(SequenceError, match=esc(path) + ": already holds a sequence whose meta differs.*fps: 44.0 -> 25.0"):
         SequenceWriter(path, make_meta(rig, fps=25.0), rig)
     other_rig = rig_preset("tiny", n_cameras=3, radius=5.0)
     with pytest.raises(SequenceError, match="calibration .* differs"):

@@ -64,3 +64,62 @@ def test_committed_ci_leaderboard_pages_exist_and_name_every_tracker():
     for t in ("oracle", "frozen", "noisy-oracle-2deg", "noisy-oracle-5deg", "liu2011", "liu2011-no-segmentation"):
         assert t in md
     assert (ROOT / "leaderboards" / "ci" / "leaderboard.html").is_file()
+
+
+# ----------------------------------------------------------------------------- a baseline that gates nothing fails
+def _results_folder(path, rows):
+    path.mkdir(parents=True)
+    pd.DataFrame(rows, columns=["sequence", "tracker", "actor", "metric", "value", "unit"]).to_csv(
+        path / "results.csv", index=False)
+    return path
+
+
+def _baseline_file(path, entries):
+    import json
+
+    path.write_text(json.dumps({"format": "mhhi-baseline", "version": 1, "suite": None, "entries": entries}))
+    return path
+
+
+_ROWS = [("s1", "oracle", "all", "marker_mean_mm", 1.0, "mm"), ("s1", "frozen", "all", "marker_mean_mm", 40.0, "mm")]
+
+
+def test_an_empty_baseline_fails_the_gate_with_one_clear_message(tmp_path):
+    from mhhi.leaderboards.gate import check
+
+    res = _results_folder(tmp_path / "res", _ROWS)
+    base = _baseline_file(tmp_path / "base.json", [])
+    report = check(res, base)
+    assert not report.ok and "gates nothing" in report.reason
+    r = mhhi("leaderboard", "check", str(res), "--baseline", str(base))
+    assert r.returncode == 1, r.stdout + r.stderr
+    assert "CI gate: FAILED" in r.stdout and "gates nothing" in r.stdout
+    assert "within tolerance" not in r.stdout and "Traceback" not in r.stderr
+
+
+def test_a_baseline_of_other_sequence_tracker_pairs_fails_naming_both_sides(tmp_path):
+    from mhhi.leaderboards.gate import check
+
+    res = _results_folder(tmp_path / "res", _ROWS)
+    base = _baseline_file(tmp_path / "base.json", [
+        {"sequence": "s2", "tracker": "oracle", "actor": "all", "metric": "marker_mean_mm", "value": 1.0, "tolerance": 0.5}])
+    report = check(res, base)
+    assert not report.ok
+    assert "none of the results' (sequence, tracker) pairs" in report.reason
+    assert "s2 / oracle" in report.reason and "s1 / frozen" in report.reason and "s1 / oracle" in report.reason
+    r = mhhi("leaderboard", "check", str(res), "--baseline", str(base))
+    assert r.returncode == 1 and "none of the results' (sequence, tracker) pairs" in r.stdout
+
+
+def test_a_baseline_gating_one_of_the_pairs_still_passes_and_lists_the_rest_as_new(tmp_path):
+    from mhhi.leaderboards.gate import check
+
+    res = _results_folder(tmp_path / "res", _ROWS + [("s1", "oracle", "all", "pck100", 0.9, "fraction")])
+    base = _baseline_file(tmp_path / "base.json", [
+        {"sequence": "s1", "tracker": "oracle", "actor": "all", "metric": "marker_mean_mm", "value": 1.2, "tolerance": 0.5}])
+    report = check(res, base)
+    assert report.ok and report.reason == "" and report.checked == 1
+    assert ("s1", "frozen", "all", "marker_mean_mm") in report.new
+    r = mhhi("leaderboard", "check", str(res), "--baseline", str(base))
+    assert r.returncode == 0 and "CI gate: PASSED" in r.stdout and "within tolerance" in r.stdout
+    assert "s1 / frozen / all / marker_mean_mm" in r.stdout and "pck100" not in r.stdout  # only gated metrics are new
