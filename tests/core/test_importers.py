@@ -223,7 +223,7 @@ def test_rerun_resumes_and_other_options_are_refused(tmp_path, rig):
     f2.unlink()
     import_capture(find_capture("easymocap", src), tmp_path / "seq", fps=10, segment=diff_segment, progress=False)
     assert f.stat().st_mtime_ns == stamp and f2.is_file()
-    with pytest.raises(CaptureImportError, match="fps: 10.0 != 5.0.*--overwrite"):
+    with pytest.raises(CaptureImportError, match="fps: 10.0 -> 5.0.*--overwrite"):
         import_capture(find_capture("easymocap", src), tmp_path / "seq", fps=10, step=2, progress=False)
     res = import_capture(find_capture("easymocap", src), tmp_path / "seq", fps=10, step=2, overwrite=True, progress=False)
     assert Sequence.open(res.path).n_frames == 3
