@@ -373,20 +373,17 @@ def _render_through_cameras(st: dict, f: int, poses: np.ndarray, verts: list, ne
     (:func:`render_frame_with`'s docstring)."""
     from .sensor import camera_draws, exposure_times, spp_split
 
-    cfg, r, eff, actors = st["config"], st["renderer"], st["effects"], st["actors"]
+    cfg, r, eff = st["config"], st["renderer"], st["effects"]
     rig = st["rig"]
     n_frames = int(st["writer"].meta.n_frames)
     cache = {f: verts}
 
     def at_frame(g: int) -> list[np.ndarray]:
         if g not in cache:
-            if cfg.realism == "clean":
-                nb = neighbours[0] if g < f else neighbours[1]
-                if nb is None:
-                    raise ValueError(f"frame {f}: the poses of frame {g} are needed for motion blur")
-                cache[g] = [a.skin(p) for a, p in zip(actors, np.asarray(nb, np.float64))]
-            else:
-                cache[g] = [_stored_surface(st, g, a.name) for a in actors]
+            nb = neighbours[0] if g < f else neighbours[1]
+            if nb is None and cfg.realism == "clean":  # skinned: the neighbour's poses are needed
+                raise ValueError(f"frame {f}: the poses of frame {g} are needed for motion blur")
+            cache[g] = _frame_vertices(st, g, None if nb is None else np.asarray(nb, np.float64))
         return cache[g]
 
     offsets = [camera_draws(eff, cfg.seed, c)["sync_offset_ms"] for c in range(len(rig))]

@@ -266,7 +266,7 @@ def studio_panels(seed: Any, nominal_kelvin: float = 3200.0, spread_kelvin: floa
     34.5 degrees from the vertical). The studio's measured temperature ``nominal + spread * z``,
     ``z ~ N(0, 1)`` from ``default_rng(seed)``, is every panel's (lamps of one type and age; one
     colour lets :func:`lights_shape` use a constant radiance, which Mitsuba samples well: a
-    bitmap radiance on a mesh emitter measured 5x the noise at the same spp).
+    bitmap radiance on a mesh emitter is sampled far worse: docs/experiments.md, the ladder).
     Panel order: overhead, then softboxes at (+,+), (-,+), (-,-), (+,-)."""
     rng = _rng(seed)
     nominal = _check_kelvin(nominal_kelvin, "nominal_kelvin")
