@@ -140,6 +140,9 @@ def run_job(job: dict) -> dict:
                                f"worker cannot import ({type(e).__name__}: {e})") from None
     d = Path(job["dir"])
     d.mkdir(parents=True, exist_ok=True)
+    from mhhi.atomic import remove_stale_temps
+
+    remove_stale_temps(d)  # what a killed run of this job left (its folder has one writer: this job)
     seq = Sequence.open(job["sequence_path"])
     frames = range(min(job["frames"], seq.n_frames)) if job["frames"] else None
     try:
@@ -194,6 +197,9 @@ def run_suite(suite: Suite | str | os.PathLike, out: str | os.PathLike, *, worke
     check_suite_release(suite, release, progress=progress)
     out = Path(out).absolute()  # workers on other machines or folders get absolute paths
     out.mkdir(parents=True, exist_ok=True)
+    from mhhi.atomic import remove_stale_temps
+
+    remove_stale_temps(out, recursive=False)  # the tables' leftovers of a killed bench (a job cleans its own folder)
     seq_root = Path(sequences_dir).absolute() if sequences_dir else out / "sequences"
     seq_root.mkdir(parents=True, exist_ok=True)
     failures: list[tuple[str, str, str]] = []

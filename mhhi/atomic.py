@@ -56,6 +56,29 @@ def _remove(p: Path) -> None:
         pass
 
 
+def remove_stale_temps(root: str | os.PathLike, *, recursive: bool = True) -> list[Path]:
+    """Delete the temporary files (and folders) that killed writers left anywhere under
+    ``root`` (directly in it with ``recursive=False``; :func:`is_temp_name`); the removed
+    paths, sorted. Call it only while no other writer works there (the sequence writer holds
+    its lock; a run folder has one writer)."""
+    root = Path(root)
+    found: list[Path] = []
+    if not root.is_dir():
+        return found
+    for dirpath, dirnames, filenames in os.walk(root):
+        if not recursive:
+            found.extend(Path(dirpath, n) for n in dirnames + filenames if is_temp_name(n))
+            break
+        for name in list(dirnames):
+            if is_temp_name(name):
+                found.append(Path(dirpath, name))
+                dirnames.remove(name)  # do not walk into a half-written folder
+        found.extend(Path(dirpath, n) for n in filenames if is_temp_name(n))
+    for p in found:
+        _remove(p)
+    return sorted(found)
+
+
 def _fsync_dir(d: Path) -> None:
     if os.name != "posix":
         return
@@ -173,6 +196,7 @@ def write_json_atomic(path: str | os.PathLike, obj: Any, *, indent: int | None =
 
 
 __all__ = [
+    "remove_stale_temps",
     "TEMP_MARK",
     "atomic_path",
     "atomic_write_bytes",

@@ -31,6 +31,8 @@ from typing import Any
 
 import numpy as np
 
+from .limits import check_image_size
+
 #: Frame rate of the paper's recordings (frames per second).
 PAPER_FPS: float = 44.0
 
@@ -214,6 +216,7 @@ class Camera:
         self.t = t.reshape(3)
         self.width = as_int_size(self.width, f"{who}: width")
         self.height = as_int_size(self.height, f"{who}: height")
+        check_image_size(self.width, self.height, f"{who}: image size")
 
     # ------------------------------------------------------------------ basics
 

@@ -87,6 +87,14 @@ class InlineExecutor(Executor):
             yield item, result
 
 
+def _ignore_sigint() -> None:
+    """Pool workers ignore Ctrl-C (SIGINT goes to the whole process group): the parent alone
+    reports the interrupt, once, while each worker finishes (and atomically writes) its job."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 class ProcessExecutor(Executor):
     """A local process pool (``concurrent.futures.ProcessPoolExecutor``)."""
 
@@ -103,7 +111,8 @@ class ProcessExecutor(Executor):
 
             # 'spawn': the parent may hold threads (Mitsuba/Dr.Jit, numba) that fork would copy
             # in an inconsistent state
-            self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=mp.get_context("spawn"))
+            self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=mp.get_context("spawn"),
+                                             initializer=_ignore_sigint)
         return self._pool
 
     def map(self, fn, items):

@@ -278,6 +278,8 @@ class GroundTruth:
                 raise SequenceError(
                     f"{self.frame_path(f)}: {key} has shape {arr.shape}, other frames {out[0].shape}"
                 )
+            if key in ("poses", "joints") and not np.all(np.isfinite(arr)):
+                raise SequenceError(f"{self.frame_path(f)}: {key} must be finite (it holds NaN or inf)")
             out.append(arr)
         if not out:
             return np.zeros((0,) + tuple(max(t, 0) for t in tail))

@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from .atomic import atomic_path, atomic_write_text, write_image_atomic, write_json_atomic
+from .atomic import atomic_path, atomic_write_text, remove_stale_temps, write_image_atomic, write_json_atomic
 from .fingerprint import is_fingerprint, sequence_fingerprint
 from .sequence import decode_file
 from .sequence_meta import ACTORS_DIR, frame_file, now_iso
@@ -122,10 +122,13 @@ class RunWriter:
                  uses_ground_truth: bool | None = None):
         self.path = Path(path)
         if (self.path / "run.json").exists() and not overwrite:
-            raise RunError(f"{self.path}: already holds a finished run (run.json); choose another --out or remove it")
+            raise RunError(f"{self.path}: already holds a finished run (run.json); pass --overwrite (overwrite=True) "
+                           f"to replace it, or choose another --out")
         if self.path.exists() and not self.path.is_dir():
             raise RunError(f"{self.path}: exists and is not a folder")
         self.path.mkdir(parents=True, exist_ok=True)
+        #: temporary files a killed writer of this folder left, removed now (one writer per run folder)
+        self.removed_temps = remove_stale_temps(self.path)
         self.frames = [int(f) for f in frames]
         if not self.frames or any(b != a + 1 for a, b in zip(self.frames, self.frames[1:])):
             raise RunError(f"{self.path}: frames must be a non-empty contiguous increasing range, got {self.frames[:5]}...")

@@ -34,6 +34,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .limits import check_image_size as limit_image_size
 from .ground_truth import GT_APART_FILE, FrameTruth, GroundTruth, read_gt_apart
 from .sequence_meta import (
     ACTORS_DIR,
@@ -87,12 +88,39 @@ def _truncation(data: bytes, ext: str) -> str | None:
     return None
 
 
-def decode_file(path: Path, kind: str) -> np.ndarray:
+def header_size(data: bytes, ext: str) -> tuple[int, int] | None:
+    """``(width, height)`` from a PNG's IHDR chunk or a JPEG's start-of-frame segment, read
+    from the bytes without decoding; None when the header cannot be read (the decoder then
+    reports the damage)."""
+    if ext == "png":
+        if len(data) >= 24 and data[12:16] == b"IHDR":
+            return int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
+        return None
+    if ext in ("jpg", "jpeg"):
+        i = 2
+        while i + 4 <= len(data):
+            if data[i] != 0xFF:
+                return None
+            marker = data[i + 1]
+            if marker in (0xD8, 0x01) or 0xD0 <= marker <= 0xD7:  # markers without a length
+                i += 2
+                continue
+            n = int.from_bytes(data[i + 2:i + 4], "big")
+            # SOF0..SOF15 except DHT (C4), JPG (C8) and DAC (CC): height, then width
+            if 0xC0 <= marker <= 0xCF and marker not in (0xC4, 0xC8, 0xCC) and i + 9 <= len(data):
+                return int.from_bytes(data[i + 7:i + 9], "big"), int.from_bytes(data[i + 5:i + 7], "big")
+            i += 2 + n
+    return None
+
+
+def decode_file(path: Path, kind: str, expect: "tuple[tuple[int, int], str] | None" = None) -> np.ndarray:
     """Read and decode one image file as stored (no unit conversion).
 
     kind: ``"color"`` -> (H, W, 3) uint8 RGB; ``"mask"``/``"label"`` -> (H, W) uint8;
     ``"depth"`` -> (H, W) uint16. Raises SequenceError naming ``path`` when the file is
-    missing, truncated, undecodable or of the wrong dtype/channels.
+    missing, truncated, undecodable or of the wrong dtype/channels, and *before decoding*
+    when its header gives a size above :mod:`mhhi.limits` or, with ``expect = ((width,
+    height), why)``, another size than expected (``why`` says who expects it).
     """
     import cv2
 
@@ -106,6 +134,15 @@ def decode_file(path: Path, kind: str) -> np.ndarray:
     why = _truncation(data, ext)
     if why:
         raise SequenceError(f"{path}: corrupt image: {why}")
+    size = header_size(data, ext)
+    if size is not None:
+        if expect is not None and size != tuple(expect[0]):
+            raise SequenceError(f"{path}: image is {size[0]}x{size[1]} but {expect[1]} is "
+                                f"{expect[0][0]}x{expect[0][1]} (read from the file's header, not decoded)")
+        try:
+            limit_image_size(size[0], size[1], f"{path}: image")
+        except ValueError as exc:
+            raise SequenceError(f"{exc} (read from the file's header, not decoded)") from None
     flags = cv2.IMREAD_COLOR if kind == "color" else cv2.IMREAD_UNCHANGED
     arr = cv2.imdecode(np.frombuffer(data, dtype=np.uint8), flags)
     if arr is None:
@@ -122,6 +159,11 @@ def decode_file(path: Path, kind: str) -> np.ndarray:
             f"got {chans} channel(s) of {arr.dtype}"
         )
     return arr
+
+
+def expected_size(cam: "Camera", calib: Path) -> tuple[tuple[int, int], str]:
+    """``decode_file``'s ``expect`` for an image of camera ``cam`` of calibration ``calib``."""
+    return (cam.width, cam.height), f"the calibration ({calib}) says camera {cam.name!r}"
 
 
 def check_image_size(arr: np.ndarray, path: Path, cam: "Camera", calib: Path) -> np.ndarray:
@@ -382,8 +424,9 @@ class Sequence:
         self.require_stream(stream)
         i = self.camera_index(cam)
         p = self.path_of(stream, i, frame)
-        arr = decode_file(p, STREAMS[stream].kind)
-        return check_image_size(arr, p, self.rig[i], self.path / CALIBRATION_DIR / INTRI_FILE)
+        calib = self.path / CALIBRATION_DIR / INTRI_FILE
+        arr = decode_file(p, STREAMS[stream].kind, expect=expected_size(self.rig[i], calib))
+        return check_image_size(arr, p, self.rig[i], calib)
 
     # ------------------------------------------------------------------ images
 
@@ -401,8 +444,9 @@ class Sequence:
         p = self.background_path(i)
         if not p.parent.is_dir():
             raise SequenceError(f"{p.parent}: sequence has no background plates")
-        arr = decode_file(p, "color")
-        return check_image_size(arr, p, self.rig[i], self.path / CALIBRATION_DIR / INTRI_FILE)
+        calib = self.path / CALIBRATION_DIR / INTRI_FILE
+        arr = decode_file(p, "color", expect=expected_size(self.rig[i], calib))
+        return check_image_size(arr, p, self.rig[i], calib)
 
     @property
     def gt(self) -> GroundTruth:
@@ -566,6 +610,8 @@ __all__ = [
     "SequenceView",
     "check_image_size",
     "decode_file",
+    "expected_size",
+    "header_size",
     "open_sequence",
     "read_calibration",
 ]

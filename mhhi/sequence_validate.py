@@ -35,7 +35,7 @@ import numpy as np
 from .atomic import is_temp_name
 from .calibration_compare import reprojection_rms
 from .ground_truth import GT_APART_FILE, MARKERS_FILE, check_frame_arrays, read_gt_apart, read_markers_json
-from .sequence import Sequence, check_image_size, decode_file, read_calibration
+from .sequence import Sequence, check_image_size, decode_file, expected_size, read_calibration
 from .sequence_meta import (
     ACTORS_DIR,
     BACKGROUNDS_DIR,
@@ -266,8 +266,9 @@ def _check_image(seq: Sequence, stream: str, cam: int, frame: int, rep: Validati
     if not p.is_file():
         return None  # already reported by the listing
     try:
-        arr = decode_file(p, spec.kind)
-        check_image_size(arr, p, seq.rig[cam], seq.path / CALIBRATION_DIR / INTRI_FILE)
+        calib = seq.path / CALIBRATION_DIR / INTRI_FILE
+        arr = decode_file(p, spec.kind, expect=expected_size(seq.rig[cam], calib))
+        check_image_size(arr, p, seq.rig[cam], calib)
     except SequenceError as exc:
         rep.error(p, str(exc))
         return None

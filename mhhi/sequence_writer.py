@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from .atomic import atomic_write_bytes, encode_image, is_temp_name, write_json_atomic, write_npz_atomic
+from .atomic import atomic_write_bytes, encode_image, is_temp_name, remove_stale_temps, write_json_atomic, write_npz_atomic
 from .ground_truth import (DEPTH_MAX_M, DEPTH_SCALE, GT_FRAME_KEYS, GT_PERFORMERS_DIR, GT_SURFACES_DIR, MARKERS_FILE,
                            actor_vertex_count, check_frame_arrays, check_gt_surfaces, check_markers_dict, performer_folder)
 from .sequence import read_calibration
@@ -278,6 +278,8 @@ class SequenceWriter:
         self.fsync = fsync
         self.resumed = False
         self._lock: _WriterLock | None = None
+        #: leftover temporary files of killed writers removed when the lock was taken
+        self.removed_temps: list[Path] = []
         root = self.path
         if root.exists() and not root.is_dir():
             raise SequenceError(f"{root}: exists and is not a directory")
@@ -288,6 +290,8 @@ class SequenceWriter:
         try:
             if self._lock is not None:
                 self._lock.acquire()
+                # the lock holder is the folder's only writer: what killed writers left goes now
+                self.removed_temps = remove_stale_temps(root)
             self._open(overwrite)
         except BaseException:
             self.close()

@@ -145,12 +145,23 @@ class SynthConfig:
             setattr(self, key, int(v))
         if self.n_frames < 1 or self.spp < 1:
             raise ConfigError(f"n_frames and spp must be >= 1, got n_frames={self.n_frames}, spp={self.spp}")
+        from mhhi.limits import MAX_CAMERAS, MAX_FRAMES, MAX_SPP, MAX_TEXTURE_SIZE
+
+        # checked before any motion, mesh or texture is made (mhhi.limits)
+        for key, most in (("n_frames", MAX_FRAMES), ("spp", MAX_SPP), ("texture_size", MAX_TEXTURE_SIZE)):
+            if getattr(self, key) > most:
+                raise ConfigError(f"{key} must be at most {most} (mhhi.limits), got {getattr(self, key)}")
+        if self.texture_size < 16 or self.texture_size % 4:
+            raise ConfigError(f"texture_size must be a multiple of 4 of at least 16 px, got {self.texture_size}")
+        if not 5000 <= self.actor_faces <= 20000:
+            raise ConfigError(f"actor_faces must lie in 5000..20000, got {self.actor_faces}")
         if self.plate_spp is not None:
             if isinstance(self.plate_spp, bool) or int(self.plate_spp) < 1:
                 raise ConfigError(f"plate_spp must be a positive integer or null, got {self.plate_spp!r}")
             self.plate_spp = int(self.plate_spp)
-        if self.n_cameras is not None and (isinstance(self.n_cameras, bool) or int(self.n_cameras) < 1):
-            raise ConfigError(f"n_cameras must be a positive integer or null, got {self.n_cameras!r}")
+        if self.n_cameras is not None and (isinstance(self.n_cameras, bool) or int(self.n_cameras) < 1
+                                           or int(self.n_cameras) > MAX_CAMERAS):
+            raise ConfigError(f"n_cameras must be null or an integer in 1..{MAX_CAMERAS}, got {self.n_cameras!r}")
         self.actor_names = tuple(self.actor_names)
         self.actor_seeds = tuple(int(s) for s in self.actor_seeds)
         self.actor_shapes = tuple(None if s is None else dict(s) for s in self.actor_shapes)

@@ -673,12 +673,25 @@ def synthesize(config: SynthConfig, out: str | os.PathLike, *, poses: np.ndarray
             raise RuntimeError(f"{len(failures)} of {len(jobs)} frames failed (first: frame {f}: {exc!r}); "
                                f"rerun with the same config to resume") from exc
         w.finalize()
+    except KeyboardInterrupt:
+        left = len(w.missing_frames())
+        raise SynthInterrupted(out, config.n_frames - left, config.n_frames) from None
     finally:
         w.close()
     stats["total"] = time.perf_counter() - T0
     return out
 
 
+class SynthInterrupted(KeyboardInterrupt):
+    """Ctrl-C while :func:`synthesize` wrote ``out``: ``done`` of ``total`` frames are complete
+    there (kept; every file is written atomically), and the same config resumes."""
+
+    def __init__(self, out: Path, done: int, total: int) -> None:
+        super().__init__(f"{out}: {done} of {total} frames are complete and kept; run the same command again to "
+                         f"render only the {total - done} missing ones")
+        self.out, self.done, self.total = out, done, total
+
+
 # SynthConfig, ConfigError and PRESETS live in mhhi.synth.config; callers of synthesize import them here too
-__all__ = ["SynthConfig", "ConfigError", "synthesize", "background_subtraction", "marker_visibility",
+__all__ = ["SynthConfig", "ConfigError", "SynthInterrupted", "synthesize", "background_subtraction", "marker_visibility",
            "frame_seed", "render_frame", "render_plates", "generate_actors", "generate_motion", "PRESETS"]

@@ -46,6 +46,35 @@ def make_capsule_actor(skeleton, name="T"):
     return Actor(name, skeleton, np.concatenate(verts), np.concatenate(faces), np.concatenate(weights))
 
 
+def write_capsule_sequence(path, skeleton, name, n_frames=3):
+    """A sequence of two capsule actors standing apart, written without rendering: tiny preset cut to
+    2 cameras, black images, person labels (left and right image edges), ground-truth poses."""
+    import numpy as np
+
+    from mhhi.rig import rig_preset
+    from mhhi.sequence import Sequence
+    from mhhi.sequence_meta import SequenceMeta
+    from mhhi.sequence_writer import SequenceWriter
+
+    rig = rig_preset("tiny", n_cameras=2)
+    meta = SequenceMeta(name=name, fps=25, n_frames=n_frames, cameras=rig.names, actors=("A", "B"),
+                        has_ground_truth=True, streams=["images", "gt/person_labels", "gt/frames"])
+    w = SequenceWriter(path, meta, rig)
+    actors = [make_capsule_actor(skeleton, a) for a in ("A", "B")]
+    for a in actors:
+        w.write_actor(a)
+    for f in range(n_frames):
+        for cam in rig:
+            w.write_image(cam.name, f, np.zeros((cam.height, cam.width, 3), np.uint8))
+            lab = np.zeros((cam.height, cam.width), np.uint8)
+            lab[:, :10], lab[:, -10:] = 1, 2
+            w.write_gt_labels(cam.name, f, person=lab)
+        p = np.stack([skeleton.rest_pose(), skeleton.rest_pose()])
+        p[0, 0], p[1, 0] = -0.5, 0.5
+        w.write_gt_frame(f, poses=p, joints=np.stack([a.joints(x) for a, x in zip(actors, p)]))
+    return Sequence.open(path)
+
+
 @pytest.fixture
 def capsule_actor(skeleton):
     return make_capsule_actor(skeleton)

@@ -101,6 +101,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="mhhi",
         description="Markerless motion capture of closely interacting people: synthesis, tracking, metrics, leaderboards.",
+        epilog="--debug (anywhere on the command line) shows the Python traceback of an error.",
     )
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
@@ -251,9 +252,54 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+#: What an interrupted command kept and how to go on (Ctrl-C; ``mhhi synth`` says it itself, with counts).
+_RESUME = {
+    "synth": "the frames finished so far are kept in --out; run the same command again to render only the missing ones",
+    "bench": "finished jobs are kept in --out; run the same command again to run only the unfinished ones",
+    "release": "run the same command again: finished sequences are reused, and --verify checks a release",
+    "track": "nothing of this run was finalized (no run.json); run the same command again to start it over",
+    "segment": "nothing of this run was finalized (no run.json); run the same command again to start it over",
+}
+
+
 def main(argv: list[str] | None = None) -> int:
+    """Run one command; its exit status. Expected problems (bad input, a full or read-only
+    disk, Ctrl-C, too little memory) are one line on stderr naming the command, never a Python
+    traceback; ``--debug`` (anywhere on the line) or ``MHHI_DEBUG=1`` lets the exception
+    through with its traceback."""
+    import os
+
+    argv = list(sys.argv[1:] if argv is None else argv)
+    debug = "--debug" in argv or os.environ.get("MHHI_DEBUG", "") not in ("", "0")
+    argv = [a for a in argv if a != "--debug"]
     args = build_parser().parse_args(argv)
-    return int(args.func(args) or 0)
+    cmd = f"mhhi {args.command}"
+    try:
+        return int(args.func(args) or 0)
+    except KeyboardInterrupt:
+        if debug:
+            raise
+        print(f"{cmd}: interrupted; {_RESUME.get(args.command, 'nothing was changed that a rerun does not redo')}",
+              file=sys.stderr)
+        return 130
+    except MemoryError:
+        if debug:
+            raise
+        print(f"{cmd}: out of memory; try fewer --workers, fewer frames or a smaller preset "
+              f"(rerun with --debug for the traceback)", file=sys.stderr)
+        return 1
+    except OSError as exc:
+        if debug:
+            raise
+        where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
+        print(f"{cmd}: {where}{exc.strerror or exc} (rerun with --debug for the traceback)", file=sys.stderr)
+        return 2
+    except Exception as exc:  # noqa: BLE001 - the last resort: one line, the traceback only with --debug
+        if debug:
+            raise
+        print(f"{cmd}: internal error: {type(exc).__name__}: {exc} (rerun with --debug for the traceback; "
+              f"please report it)", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -47,6 +47,11 @@ def run_synth(args: argparse.Namespace) -> int:
     except (ConfigError, SequenceError, ImportError, ValueError, RuntimeError) as exc:
         print(f"mhhi synth: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt as exc:  # SynthInterrupted says what was kept; before the writer nothing was
+        why = str(exc) if exc.args else (f"{args.out}: before any writing began (what it held is unchanged); "
+                                         f"run the same command again")
+        print(f"mhhi synth: interrupted: {why}", file=sys.stderr)
+        return 130
     n = timings.get("frames_rendered", 0)
     print(f"mhhi synth: {out}: {cfg.n_frames} frames x {len(cfg.rig())} cameras "
           f"({n} rendered now, {cfg.n_frames - n} already there), validated, {timings.get('total', 0):.1f} s")

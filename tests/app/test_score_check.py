@@ -10,45 +10,21 @@ import warnings
 import numpy as np
 import pytest
 
-from conftest import make_capsule_actor
+from conftest import write_capsule_sequence
 from mhhi.app.cli import main
 from mhhi.fingerprint import sequence_fingerprint, short_fingerprint
 from mhhi.metrics.score import score_run
-from mhhi.rig import rig_preset
 from mhhi.run import RunError, RunWriter
 from mhhi.run_validate import RunSequenceWarning
-from mhhi.sequence import Sequence
-from mhhi.sequence_meta import SequenceMeta
-from mhhi.sequence_writer import SequenceWriter
 
 N_FRAMES = 3
-
-
-def write_sequence(path, skeleton, name, n_frames=N_FRAMES):
-    rig = rig_preset("tiny", n_cameras=2)
-    meta = SequenceMeta(name=name, fps=25, n_frames=n_frames, cameras=rig.names, actors=("A", "B"),
-                        has_ground_truth=True, streams=["images", "gt/person_labels", "gt/frames"])
-    w = SequenceWriter(path, meta, rig)
-    actors = [make_capsule_actor(skeleton, a) for a in ("A", "B")]
-    for a in actors:
-        w.write_actor(a)
-    for f in range(n_frames):
-        for cam in rig:
-            w.write_image(cam.name, f, np.zeros((cam.height, cam.width, 3), np.uint8))
-            lab = np.zeros((cam.height, cam.width), np.uint8)
-            lab[:, :10], lab[:, -10:] = 1, 2
-            w.write_gt_labels(cam.name, f, person=lab)
-        p = np.stack([skeleton.rest_pose(), skeleton.rest_pose()])
-        p[0, 0], p[1, 0] = -0.5, 0.5
-        w.write_gt_frame(f, poses=p, joints=np.stack([a.joints(x) for a, x in zip(actors, p)]))
-    return Sequence.open(path)
 
 
 @pytest.fixture(scope="module")
 def world(tmp_path_factory, skeleton):
     root = tmp_path_factory.mktemp("sc")
-    seq = write_sequence(root / "hug", skeleton, "hug-small-s1")
-    other = write_sequence(root / "dance", skeleton, "dance-small-s1")
+    seq = write_capsule_sequence(root / "hug", skeleton, "hug-small-s1")
+    other = write_capsule_sequence(root / "dance", skeleton, "dance-small-s1")
     w = RunWriter(root / "run", tracker="exact", params={}, sequence=seq, frames=range(N_FRAMES))
     for cam in seq.camera_names:
         for f in range(N_FRAMES):

@@ -162,3 +162,19 @@ def test_directory_swap(tmp_path):
     assert listing(target) == ["new.txt"]
     assert listing(tmp_path) == ["folder"]
     assert atomic.TEMP_MARK in temp_name_for(target).name
+
+
+def test_remove_stale_temps_removes_only_temporary_names(tmp_path):
+    from mhhi.atomic import remove_stale_temps, temp_name_for
+
+    keep = [tmp_path / "a.png", tmp_path / "sub" / ".hidden", tmp_path / "sub" / "b.tmp-x"]
+    gone = [temp_name_for(tmp_path / "a.png"), temp_name_for(tmp_path / "sub" / "c.npz")]
+    gone_dir = temp_name_for(tmp_path / "sub" / "folder")
+    for p in keep + gone:
+        p.parent.mkdir(parents=True, exist_ok=True)
+        p.write_bytes(b"x")
+    (gone_dir / "inner").mkdir(parents=True)
+    assert remove_stale_temps(tmp_path, recursive=False) == [gone[0]]
+    assert remove_stale_temps(tmp_path) == sorted([gone[1], gone_dir])
+    assert all(p.exists() for p in keep) and not any(p.exists() for p in gone + [gone_dir])
+    assert remove_stale_temps(tmp_path / "nothing") == []
