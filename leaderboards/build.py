@@ -11,7 +11,7 @@ from mhhi.atomic import atomic_write_bytes, atomic_write_text
 from .html import render_html
 from .markdown import render_markdown, sequence_order
 from .paired import PER_FRAME_METRIC, paired_differences
-from .plots import plot_filename, plot_paired, sequence_plots, tracker_colors
+from .plots import plot_filename, plot_paired, safe_name, sequence_plots, tracker_colors
 from .results import load_results_folder
 
 __all__ = ["build_leaderboard"]
@@ -80,7 +80,7 @@ def build_leaderboard(results_dir: str | os.PathLike, out_dir: str | os.PathLike
                 raise ValueError(f"leaderboard of {results_dir}: {e}") from None
             png = plot_paired(pr, colors)
             if png is not None:
-                name = f"paired_{metric}.png"
+                name = f"paired_{safe_name(metric)}.png"  # a metric name may hold '@' (mpjpe_mm@contact)
                 written.append(atomic_write_bytes(plot_dir / name, png))
                 pr.plot = (f"plots/{name}", png)
             paired.append(pr)

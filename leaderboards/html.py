@@ -8,9 +8,10 @@ from __future__ import annotations
 import base64
 from html import escape
 
-from .markdown import _groups, page_facts
+from .markdown import _groups, overall_interaction, page_facts
 from .results import ResultsFolder
-from .tables import Table, actor_table, definitions, failures_table, overall_table, paired_table, part_table, sequence_table
+from .tables import (Table, actor_table, definitions, failures_table, interaction_table, overall_table, paired_table, part_table,
+                     sequence_table)
 
 __all__ = ["render_html", "html_table", "data_uri"]
 
@@ -93,6 +94,10 @@ def render_html(
         from .markdown import GT_NOTE
 
         b.append(f"<p>{escape(GT_NOTE + ', '.join(folder.ground_truth_readers) + '.')}</p>")
+    inter = overall_interaction(res, primary)
+    if inter is not None:
+        b += ['<h2 id="interaction">Interaction</h2>', html_table(inter, "interaction")]
+        b += [f"<p>{escape(n)}</p>" for n in inter.notes]
     if claims:
         b += ['<h2 id="claims">The paper\'s claims</h2>', html_table(claims[0], "claims")]
         b += [f"<p>{escape(n)}</p>" for n in claims[0].notes]
@@ -119,6 +124,9 @@ def render_html(
         at = actor_table(res, seq)
         if at is not None:
             b += ["<p>Per actor:</p>", html_table(at, "actors")]
+        it = interaction_table(ranked[ranked["sequence"] == seq])
+        if it is not None:
+            b += ["<p>Interaction:</p>", html_table(it, "interaction")]
         for caption, png in (plots or {}).get(seq, {}).items():
             b.append(f'<figure><img src="{data_uri(png)}" alt="{escape(caption)}"><figcaption>{escape(caption)}</figcaption></figure>')
     b.append('<h2 id="failures">Failures</h2>')

@@ -1,7 +1,9 @@
 """The leaderboard as GitHub-flavoured Markdown.
 
-Layout: title, overall table, one section per sequence (ranking table, per-actor table,
-plots), failures, metric definitions. Plots are referenced by relative path
+Layout: title, overall table, the interaction table (contact, errors at contact, the pair,
+identity over time, penetration beside the ground truth's; when the results have them), one
+section per sequence (ranking table, per-actor table, interaction table, plots), failures,
+metric definitions. Plots are referenced by relative path
 (``plots/<name>.png`` next to ``leaderboard.md``), so the page reads well on GitHub.
 """
 from __future__ import annotations
@@ -10,12 +12,12 @@ from dataclasses import dataclass
 
 import pandas as pd
 
-from .rank import rank
+from .rank import overall, rank
 from .results import ResultsFolder
-from .tables import (RANKING_RULE, Table, actor_table, definitions, failures_table, overall_table, paired_table, part_table,
-                     sequence_table)
+from .tables import (INTERACTION_METRICS, RANKING_RULE, Table, actor_table, definitions, failures_table, interaction_table,
+                     overall_table, paired_table, part_table, sequence_table)
 
-__all__ = ["render_markdown", "markdown_table", "escape_md", "GT_NOTE"]
+__all__ = ["render_markdown", "markdown_table", "escape_md", "GT_NOTE", "overall_interaction"]
 
 #: the line under the overall table naming the runs that were given the ground truth
 GT_NOTE = "Given the ground truth (baselines and segmentation from the true previous poses, not trackers): "
@@ -78,6 +80,13 @@ def page_facts(folder: ResultsFolder, title: str | None, primary: str) -> PageFa
                      RANKING_RULE.format(primary=primary))
 
 
+def overall_interaction(results: pd.DataFrame, primary: str) -> Table | None:
+    """The interaction table of the overall ranking (means over each tracker's sequences), or None."""
+    if results.empty:
+        return None
+    return interaction_table(overall(results, primary, metrics=INTERACTION_METRICS), with_rank=True)
+
+
 def render_markdown(
     folder: ResultsFolder,
     *,
@@ -102,6 +111,9 @@ def render_markdown(
         out += [markdown_table(overall_table(res, primary)), ""]
     if folder.ground_truth_readers:
         out += [escape_md(GT_NOTE + ", ".join(folder.ground_truth_readers) + "."), ""]
+    inter = overall_interaction(res, primary)
+    if inter is not None:
+        out += ["## Interaction", "", markdown_table(inter), ""] + [escape_md(n) for n in inter.notes] + [""]
     if claims:
         out += ["## The paper's claims", "", markdown_table(claims[0]), ""] + [escape_md(n) for n in claims[0].notes] + [""]
         for t in claims[1:]:
@@ -124,6 +136,9 @@ def render_markdown(
         at = actor_table(res, seq)
         if at is not None:
             out += ["Per actor:", "", markdown_table(at), ""]
+        it = interaction_table(r)
+        if it is not None:
+            out += ["Interaction:", "", markdown_table(it), ""]
         for caption, path in (plots or {}).get(seq, {}).items():
             out += [f"![{escape_md(caption)}]({path})", ""]
     ft = failures_table(folder.failures)

@@ -44,7 +44,8 @@ from .results import DASH
 __all__ = ["PER_FRAME_METRIC", "PairedResult", "paired_differences", "block_bootstrap_means"]
 
 #: results metric -> the per-frame metric it is the mean of (``per_frame.csv``)
-PER_FRAME_METRIC = {"marker_mean_mm": "marker_mm", "mpjpe_mm": "mpjpe_mm", "iou": "iou", "surface_mean_mm": "surface_mm"}
+PER_FRAME_METRIC = {"marker_mean_mm": "marker_mm", "mpjpe_mm": "mpjpe_mm", "iou": "iou", "surface_mean_mm": "surface_mm",
+                    "iou_band": "iou_band", "iou_contact": "iou_contact"}
 
 
 @dataclass

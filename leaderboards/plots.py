@@ -18,7 +18,7 @@ from matplotlib.figure import Figure
 from mhhi.metrics.registry import PAIR
 
 __all__ = ["tracker_colors", "frames_yscale", "plot_frames", "plot_markers", "plot_views", "plot_paired", "sequence_plots",
-           "plot_filename", "DPI"]
+           "plot_filename", "safe_name", "DPI"]
 
 DPI = 100
 _WIDTH = 10.0
@@ -142,10 +142,15 @@ def plot_views(per_view: pd.DataFrame, sequence: str, colors: dict[str, str] | N
     return _grouped_bars(d, "view", sequence, f"{sequence}: person IoU per view", "IoU", colors, ylim=(0.0, 1.05))
 
 
+def safe_name(text: str, default: str = "plot") -> str:
+    """``text`` as a portable file-name part: runs of characters other than letters, digits,
+    ``.``, ``_`` and ``-`` (a metric's ``@``, spaces, slashes) become one ``_``."""
+    return re.sub(r"[^A-Za-z0-9._-]+", "_", str(text)).strip("._") or default
+
+
 def plot_filename(sequence: str, kind: str) -> str:
-    """File name of a plot: the sequence name made safe, then the kind."""
-    safe = re.sub(r"[^A-Za-z0-9._-]+", "_", str(sequence)).strip("._") or "sequence"
-    return f"{safe}_{kind}.png"
+    """File name of a plot: the sequence name made safe, then the kind (made safe too)."""
+    return f"{safe_name(sequence, 'sequence')}_{safe_name(kind)}.png"
 
 
 def sequence_plots(per_frame, per_marker, per_view, sequence: str, colors: dict[str, str] | None = None) -> dict[str, tuple[str, bytes]]:

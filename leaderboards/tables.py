@@ -13,8 +13,8 @@ from mhhi.metrics.registry import METRICS, PAIR
 from .rank import KEY_METRICS, overall, rank
 from .results import DASH, format_value
 
-__all__ = ["Cell", "Table", "overall_table", "sequence_table", "actor_table", "paired_table", "part_table", "failures_table",
-           "claims_view", "paper_view", "definitions", "COLUMN_LABELS", "format_delta"]
+__all__ = ["Cell", "Table", "overall_table", "sequence_table", "actor_table", "interaction_table", "paired_table", "part_table",
+           "failures_table", "claims_view", "paper_view", "definitions", "COLUMN_LABELS", "INTERACTION_METRICS", "format_delta"]
 
 #: Short column labels of the metrics.
 COLUMN_LABELS = {
@@ -39,6 +39,25 @@ COLUMN_LABELS = {
     "penetration_mean_mm": "Penetration mean",
     "penetration_max_mm": "Penetration max",
     "seconds_per_frame": "s/frame",
+    "marker_mean_mm@contact": "Marker mean @contact",
+    "mpjpe_mm@contact": "MPJPE @contact",
+    "pa_mpjpe_mm@contact": "PA-MPJPE @contact",
+    "surface_mean_mm@contact": "Surface mean @contact",
+    "iou_fg": "IoU (foreground)",
+    "iou_band": "Band IoU",
+    "iou_contact": "Contact IoU",
+    "idf1": "IDF1",
+    "hota_assa": "AssA",
+    "contact_precision": "Contact precision",
+    "contact_recall": "Contact recall",
+    "contact_f1": "Contact F1",
+    "contact_distance_mm": "Contact point error",
+    "gt_contact_frames": "Contact frames",
+    "pair_pa_mpjpe_mm": "Pair PA-MPJPE",
+    "root_vector_error_mm": "Root vector error",
+    "depth_order_accuracy": "Depth order",
+    "gt_penetration_mean_mm": "GT penetration mean",
+    "gt_penetration_max_mm": "GT penetration max",
 }
 
 #: Metric columns of a per-sequence table, after "Marker mean ± std".
@@ -57,6 +76,24 @@ SEQUENCE_METRICS = [
     "seconds_per_frame",
 ]
 ACTOR_METRICS = ["mpjpe_mm", "pa_mpjpe_mm", "pck100", "pcp", "iou", "boundary_f"]
+#: Columns of the "Interaction" tables: contact, errors at contact, the pair, identity over
+#: time, the estimate's interpenetration beside the ground truth's, and the band IoUs of label runs.
+INTERACTION_METRICS = [
+    "contact_f1",
+    "contact_distance_mm",
+    "marker_mean_mm@contact",
+    "mpjpe_mm@contact",
+    "pair_pa_mpjpe_mm",
+    "root_vector_error_mm",
+    "depth_order_accuracy",
+    "idf1",
+    "hota_assa",
+    "identity_swaps",
+    "penetration_max_mm",
+    "gt_penetration_max_mm",
+    "iou_band",
+    "iou_contact",
+]
 
 
 @dataclass
@@ -81,7 +118,13 @@ def header(metric: str, label: str | None = None) -> str:
     return f"{label}{unit} {'↑' if info.higher_is_better else '↓'}"
 
 
+#: Metrics that describe the sequence, not the tracker (the ground truth's own): never in bold.
+SEQUENCE_PROPERTIES = frozenset({"gt_penetration_mean_mm", "gt_penetration_max_mm", "gt_contact_frames"})
+
+
 def _best_mask(values: list[float], metric: str) -> list[bool]:
+    if metric in SEQUENCE_PROPERTIES:
+        return [False] * len(values)
     v = np.array([x if x is not None else math.nan for x in values], float)
     ok = np.isfinite(v)
     if ok.sum() < 2:
@@ -162,6 +205,25 @@ def actor_table(results: pd.DataFrame, sequence: str) -> Table | None:
         [Cell(c.text) for c in _mean_std_cells(w)],
     ] + [[Cell(format_value(m, v)) for v in (w[m] if m in w.columns else [math.nan] * len(w))] for m in metrics]
     return Table(headers, _columns(cols))
+
+
+def interaction_table(rows: pd.DataFrame, with_rank: bool = False) -> Table | None:
+    """The interaction metrics (:data:`INTERACTION_METRICS`) of ``rows``: one row per tracker
+    (``rows``: the :func:`rank` rows of one sequence, or the :func:`overall` rows, means over
+    the sequences, with ``with_rank``), the columns that some tracker has a value in; None when
+    none has any. The estimate's interpenetration stands beside the ground truth's."""
+    metrics = [m for m in INTERACTION_METRICS if m in rows.columns and rows[m].notna().any()]
+    if rows.empty or not metrics or not any(m != "identity_swaps" for m in metrics):
+        return None
+    headers = (["Rank"] if with_rank else []) + ["Tracker"] + [header(m) for m in metrics]
+    cols = ([[Cell(_rank_text(r)) for r in rows["rank"]]] if with_rank else []) + [
+        [Cell(str(t), numeric=False) for t in rows["tracker"]]] + [_metric_cells(rows, m) for m in metrics]
+    notes = [("Means over each tracker's sequences. " if with_rank else "")
+             + "Contact: region pairs (15 body parts per person) whose vertices come within 2 cm, pooled over frames; "
+             "@contact: the error over the frames where the ground truth has a contact; GT penetration: the same "
+             "interpenetration measure on the ground-truth surfaces (the sequence's own, the same for every tracker; "
+             "never in bold)."]
+    return Table(headers, _columns(cols), notes)
 
 
 def part_table(per_part: pd.DataFrame, groups: dict[str, str] | None = None) -> Table | None:

@@ -1,3 +1,3 @@
 """Metrics: the registry of every scored number (``registry``), the metric functions
-(``markers``, ``joints``, ``segmentation``, ``identity``, ``contact``), their per-sequence
+(``markers``, ``joints``, ``surface``, ``segmentation``, ``identity``, ``contact``, ``pair``), their per-sequence
 reductions (``reductions``) and the scorer that loops over the registry (``score``)."""

@@ -16,8 +16,17 @@ joint / limb. Its registry entry (:mod:`mhhi.metrics.registry`) names one reduct
 ``nanmax``              largest non-NaN entry
 ``max_of_frame_means``  ``max_t m_t`` over the frames with a value, ``m_t`` the mean of the
                         non-NaN entries of frame ``t`` (``x[t]``)
+``pooled_precision``    counts ``x (T, 3)`` per frame ``(TP, FP, FN)``, summed over the frames
+                        (rows with a NaN skipped): ``TP / (TP + FP)``
+``pooled_recall``       the same counts: ``TP / (TP + FN)``
+``pooled_f1``           the same counts: ``2 TP / (2 TP + FP + FN)`` (= 2 P R / (P + R))
+``mean_of_pooled_ratios``  ``x (T, K, 2)`` per frame and threshold ``k`` a numerator and a
+                        denominator: ``mean_k (sum_t x[t, k, 0]) / max(1, sum_t x[t, k, 1])``
+                        (HOTA's AssA over its alpha thresholds; 0 at a ``k`` whose
+                        denominators sum to 0, as TrackEval)
 
-NaN marks a missing sample (a marker missing in a frame, a view in which a person is neither
+The pooled counts are NaN where their denominator is 0 (nothing to count: no contact
+anywhere, for instance), and with no frames. NaN marks a missing sample (a marker missing in a frame, a view in which a person is neither
 seen nor predicted): the ``nan``-reductions skip it, and give NaN when nothing is left. An
 infinite sample is invalid input to them (ValueError), never a value. :func:`breakdown`
 gives the same mean restricted to one frame, marker or view (the detail tables).
@@ -59,6 +68,45 @@ def _max_of_frame_means(x: np.ndarray) -> float:
     return float(np.nanmax(np.nanmean(x, axis=tuple(range(1, x.ndim))))) if x.shape[0] else float("nan")
 
 
+def _counts(x: np.ndarray, name: str) -> tuple[float, float, float]:
+    """Summed ``(TP, FP, FN)`` of per-frame counts (T, 3), rows with a NaN skipped."""
+    if x.ndim != 2 or x.shape[1] != 3:
+        raise ValueError(f"{name}: the samples must be per-frame counts (T, 3) = (TP, FP, FN), got shape {x.shape}")
+    _present(x, name)
+    x = x[~np.isnan(x).any(axis=1)]
+    tp, fp, fn = x.sum(axis=0) if len(x) else (0.0, 0.0, 0.0)
+    return float(tp), float(fp), float(fn)
+
+
+def _ratio(num: float, den: float) -> float:
+    return num / den if den > 0 else float("nan")
+
+
+def _pooled_precision(x: np.ndarray) -> float:
+    tp, fp, _ = _counts(x, "pooled_precision")
+    return _ratio(tp, tp + fp)
+
+
+def _pooled_recall(x: np.ndarray) -> float:
+    tp, _, fn = _counts(x, "pooled_recall")
+    return _ratio(tp, tp + fn)
+
+
+def _pooled_f1(x: np.ndarray) -> float:
+    tp, fp, fn = _counts(x, "pooled_f1")
+    return _ratio(2.0 * tp, 2.0 * tp + fp + fn)
+
+
+def _mean_of_pooled_ratios(x: np.ndarray) -> float:
+    if x.ndim != 3 or x.shape[2] != 2:
+        raise ValueError(f"mean_of_pooled_ratios: the samples must be (T, K, 2) numerators and denominators, got shape {x.shape}")
+    _present(x, "mean_of_pooled_ratios")
+    if x.shape[0] == 0 or x.shape[1] == 0:
+        return float("nan")
+    s = np.nansum(x, axis=0)                                   # (K, 2)
+    return float(np.mean(s[:, 0] / np.maximum(1.0, s[:, 1])))
+
+
 #: Reduction name -> function of the samples (module docstring).
 REDUCTIONS: dict[str, Callable[[np.ndarray], float]] = {
     "mean": lambda x: float(np.mean(x)),
@@ -71,6 +119,10 @@ REDUCTIONS: dict[str, Callable[[np.ndarray], float]] = {
     "nanp90": _skipping_nan("nanp90", lambda v: np.percentile(v, 90)),
     "nanmax": _skipping_nan("nanmax", np.max),
     "max_of_frame_means": _max_of_frame_means,
+    "pooled_precision": _pooled_precision,
+    "pooled_recall": _pooled_recall,
+    "pooled_f1": _pooled_f1,
+    "mean_of_pooled_ratios": _mean_of_pooled_ratios,
 }
 
 

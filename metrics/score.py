@@ -13,7 +13,10 @@ over them. It gathers the run's inputs (:data:`mhhi.metrics.registry.INPUTS`), f
   against the ground truth (:mod:`mhhi.metrics.segmentation`); ``iou_fg`` reads both images
   only on the pixels that are foreground both in the sequence's input silhouette and in the
   ground truth (how well the two persons are separated, without the background subtraction's
-  errors); views where both masks are empty are NaN, skipped in means.
+  errors); views where both masks are empty are NaN, skipped in means. ``iou_band`` reads
+  both images only on the boundary band between the persons in the ground truth
+  (:func:`mhhi.metrics.segmentation.person_boundary_band`), ``iou_contact`` only on the band
+  pixels near the projection of the ground-truth contact vertices (below).
 * runs marked ``segmentation_only`` (``run.json`` extra) get the segmentation metrics and
   the timing only: their poses are inputs, not estimates.
 * surfaces (:mod:`mhhi.metrics.surface`): the run's estimated surface ``V_i`` (with the run's
@@ -23,9 +26,16 @@ over them. It gathers the run's inputs (:data:`mhhi.metrics.registry.INPUTS`), f
   into every ``silhouette_camera_stride``-th camera of the true calibration (``seq.gt.calibration``,
   else ``seq.rig``) against the ground-truth person labels (``silhouette_iou``; the other views
   are NaN, skipped).
-* pair-level inputs: all actors' joints (identity swaps, :mod:`mhhi.metrics.identity`), the
-  two estimated meshes (interpenetration, :mod:`mhhi.metrics.contact`), the tracker's
-  seconds per frame.
+* identity over time (:mod:`mhhi.metrics.identity`): all actors' joints, per actor (IDF1,
+  HOTA's AssA) and for the pair (identity swaps).
+* the pair (:mod:`mhhi.metrics.pair`): all actors' joints (pair PA-MPJPE, root vector
+  error) and their roots' depths in the views of the true calibration (depth order).
+* contact (:mod:`mhhi.metrics.contact`, two actors): the region contacts of the performers'
+  surfaces (``seq.gt.surfaces`` and each vertex's body part) against those of the estimated
+  surfaces (their vertex parts); the frames with a ground-truth contact are the frames of the
+  ``<metric>@contact`` entries, whose samples are their base metric's at those frames only.
+  Interpenetration of the two estimated meshes and, beside it, of the two ground-truth
+  surfaces. And the tracker's seconds per frame.
 
 A metric whose inputs the run lacks is skipped (no row). Each remaining metric's compute
 function gives samples per actor, reduced by its registry reduction to one summary row per
@@ -53,8 +63,11 @@ from mhhi.run_validate import RunSequenceWarning, sequence_problems
 from mhhi.sequence import Sequence
 from mhhi.skeleton import PARTS
 
+from .contact import CONTACT_DISTANCE, BodyPair, contact_frames
+from .pair import root_depths
 from .reductions import breakdown
 from .registry import GROUPS, INPUTS, METRICS, PAIR, Metric
+from .segmentation import band_width_px, person_boundary_band, restrict_labels, within_px
 from .surface import Surface, project_labels
 
 __all__ = ["Score", "score_run", "SUMMARY_COLUMNS", "TABLE_COLUMNS"]
@@ -78,9 +91,10 @@ class Score:
     """Tidy tables of one (sequence, run) pair.
 
     summary : sequence, tracker, actor, metric, value, unit (one row per actor and metric).
-    per_frame : sequence, tracker, actor, frame, metric, value (marker_mm, mpjpe_mm, iou).
+    per_frame : sequence, tracker, actor, frame, metric, value (marker_mm, mpjpe_mm, surface_mm, iou;
+        for the pair gt_contact, contact_distance_mm, pair_pa_mpjpe_mm).
     per_marker : sequence, tracker, actor, marker, metric, value (marker_mean_mm).
-    per_view : sequence, tracker, actor, view, metric, value (iou, boundary_f).
+    per_view : sequence, tracker, actor, view, metric, value (iou, boundary_f, iou_band, silhouette_iou).
     per_part : sequence, tracker, actor, part, metric, value (surface_mm per body part).
     """
 
@@ -107,10 +121,12 @@ class Score:
         s = self.summary
         actors = [a for a in dict.fromkeys(s.actor) if a != PAIR] + [PAIR]
         lines = [f"{self.tracker} on {self.sequence}", ""]
-        head = f"{'metric':<22}" + "".join(f"{a:>12}" for a in actors) + "  unit"
+        names = [m for m in METRICS if m in set(s.metric)]
+        w = max([22, *(len(m) + 1 for m in names)])
+        head = f"{'metric':<{w}}" + "".join(f"{a:>12}" for a in actors) + "  unit"
         lines += [head, "-" * len(head)]
-        for m in [m for m in METRICS if m in set(s.metric)]:
-            row = f"{m:<22}"
+        for m in names:
+            row = f"{m:<{w}}"
             for a in actors:
                 v = s[(s.metric == m) & (s.actor == a)].value
                 row += f"{_fmt(float(v.iloc[0]), METRICS[m].unit):>12}" if len(v) else f"{'':>12}"
@@ -142,11 +158,17 @@ class _RunInputs:
         has_markers = poses and seq.gt.frame(self.frames[0]).markers is not None
         self.spf = run.seconds_per_frame()
         n = seq.n_actors
-        have = {"markers": has_markers, "joints": poses, "labels": run.meta.has_labels, "labels_fg": run.meta.has_labels,
-                "actor_joints": poses and n >= 2, "surfaces": poses and penetration and n == 2,
+        labels = run.meta.has_labels
+        have = {"markers": has_markers, "joints": poses, "labels": labels, "labels_fg": labels,
+                "labels_band": labels and n >= 2, "labels_contact": labels and n == 2,
+                "identity": poses and n >= 2, "actor_joints": poses and n >= 2, "depths": poses and n >= 2,
+                "contact": poses and n == 2, "surfaces": poses and penetration and n == 2,
+                "gt_meshes": poses and penetration and n == 2,
                 "timings": bool(self.spf.size and np.any(self.spf > 0)),
                 "gt_surface": poses and n >= 1, "projection": poses and n >= 1 and seq.has_stream("gt/person_labels")}
         self.available = {k for k, ok in have.items() if ok}
+        #: frame selections (registry FRAME_SELECTIONS) this run has: contact frames need two actors
+        self.selections = {"all"} | ({"contact"} if n == 2 else set())
         self.marker_names = list(seq.gt.marker_names) if has_markers else []
 
     @cached_property
@@ -167,19 +189,49 @@ class _RunInputs:
         return [v for v, _ in self.meshes]
 
     @cached_property
+    def gt_surfaces(self) -> list[Surface]:
+        """Per actor the performer's ground-truth :class:`~mhhi.metrics.surface.Surface`
+        (``seq.gt.surfaces`` with the performer's faces and vertex parts), read once."""
+        gt = self.seq.gt
+        out = []
+        for a in self.seq.actors:
+            perf = gt.performer(a.name)
+            out.append(Surface(gt.surfaces(self.frames, a.name), perf.faces, perf.vertex_parts))
+        return out
+
+    @cached_property
     def surfaces(self) -> list[tuple[Surface, Surface]]:
         """Per actor ``(ground truth, estimate)`` :class:`~mhhi.metrics.surface.Surface` (one
         object each, so the metrics share the distances)."""
         out = []
         gt = self.seq.gt
-        for a, (v, f) in zip(self.seq.actors, self.meshes):
+        for a, (v, f), g in zip(self.seq.actors, self.meshes, self.gt_surfaces):
             perf = gt.performer(a.name)
-            g = Surface(gt.surfaces(self.frames, a.name), perf.faces, perf.vertex_parts)
             parts = (a.vertex_parts if v.shape[1] == a.n_vertices
                      else perf.vertex_parts if v.shape[1] == perf.n_vertices else None)
             e = Surface(v, f, parts)
             out.append((g, e))
         return out
+
+    @cached_property
+    def gt_bodies(self) -> BodyPair:
+        """The two performers' surfaces as a :class:`~mhhi.metrics.contact.BodyPair` (the
+        ground truth's region contacts, computed once)."""
+        (a, b) = self.gt_surfaces
+        return BodyPair(a.vertices, a.parts, b.vertices, b.parts)
+
+    @cached_property
+    def est_bodies(self) -> BodyPair:
+        (_, a), (_, b) = self.surfaces
+        return BodyPair(a.vertices, a.parts, b.vertices, b.parts)
+
+    def frame_mask(self, selection: str) -> np.ndarray:
+        """(T,) bool: the run's frames in frame selection ``selection`` (``all``, ``contact``)."""
+        if selection == "all":
+            return np.ones(len(self.frames), dtype=bool)
+        if selection == "contact":
+            return contact_frames(self.gt_bodies, distance=CONTACT_DISTANCE)
+        raise ValueError(f"unknown frame selection {selection!r}")
 
     @cached_property
     def projection_rig(self):
@@ -196,10 +248,16 @@ class _RunInputs:
             return self.markers[:, i], self.vertices[i]
         if name == "joints":
             return self.gt_joints[:, i], self.est_joints[:, i]
-        if name == "actor_joints":
+        if name in ("actor_joints", "identity"):
             return self.gt_joints, self.est_joints
+        if name == "depths":
+            return root_depths(self.gt_joints, self.projection_rig), root_depths(self.est_joints, self.projection_rig)
+        if name == "contact":
+            return self.gt_bodies, self.est_bodies
         if name == "surfaces":
             return None, tuple((f, v) for v, f in self.meshes)
+        if name == "gt_meshes":
+            return tuple((g.faces, g.vertices) for g in self.gt_surfaces), None
         if name == "gt_surface":
             return self.surfaces[i]
         if name == "timings":
@@ -211,17 +269,40 @@ class _RunInputs:
         seq = self.seq
         gt = seq.gt.person_labels(cam, frame)
         out = {}
-        if names & {"labels", "labels_fg"}:
+        c = seq.camera_index(cam)
+        if names & {"labels", "labels_fg", "labels_band", "labels_contact"}:
             pred = self.run.labels(cam, frame)
             out["labels"] = (gt, pred)
             if "labels_fg" in names:
                 both = (seq.silhouette(cam, frame) & (gt > 0)) if seq.has_stream("silhouettes") else (gt > 0)
-                out["labels_fg"] = (np.where(both, gt, 0), np.where(both, pred, 0))
-        c = seq.camera_index(cam)
+                out["labels_fg"] = restrict_labels(gt, pred, both)
+            if names & {"labels_band", "labels_contact"}:
+                k = band_width_px(gt.shape[1])
+                band = person_boundary_band(gt, k=k)
+                out["labels_band"] = restrict_labels(gt, pred, band)
+                if "labels_contact" in names:
+                    near = self._near_contact(c, frame - self.frames[0], gt.shape, k) if band.any() else band
+                    out["labels_contact"] = restrict_labels(gt, pred, band & near)
         if "projection" in names and c % self.stride == 0:
             t = frame - self.frames[0]  # frames are contiguous
             out["projection"] = (gt, project_labels(self.projection_rig[c], [(v[t], f) for v, f in self.meshes]))
         return out
+
+    def _near_contact(self, c: int, t: int, shape: tuple[int, int], k: int) -> np.ndarray:
+        """(H, W) bool: the pixels within ``k`` px of the projection of a ground-truth contact
+        vertex of frame ``t`` (either performer's vertices within the contact distance of the
+        other's) into camera ``c`` of the true calibration (seen or hidden alike)."""
+        bodies = self.gt_bodies
+        con = bodies.contacts(CONTACT_DISTANCE)
+        pts = np.concatenate([bodies.verts_a[t, con.vertices_a[t]], bodies.verts_b[t, con.vertices_b[t]]])
+        hit = np.zeros(shape, dtype=bool)
+        if not len(pts):
+            return hit
+        cam = self.projection_rig[c]
+        uv = np.rint(cam.project(pts[cam.in_front(pts)])).astype(np.int64).reshape(-1, 2)
+        inside = (uv[:, 0] >= 0) & (uv[:, 0] < shape[1]) & (uv[:, 1] >= 0) & (uv[:, 1] < shape[0])
+        hit[uv[inside, 1], uv[inside, 0]] = True
+        return within_px(hit, k)
 
 
 def _samples(metrics: list[Metric], data: _RunInputs, n_actors: int) -> dict[str, object]:
@@ -249,11 +330,18 @@ def _samples(metrics: list[Metric], data: _RunInputs, n_actors: int) -> dict[str
             continue
         key = (m.inputs, m.compute, tuple(sorted(m.options.items())))
         if key not in done:
-            if INPUTS[m.inputs].per_actor:
-                done[key] = [m.samples(*data.get(m.inputs, i)) for i in range(n_actors)]
+            inp = INPUTS[m.inputs]
+            if inp.per_actor:
+                done[key] = [m.samples(*data.get(m.inputs, i), **({"actor": i} if inp.all_actors else {}))
+                             for i in range(n_actors)]
             else:
                 done[key] = m.samples(*data.get(m.inputs))
         out[m.name] = done[key]
+    for m in metrics:  # a frame selection keeps its base metric's samples at those frames (axis 0)
+        if m.frames != "all":
+            mask = data.frame_mask(m.frames)
+            x = out[m.name]
+            out[m.name] = [np.asarray(a)[mask] for a in x] if isinstance(x, list) else np.asarray(x)[mask]
     return out
 
 
@@ -284,7 +372,7 @@ def score_run(sequence: str | os.PathLike | Sequence, run: str | os.PathLike | R
             or silhouette_camera_stride < 1:
         raise ValueError(f"silhouette_camera_stride must be an integer >= 1, got {silhouette_camera_stride!r}")
     data = _RunInputs(seq, run, penetration, silhouette_camera_stride)
-    metrics = [m for m in METRICS.values() if m.inputs in data.available]
+    metrics = [m for m in METRICS.values() if m.inputs in data.available and m.frames in data.selections]
     samples = _samples(metrics, data, seq.n_actors)
     index = {"per_frame": list(data.frames), "per_marker": data.marker_names, "per_view": list(seq.camera_names),
              "per_part": list(PARTS)}

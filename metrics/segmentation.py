@@ -12,13 +12,33 @@ the mask. Pixels beyond the image edge count as *inside* the mask (erosion borde
 the image border is not an object contour, so a person cut by the frame edge gets no
 boundary along it. The boundary is a closed 8-connected curve one pixel thick on the inner
 side of the contour.
+
+Boundary band between the persons (used by :func:`iou_band`): the pixels of each person
+within ``k`` px of a pixel of another person in the *ground-truth* labels,
+
+    band = {x : L(x) > 0 and dist(x, {y : L(y) > 0, L(y) != L(x)}) <= k}
+
+(Euclidean distance between pixel centres, ``cv2.distanceTransform`` with ``DIST_L2`` and the
+precise mask), i.e. the pixels of person 1 near person 2 and those of person 2 near person 1.
+``k`` scales with the image: ``k = max(1, round(k0 * W / 324))`` for an image ``W`` pixels wide,
+``k0`` = :data:`BAND_K0` = 4 px at the ``small`` preset's 324 px (1 px at the ``tiny`` preset's
+96, 16 px at the ``paper`` preset's 1296; halves round up). The band is where the two
+persons' masks are hardest to separate (touching or overlapping in the image, in contact in
+3D or not).
 """
 from __future__ import annotations
 
+import cv2
 import numpy as np
 from scipy import ndimage
 
-__all__ = ["iou", "boundary_mask", "boundary_fscore", "person_boundary_f", "segmentation_scores"]
+__all__ = ["iou", "boundary_mask", "boundary_fscore", "person_boundary_f", "segmentation_scores", "BAND_K0",
+           "BAND_REF_WIDTH", "band_width_px", "within_px", "person_boundary_band", "restrict_labels", "iou_band"]
+
+#: Width of the boundary band between the persons at the reference width (px).
+BAND_K0 = 4.0
+#: The reference image width of :data:`BAND_K0`: the ``small`` preset's 324 px.
+BAND_REF_WIDTH = 324
 
 _CROSS = ndimage.generate_binary_structure(2, 1)
 
@@ -125,3 +145,64 @@ def segmentation_scores(gt_labels: np.ndarray, pred_labels: np.ndarray, *, n_per
     if int(n_persons) != n_persons or n_persons < 0:
         raise ValueError(f"segmentation_scores: n_persons must be a non-negative integer, got {n_persons!r}")
     return {k: (iou(g, p, person=k), person_boundary_f(g, p, person=k)) for k in range(1, int(n_persons) + 1)}
+
+
+def band_width_px(width: int, k0: float = BAND_K0, ref_width: int = BAND_REF_WIDTH) -> int:
+    """The band width ``k = max(1, round(k0 * width / ref_width))`` px (halves round up)."""
+    if not (width > 0 and k0 >= 0 and ref_width > 0):
+        raise ValueError(f"band_width_px: width and ref_width must be > 0 and k0 >= 0, got {width!r}, {ref_width!r}, {k0!r}")
+    return max(1, int(np.floor(k0 * width / ref_width + 0.5)))
+
+
+def within_px(mask: np.ndarray, k: float) -> np.ndarray:
+    """(H, W) bool: the pixels within ``k`` px (Euclidean, between pixel centres) of a pixel of
+    ``mask`` (the mask itself included); all False for an empty mask."""
+    m = np.asarray(mask, dtype=bool)
+    out = np.zeros(m.shape, dtype=bool)
+    if m.ndim != 2 or not m.any():
+        return out
+    # only the mask's bounding box grown by k can be within k: the transform runs on that crop
+    r = int(np.ceil(k))
+    rows, cols = np.flatnonzero(m.any(axis=1)), np.flatnonzero(m.any(axis=0))
+    y0, y1 = max(rows[0] - r, 0), min(rows[-1] + r + 1, m.shape[0])
+    x0, x1 = max(cols[0] - r, 0), min(cols[-1] + r + 1, m.shape[1])
+    crop = m[y0:y1, x0:x1]
+    # distance of every pixel to the nearest zero of the source: the mask's pixels are the zeros
+    d = cv2.distanceTransform(np.where(crop, 0, 1).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    out[y0:y1, x0:x1] = d <= k + 1e-4  # float32 distances: an exact k (e.g. 3-4-5) is within
+    return out
+
+
+def person_boundary_band(gt_labels: np.ndarray, *, k: float) -> np.ndarray:
+    """(H, W) bool: the boundary band between the persons of ``gt_labels`` (module docstring):
+    the pixels of each person within ``k`` px of a pixel of another person."""
+    g = _labels(gt_labels, "gt_labels", "person_boundary_band")
+    band = np.zeros(g.shape, dtype=bool)
+    persons = [int(v) for v in np.unique(g) if v > 0]
+    if len(persons) >= 2:
+        for q in persons:
+            band |= (g > 0) & (g != q) & within_px(g == q, k)
+    return band
+
+
+def restrict_labels(gt_labels: np.ndarray, pred_labels: np.ndarray, region: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Both label images set to 0 (background) outside the pixels of ``region`` (H, W) bool:
+    a label metric of the results reads only those pixels (``iou_fg``, ``iou_band``, ``iou_contact``)."""
+    return np.where(region, gt_labels, 0), np.where(region, pred_labels, 0)
+
+
+def iou_band(gt_labels: np.ndarray, pred_labels: np.ndarray, *, person: int, k0: float = BAND_K0,
+             ref_width: int = BAND_REF_WIDTH) -> float:
+    """IoU of one person's masks restricted to the boundary band between the persons.
+
+    With ``B = person_boundary_band(gt_labels, k)``, ``k = band_width_px(W, k0, ref_width)`` for
+    the image width ``W``, ``G = (gt_labels == person) & B`` and ``P = (pred_labels == person) & B``:
+    ``iou_band = |P & G| / |P | G|``, i.e. :func:`iou` of the images restricted to the band
+    (:func:`restrict_labels`). NaN when the band is empty (fewer than two persons in the
+    ground truth, or they are more than k px apart): such images are not counted.
+    """
+    g = _labels(gt_labels, "gt_labels", "iou_band")
+    p = _labels(pred_labels, "pred_labels", "iou_band")
+    _same(g, p, "gt_labels", "pred_labels", "iou_band")
+    band = person_boundary_band(g, k=band_width_px(g.shape[1], k0, ref_width))
+    return iou(*restrict_labels(g, p, band), person=person)

@@ -5,6 +5,7 @@ import json
 import re
 import shutil
 import subprocess
+import sys
 
 import numpy as np
 import pandas as pd
@@ -441,3 +442,76 @@ def test_surface_error_per_body_part_section_means_per_tracker_and_group(tmp_pat
     assert cells[2] == "12.0" and cells[3] == "13.0"  # pelvis, then the next part: +1 mm
     line = next(l for l in section.splitlines() if l.startswith("| beta | g2 |"))
     assert [c.strip() for c in line.strip("|").split("|")][2] == "122.0"
+
+
+# --- interaction metrics: the "Interaction" tables and names with '@' ---------------------------
+
+def interaction_results():
+    """small_results plus the interaction metrics (names with '@' among them) on seq1 for alpha
+    and beta; gamma has none."""
+    rows = [r for r in small_results().to_dict("records")]
+    spec = {"alpha": dict(contact_f1=0.8, contact_distance_mm=12.0, pair_pa_mpjpe_mm=20.0, idf1=1.0, hota_assa=0.9,
+                          penetration_max_mm=15.0, gt_penetration_max_mm=4.0, iou_band=0.7),
+            "beta": dict(contact_f1=0.6, contact_distance_mm=30.0, pair_pa_mpjpe_mm=25.0, idf1=0.7, hota_assa=0.5,
+                         penetration_max_mm=9.0, gt_penetration_max_mm=4.0, iou_band=0.75)}
+    for t, ms in spec.items():
+        ms["marker_mean_mm@contact"] = 11.0 if t == "alpha" else 14.0
+        ms["mpjpe_mm@contact"] = 31.0 if t == "alpha" else 29.0
+        for m, v in ms.items():
+            rows.append(_row("seq1", t, m, v))
+        rows.append(_row("seq1", t, "mpjpe_mm@contact", 30.0, "A"))
+    return pd.DataFrame(rows)
+
+
+def test_interaction_tables_show_contact_identity_and_penetration_beside_the_ground_truths(tmp_path):
+    res_dir = write_folder(tmp_path / "results", interaction_results())
+    info = build_leaderboard(res_dir, tmp_path / "out")
+    md = info["markdown"].read_text()
+    html = info["html"].read_text()
+    assert "## Interaction" in md and 'id="interaction"' in html
+    seq1 = md.split("## Sequence: seq1", 1)[1].split("## Sequence: seq2", 1)[0]
+    assert "Interaction:" in seq1 and "Interaction:" not in md.split("## Sequence: seq2", 1)[1]  # seq2 has none
+    table = [line for line in seq1.split("Interaction:", 1)[1].splitlines() if line.startswith("|")]
+    head = [h.strip() for h in table[0].strip("|").split("|")]
+    assert head[:3] == ["Tracker", "Contact F1 ↑", "Contact point error (mm) ↓"]
+    assert "Marker mean @contact (mm) ↓" in head and "IDF1 ↑" in head and "Band IoU ↑" in head
+    # the estimate's penetration right beside the ground truth's
+    assert head.index("GT penetration max (mm) ↓") == head.index("Penetration max (mm) ↓") + 1
+    rows = {r.split("|")[1].strip(): r for r in table[2:]}
+    assert set(rows) == {"alpha", "beta", "gamma"}
+    assert "**0.8000**" in rows["alpha"] and "**30.0**" not in rows["beta"]  # best F1 in bold; worst distance not
+    assert "| 4.0 |" in rows["alpha"] and "**4.0**" not in md  # equal ground truth: nothing stands out
+    # '@' names reach the definitions, and the HTML escapes nothing away
+    assert "(`marker_mean_mm@contact`)" in md and "<code>mpjpe_mm@contact</code>" in html
+    assert "Marker mean @contact (mm) ↓" in html
+    # results without the interaction metrics get no interaction table (pages as before)
+    plain = build_leaderboard(write_folder(tmp_path / "plain"), tmp_path / "plain_out")["markdown"].read_text()
+    assert "Interaction" not in plain
+
+
+def test_plot_file_names_are_safe_for_metric_names_with_an_at():
+    from mhhi.leaderboards.plots import plot_filename, safe_name
+
+    assert safe_name("mpjpe_mm@contact") == "mpjpe_mm_contact"
+    assert safe_name("marker_mean_mm") == "marker_mean_mm"  # unchanged for the existing names
+    assert plot_filename("seq 1/a", "frames@contact") == "seq_1_a_frames_contact.png"
+    assert plot_filename("seq1", "frames") == "seq1_frames.png"
+
+
+def test_gate_baselines_and_checks_metric_names_with_an_at(tmp_path):
+    df = interaction_results()
+    p = tmp_path / "b.json"
+    b = write_baseline(df, p, metrics=["mpjpe_mm@contact", "contact_f1"])
+    keys = {(e["tracker"], e["actor"], e["metric"]) for e in b["entries"]}
+    assert ("alpha", "all", "mpjpe_mm@contact") in keys and ("alpha", "A", "mpjpe_mm@contact") in keys
+    assert read_baseline(p) == b
+    assert check(df, p).ok
+    worse = df.copy()
+    sel = (worse["tracker"] == "alpha") & (worse["metric"] == "mpjpe_mm@contact") & (worse["actor"] == "all")
+    worse.loc[sel, "value"] += 10.0
+    rep = check(worse, p)
+    assert not rep.ok and "seq1 / alpha / all / mpjpe_mm@contact: baseline 31.00 mm, now 41.00 mm" in rep.text()
+    res_dir = write_folder(tmp_path / "res", worse)
+    r = subprocess.run([sys.executable, "-m", "mhhi", "leaderboard", "check", str(res_dir), "--baseline", str(p)],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 1 and "mpjpe_mm@contact" in r.stdout

@@ -17,8 +17,13 @@ EXPECTED = [
     "marker_mean_mm", "marker_std_mm", "marker_median_mm", "marker_p90_mm", "marker_max_mm", "marker_frame_max_mm",
     "mpjpe_mm", "pa_mpjpe_mm", "pck50", "pck100", "pck150", "pcp",
     "surface_mean_mm", "surface_p90_mm", "surface_part_mean_mm", "silhouette_iou",
-    "iou", "iou_fg", "boundary_f",
-    "identity_swaps", "penetration_mean_mm", "penetration_max_mm", "seconds_per_frame",
+    "marker_mean_mm@contact", "mpjpe_mm@contact", "pa_mpjpe_mm@contact", "surface_mean_mm@contact",
+    "iou", "iou_fg", "boundary_f", "iou_band", "iou_contact",
+    "idf1", "hota_assa", "identity_swaps",
+    "contact_precision", "contact_recall", "contact_f1", "contact_distance_mm", "gt_contact_frames",
+    "pair_pa_mpjpe_mm", "root_vector_error_mm", "depth_order_accuracy",
+    "penetration_mean_mm", "gt_penetration_mean_mm", "penetration_max_mm", "gt_penetration_max_mm",
+    "seconds_per_frame",
 ]
 
 
@@ -81,8 +86,12 @@ def test_a_duplicate_name_or_a_bad_field_is_refused_naming_it():
 X = np.array([[1.0, 3.0, np.nan], [4.0, 6.0, 8.0]])
 
 
+#: reductions of samples of a given shape (per-frame counts, ratios per threshold; test_interaction_metrics)
+SHAPED = {"pooled_precision", "pooled_recall", "pooled_f1", "mean_of_pooled_ratios"}
+
+
 def test_reductions_hand_computed():
-    r = {name: reduce(name, X) for name in REDUCTIONS}
+    r = {name: reduce(name, X) for name in REDUCTIONS if name not in SHAPED}
     assert r["nanmean"] == pytest.approx(22 / 5)
     # deviations from 4.4: -3.4 -1.4 -0.4 1.6 3.6, squares sum to 29.2, population variance 5.84
     assert r["nanstd"] == pytest.approx(math.sqrt(5.84))

@@ -108,8 +108,9 @@ def test_summary_rows_are_ordered_by_group_then_actor_then_registry(liu2011_scor
 
 
 def test_detail_rows_come_from_the_breakdowns(liu2011_score):
-    """per_frame: marker_mm, mpjpe_mm and surface_mm per actor, iou per actor and pair;
-    per_marker: marker_mean_mm per actor; per_view: iou (actors and pair), boundary_f and
+    """per_frame: marker_mm, mpjpe_mm and surface_mm per actor, iou, iou_band and iou_contact per actor and pair,
+    contact_distance_mm, gt_contact and pair_pa_mpjpe_mm for the pair; per_marker:
+    marker_mean_mm per actor; per_view: iou (actors and pair), boundary_f, iou_band and
     silhouette_iou (actors); per_part: surface_mm (actors); the per-frame rows of an actor
     average to its summary value where that is a plain mean."""
     d = liu2011_score
@@ -117,7 +118,11 @@ def test_detail_rows_come_from_the_breakdowns(liu2011_score):
     want = {(t, m, a) for t, m, who in (("per_frame", "marker_mm", actors), ("per_frame", "mpjpe_mm", actors),
                                         ("per_frame", "surface_mm", actors),
                                         ("per_frame", "iou", with_pair), ("per_marker", "marker_mean_mm", actors),
+                                        ("per_frame", "iou_band", with_pair), ("per_frame", "iou_contact", with_pair),
+                                        ("per_frame", "contact_distance_mm", (PAIR,)), ("per_frame", "gt_contact", (PAIR,)),
+                                        ("per_frame", "pair_pa_mpjpe_mm", (PAIR,)),
                                         ("per_view", "iou", with_pair), ("per_view", "boundary_f", actors),
+                                        ("per_view", "iou_band", actors),
                                         ("per_view", "silhouette_iou", actors), ("per_part", "surface_mm", actors))
             for a in who}
     got = {(t, r["metric"], r["actor"]) for t in ("per_frame", "per_marker", "per_view", "per_part") for r in d[t]}
