@@ -4,6 +4,8 @@
 from __future__ import annotations
 
 import os
+
+import numpy as np
 from pathlib import Path
 
 from mhhi.atomic import atomic_write_bytes, atomic_write_text
@@ -97,8 +99,9 @@ def build_leaderboard(results_dir: str | os.PathLike, out_dir: str | os.PathLike
         claims = [claims_view(rows, groups)]
         ref = reference or folder.suite["claims"][0]["reference"]
         paper_tracker = next((c["reference"] for c in folder.suite["claims"] if c["metric"].startswith("marker")), ref)
-        claims.append(paper_view(paper_rows(folder.results, folder.suite, paper_tracker, folder.per_frame), paper_tracker, PAPER,
-                                 sequence_resolutions(results_dir, seqs)))
+        prows = paper_rows(folder.results, folder.suite, paper_tracker, folder.per_frame)
+        if any(np.isfinite(r.get("marker_mean_mm", np.nan)) for r in prows):  # a segmentation suite has no marker errors
+            claims.append(paper_view(prows, paper_tracker, PAPER, sequence_resolutions(results_dir, seqs)))
     md = atomic_write_text(out / "leaderboard.md", render_markdown(folder, title=title, primary=primary, plots=md_plots,
                                                                    paired=paired or None, claims=claims))
     html = atomic_write_text(out / "leaderboard.html", render_html(folder, title=title, primary=primary, plots=html_plots,

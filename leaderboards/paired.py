@@ -108,6 +108,8 @@ def paired_differences(per_frame: pd.DataFrame, reference: str, metric: str = "i
         condition against the full model under the same condition)
     groups : sequence -> group label; each group also gets pooled rows over its sequences
         (``sequence == "pooled <group>"``, pooled and resampled like the overall row)
+    Pooled rows average the sequences with at least two paired frames (a single frame has no
+    spread to resample; its own row shows its difference without an interval).
     Raises ValueError naming the metric or the reference when there is nothing to compare."""
     if metric not in PER_FRAME_METRIC:
         raise ValueError(f"paired differences: metric {metric!r} has no per-frame values; "
@@ -159,9 +161,12 @@ def paired_differences(per_frame: pd.DataFrame, reference: str, metric: str = "i
             rows.append((trk, ref, seq, n, ref_means[-1], trk_means[-1], deltas[-1], lo, hi, _verdict(lo, hi, hib)))
         if not deltas:
             continue
-        pools = [("pooled", list(range(len(done))))]
+        # a sequence with a single paired frame has no interval of its own and would enter the
+        # pooled one without its spread: the pooled rows take the sequences with two or more frames
+        pooled = [i for i, (_, n, _) in enumerate(done) if n >= 2]
+        pools = [("pooled", pooled)]
         for g in dict.fromkeys((groups or {}).values()):
-            pools.append((f"pooled {g}", [i for i, (sq, _, _) in enumerate(done) if (groups or {}).get(sq) == g]))
+            pools.append((f"pooled {g}", [i for i in pooled if (groups or {}).get(done[i][0]) == g]))
         for label, idx in pools:
             if not idx:
                 continue
