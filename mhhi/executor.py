@@ -88,10 +88,15 @@ class InlineExecutor(Executor):
 
 
 def _ignore_sigint() -> None:
-    """Pool workers ignore Ctrl-C (SIGINT goes to the whole process group): the parent alone
-    reports the interrupt, once, while each worker finishes (and atomically writes) its job."""
+    """Pool workers leave Ctrl-C to the parent: each moves to a process group of its own (the
+    terminal's SIGINT goes to the foreground group only) and ignores SIGINT. Ignoring alone is not
+    enough: Mitsuba installs its own SIGINT handler during a render, which cancels the render (a
+    partial image) before restoring the ignored one. The parent reports the interrupt, once, while
+    each worker finishes (and atomically writes) its job."""
     import signal
 
+    if hasattr(os, "setpgrp"):
+        os.setpgrp()
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
