@@ -330,7 +330,8 @@ class SequenceWriter:
             old = SequenceMeta.load(root / META_FILE)
         except SequenceError as exc:
             return [f"existing meta.json is unreadable: {exc}"]
-        diffs = _meta_diff(old.to_dict(), self.meta.to_dict())
+        # notes are free text (they name the Mitsuba variant that rendered): not a setting
+        diffs = _meta_diff(old.to_dict(), self.meta.to_dict(), ignore=("created", "notes"))
         if diffs:
             return diffs
         calib = root / CALIBRATION_DIR

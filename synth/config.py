@@ -89,6 +89,13 @@ class SynthConfig:
         on the bodies (high-contrast random ones, or everyday knit, denim and print) and whether
         actor B wears actor A's colours (None = the level's)
     jpeg_quality : quality (1-100) of ``images/`` when ``image_ext`` is ``jpg`` (None = 95)
+    integrator : ``path`` (None: path tracing, ``max_depth`` 3: direct light and one bounce) or
+        ``direct`` (direct light only: no indirect light, so darker shadows and a darker image;
+        :func:`mhhi.synth.render.studio_scene_dict`)
+    denoise : denoise the colour renders (frames and plates) with Intel Open Image Denoise before
+        the camera model (:mod:`mhhi.synth.denoise`, the optional extra ``mhhi[denoise]``):
+        ``true`` (= ``"high"``), ``"high"``, ``"balanced"`` or ``"fast"`` (OIDN's networks);
+        None or false = off. Meant with a low ``spp`` (e.g. 4)
 
     With ``calibration_error`` unset the level's error is used (0.3 px at ``studio`` and
     ``hard``); ``{"rms_px": 0}`` asks for the exact calibration at any level.
@@ -130,6 +137,8 @@ class SynthConfig:
     studio: dict | None = None
     appearance: dict | None = None
     jpeg_quality: int | None = None
+    integrator: str | None = None
+    denoise: str | bool | None = None
 
     def __post_init__(self) -> None:
         if self.preset not in PRESETS:
@@ -222,6 +231,29 @@ class SynthConfig:
             if self.image_ext != "jpg":
                 raise ConfigError(f"jpeg_quality is given but image_ext is {self.image_ext!r}; set image_ext to 'jpg'")
             self.jpeg_quality = int(q)
+        self._check_render_options()
+
+    def _check_render_options(self) -> None:
+        from .denoise import QUALITIES
+
+        if self.integrator is not None:
+            from .render import INTEGRATORS
+
+            if self.integrator not in INTEGRATORS:
+                raise ConfigError(f"integrator must be null or one of {', '.join(INTEGRATORS)}, got {self.integrator!r}")
+            if self.integrator == "path":  # the default: saved as absent
+                self.integrator = None
+        d = self.denoise
+        if d is False:
+            self.denoise = None
+        elif d is True:
+            self.denoise = "high"
+        elif d is not None and d not in QUALITIES:
+            raise ConfigError(f"denoise must be null, true, false or one of {', '.join(QUALITIES)}, got {d!r}")
+
+    def effective_integrator(self) -> str:
+        """The colour integrator: ``integrator`` or ``path``."""
+        return self.integrator or "path"
 
     # ------------------------------------------------------------------ the level's defaults
 
@@ -398,7 +430,7 @@ class SynthConfig:
         if d["distortion"] is None:  # absent = pinhole, as in configs saved before the key existed
             del d["distortion"]
         for key in ("calibration", "calibration_source", "world_transform", "calibration_error", "wardrobe",
-                    "camera_effects", "studio", "appearance", "jpeg_quality"):
+                    "camera_effects", "studio", "appearance", "jpeg_quality", "integrator", "denoise"):
             if d[key] is None:  # absent = the preset's rig, as in configs saved before the keys existed
                 del d[key]
         return json.loads(json.dumps(d, allow_nan=False))  # tuples -> lists, JSON-able

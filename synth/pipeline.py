@@ -25,7 +25,8 @@
 5. renders every missing frame (frames are independent jobs on :func:`mhhi.executor.make_executor`):
    skin both actors, render colour (``spp``; through the camera model of :mod:`mhhi.synth.sensor`
    when the config or its level switches an effect on: sub-frames for motion blur and sync
-   offsets, then noise, mosaic, white balance, exposure, vignetting), labels and depth of all cameras (batched), derive the
+   offsets, then noise, mosaic, white balance, exposure, vignetting; with ``denoise`` each render is
+   denoised first, :mod:`mhhi.synth.denoise`), labels and depth of all cameras (batched), derive the
    foreground silhouette by background subtraction, and write images, silhouettes, gt labels,
    depth, gt silhouettes (person > 0) and the gt frame (poses, joints, markers, marker
    visibility, ``penetration_mm``);
@@ -198,13 +199,26 @@ def _worker_state(path: str) -> dict:
             "writer": SequenceWriter(path, seq.meta, seq.rig, true_rig=gt_rig,
                                      jpeg_quality=config.jpeg_quality or 95, lock=False),
             "actors": actors,
-            "renderer": Renderer(true_rig, actors, studio=config.effective_studio()),
+            "renderer": Renderer(true_rig, actors, studio=_render_studio(config)),
             "effects": config.effective_camera_effects(),
             "plates": {},
         }
         _WORKER.clear()  # one sequence at a time per process: free the previous renderer
         _WORKER[key] = st
     return st
+
+
+def _render_studio(config: SynthConfig) -> dict:
+    """The renderer's scene options: the config's studio, with its integrator when not ``path``."""
+    studio = config.effective_studio()
+    if config.effective_integrator() != "path":
+        studio["integrator"] = config.effective_integrator()
+    return studio
+
+
+def _denoise_kw(config: SynthConfig) -> dict:
+    """The renderer's ``denoise`` keyword when the config denoises (none otherwise: the calls of before)."""
+    return {} if config.denoise is None else {"denoise": config.denoise}
 
 
 def _plate(st: dict, cam: int) -> np.ndarray:
@@ -222,12 +236,12 @@ def render_plates(path: str, cams: list[int]) -> None:
     # always all cameras in one batch (a camera's noise depends on its batch), write the missing
     spp, seed = cfg.plate_spp or 4 * cfg.spp, frame_seed(cfg.seed, _PLATE)
     if _through_camera(st):
-        linear = r.render_colors_linear(spp=spp, seed=seed)
+        linear = r.render_colors_linear(spp=spp, seed=seed, **_denoise_kw(cfg))
         imgs = [None] * len(linear)
         for c in cams:
             imgs[c] = _plate_through_camera(st, c, linear[c])
     else:
-        imgs = r.render_colors(spp=spp, seed=seed)
+        imgs = r.render_colors(spp=spp, seed=seed, **_denoise_kw(cfg))
     for c in cams:
         w.write_background(c, imgs[c])
     st["plates"].clear()
@@ -306,7 +320,7 @@ def render_frame_with(st: dict, f: int, poses: np.ndarray, penetration: float | 
     else:
         r.set_poses(verts)
         t1 = time.perf_counter()
-        rgbs = r.render_colors(spp=cfg.spp, seed=frame_seed(cfg.seed, f))
+        rgbs = r.render_colors(spp=cfg.spp, seed=frame_seed(cfg.seed, f), **_denoise_kw(cfg))
         t2 = time.perf_counter()
         labels = r.render_all_labels()
         t3 = time.perf_counter()
@@ -392,14 +406,28 @@ def _render_through_cameras(st: dict, f: int, poses: np.ndarray, verts: list, ne
     linear: list = [None] * len(rig)
     labels: list = [None] * len(rig)
     n = 0
+    den = cfg.denoise
+
+    def subframes(spp: int, seed: int, cams=None) -> list:
+        # denoising: the views with their albedo and normal, denoised once from their mean
+        if den is not None:
+            return r.render_views(spp=spp, seed=seed, cams=cams, aux=True)
+        return r.render_colors_linear(spp=spp, seed=seed, cams=cams)
+
+    def mean(c: int, items: list):
+        if den is None:
+            return np.mean(items, axis=0)  # equal weight per sub-frame time
+        view = {key: np.mean([v[key] for v in items], axis=0) for key in items[0]}
+        return r.finish_view(c, view, denoise=den)
+
     if not any(offsets):  # synchronised: all cameras in one batch per sub-frame time
         imgs = []
         for k, (tau, spp) in enumerate(zip(times[0], split)):
             r.set_poses(_vertices_at(at_frame, f, tau, n_frames))
-            imgs.append(r.render_colors_linear(spp=spp, seed=_subframe_seed(cfg.seed, f, k)))
+            imgs.append(subframes(spp, _subframe_seed(cfg.seed, f, k)))
             n += len(rig)
         for c in range(len(rig)):
-            linear[c] = np.mean([im[c] for im in imgs], axis=0)  # equal weight per sub-frame time
+            linear[c] = mean(c, [im[c] for im in imgs])
         r.set_poses(verts)
         labels = r.render_all_labels()
     else:  # each camera at its own times
@@ -407,9 +435,9 @@ def _render_through_cameras(st: dict, f: int, poses: np.ndarray, verts: list, ne
             imgs = []
             for k, (tau, spp) in enumerate(zip(times[c], split)):
                 r.set_poses(_vertices_at(at_frame, f, tau, n_frames))
-                imgs.append(r.render_colors_linear(spp=spp, seed=_subframe_seed(cfg.seed, f, k, c), cams=[c])[0])
+                imgs.append(subframes(spp, _subframe_seed(cfg.seed, f, k, c), cams=[c])[0])
                 n += 1
-            linear[c] = np.mean(imgs, axis=0)
+            linear[c] = mean(c, imgs)
             r.set_poses(_vertices_at(at_frame, f, offsets[c] * cfg.fps / 1000.0, n_frames))
             labels[c] = r.render_all_labels(cams=[c])[0]
     rgbs = [_develop(st, c, linear[c], f) for c in range(len(rig))]
@@ -550,6 +578,29 @@ def _rig_note(config: SynthConfig) -> str:
     return f"calibration {config.calibration_source or 'given'}, {config.fps:g} fps of the {config.preset} preset"
 
 
+def _render_note(config: SynthConfig) -> str:
+    """How the images were rendered, for meta.json's notes: the Mitsuba variant chosen here
+    (:func:`mhhi.synth.mitsuba_variant.choose_variant`; another variant renders other images for
+    the same seed, so a resume there is refused), the spp, a non-default integrator, the denoiser."""
+    from .mitsuba_variant import choose_variant
+
+    note = f"rendered with Mitsuba {choose_variant()} at {config.spp} spp"
+    if config.effective_integrator() != "path":
+        note += f", {config.effective_integrator()} integrator"
+    if config.denoise is not None:
+        note += f", denoised with OIDN ({config.denoise})"
+    return note
+
+
+def _check_denoiser(config: SynthConfig) -> None:
+    if config.denoise is not None:
+        from .denoise import available
+
+        if not available():
+            raise ConfigError(f"denoise is {config.denoise!r} but Intel Open Image Denoise is not available here: "
+                              f"pip install 'mhhi[denoise]' (the pyoidn package), or set denoise to null")
+
+
 def _poses_digest(poses: np.ndarray) -> str:
     return hashlib.sha256(np.ascontiguousarray(poses, dtype=np.float64).tobytes()).hexdigest()
 
@@ -583,6 +634,7 @@ def synthesize(config: SynthConfig, out: str | os.PathLike, *, poses: np.ndarray
     stats: dict[str, Any] = {} if timings is None else timings
     out = Path(out)
     rig = config.rig()
+    _check_denoiser(config)
     t0 = time.perf_counter()
     cast = build_cast(config)
     actors = cast["bodies"]
@@ -607,7 +659,7 @@ def synthesize(config: SynthConfig, out: str | os.PathLike, *, poses: np.ndarray
         actors=list(config.actor_names), image_ext=config.image_ext, has_ground_truth=True,
         generator=GeneratorInfo(GENERATOR_NAME, GENERATOR_VERSION, gen_config, config.seed),
         notes=f"synthetic {config.interaction} ({_rig_note(config)}, realism {config.realism}), "
-              f"rendered with Mitsuba at {config.spp} spp",
+              f"{_render_note(config)}",
     )
     est_rig = config.estimated_rig(rig)  # what calibration/ holds; the images are rendered with rig
     w = SequenceWriter(out, meta, est_rig, overwrite=overwrite, true_rig=None if est_rig is rig else rig,

@@ -157,6 +157,7 @@ def studio_scene_dict(
     light_radiance: float = 4.4,
     ambient: float = 0.1,
     max_depth: int = 3,
+    integrator: str = "path",
     light_sampling_weight: float = 30.0,
     lights: str = "single",
     kelvin: float = 3200.0,
@@ -169,7 +170,8 @@ def studio_scene_dict(
     well outside the 4.5 m camera ring), one square area light of side ``light_size`` facing
     down at ``light_height`` above the centre (soft shadows), a dim constant environment
     ``ambient`` and a ``path`` integrator (``max_depth`` 3: direct light and one diffuse
-    bounce; deeper paths cost time for a barely different image). All lengths in metres. At
+    bounce; deeper paths cost time for a barely different image; ``integrator="direct"``:
+    direct light only, :func:`_integrator_dict`). All lengths in metres. At
     the default height of 4 m the light stays out of the studio cameras' views (the 1.2 m
     cameras see up to about 3.3 m at the far side of the capture area).
 
@@ -196,7 +198,7 @@ def studio_scene_dict(
     grey = lambda a: {"type": "diffuse", "reflectance": {"type": "rgb", "value": [a, a, a]}}  # noqa: E731
     d: dict[str, Any] = {
         "type": "scene",
-        "integrator": {"type": "path", "max_depth": max_depth},
+        "integrator": _integrator_dict(integrator, max_depth),
         "floor": {
             "type": "rectangle",
             "to_world": T().scale([floor_size / 2, floor_size / 2, 1.0]),
@@ -232,6 +234,21 @@ def studio_scene_dict(
                     "sampling_weight": float(light_sampling_weight)},
     }
     return d
+
+
+#: the integrators a config may choose (``SynthConfig.integrator``)
+INTEGRATORS = ("path", "direct")
+
+
+def _integrator_dict(name: str, max_depth: int) -> dict:
+    """``path``: unidirectional path tracing to ``max_depth`` (3: direct light and one diffuse
+    bounce); ``direct``: direct light only (one emitter sample and one BSDF sample per camera-ray
+    hit, combined by multiple importance sampling; no indirect light)."""
+    if name == "path":
+        return {"type": "path", "max_depth": int(max_depth)}
+    if name == "direct":
+        return {"type": "direct"}
+    raise ValueError(f"integrator must be one of {INTEGRATORS}, got {name!r}")
 
 
 def _clutter(rig: Rig | None, seed: int) -> dict:
@@ -273,6 +290,10 @@ def check_studio_options(d: Any) -> dict:
 
 
 # --------------------------------------------------------------------------- renderer
+
+#: samples per pixel of the denoiser's guides (albedo, normal), jittered: anti-aliased like the
+#: colour (one sample at the pixel centre would alias them; docs/performance.md)
+GUIDE_SPP = 4
 
 
 def _linear_to_srgb8(img: np.ndarray) -> np.ndarray:
@@ -323,6 +344,10 @@ class Renderer:
         if studio.get("clutter"):
             studio.setdefault("rig", self.rig)
         scene = studio_scene_dict(**studio)
+        #: the denoiser's guides: albedo and shading normal (channels R, G, B, x, y, z) of the
+        #: camera rays' first hits, a pass apart from the colour (one ray per sample; nesting the
+        #: path tracer in the AOV integrator is slower: docs/performance.md)
+        self._guides = mi.load_dict({"type": "aov", "aovs": "al:albedo,nn:sh_normal"})
         #: the light's colour at the capture area's centre, linear RGB with G = 1 (what a
         #: camera's white balance divides by): white for the single light
         self.illuminant = np.ones(3)
@@ -464,10 +489,17 @@ class Renderer:
     def _finish_color(self, c: int, linear: np.ndarray) -> np.ndarray:
         return _linear_to_srgb8(self._finish_linear(c, linear))
 
-    def render_colors_linear(self, spp: int = 16, seed: int = 0, cams: Sequence[int] | None = None) -> list[np.ndarray]:
+    def render_colors_linear(self, spp: int = 16, seed: int = 0, cams: Sequence[int] | None = None,
+                             denoise: str | None = None) -> list[np.ndarray]:
         """:meth:`render_colors` before the sRGB encoding: ``(H, W, 3) float32`` linear RGB
         (lens-warped like them), for a camera model (:mod:`mhhi.synth.sensor`) to develop;
-        ``_linear_to_srgb8`` of these is :meth:`render_colors`."""
+        ``_linear_to_srgb8`` of these is :meth:`render_colors`. With ``denoise`` (an OIDN
+        quality, :mod:`mhhi.synth.denoise`) each view is rendered with its albedo and normal
+        (:meth:`render_views`) and denoised before the lens warp (:meth:`finish_view`)."""
+        if denoise is not None:
+            views = self.render_views(spp=spp, seed=seed, cams=cams, aux=True)
+            order = range(len(self.rig)) if cams is None else cams
+            return [self.finish_view(c, v, denoise=denoise) for c, v in zip(order, views)]
         mi, _ = _mitsuba()
         out: dict[int, np.ndarray] = {}
         for g, group in enumerate(self._groups(cams)):
@@ -481,6 +513,44 @@ class Renderer:
                 out[c] = self._finish_linear(c, tile)
         return [out[c] for c in (range(len(self.rig)) if cams is None else cams)]
 
+    def render_views(self, spp: int = 16, seed: int = 0, cams: Sequence[int] | None = None,
+                     aux: bool = True) -> list[dict[str, np.ndarray]]:
+        """The renders of ``cams`` (default all) as rendered, before any lens warp: per camera
+        ``{"color": (h, w, 3) float32 linear}``, bit-identical to :meth:`render_colors_linear`'s
+        before the warp (batched and seeded alike), and with ``aux`` the denoiser's guides
+        ``"albedo"`` and ``"normal"`` (world-space shading normal): the means over
+        :data:`GUIDE_SPP` jittered samples per pixel of a separate pass (seed ``seed`` xor
+        ``0x5BD1E995``; anti-aliased like the colour). :meth:`finish_view` denoises and warps one."""
+        mi, _ = _mitsuba()
+        out: dict[int, dict] = {}
+        for g, group in enumerate(self._groups(cams)):
+            s = (int(seed) + g * 0x9E3779B9) & 0xFFFFFFFF
+            sensor = self._color_sensors[group[0]] if len(group) == 1 else self._batch_sensor(group, False)
+            img = np.array(mi.render(self.scene, sensor=sensor, spp=int(spp), seed=s))
+            tiles = self._tiles(img, len(group))
+            if aux:
+                gimg = np.array(mi.render(self.scene, sensor=sensor, integrator=self._guides, spp=GUIDE_SPP,
+                                          seed=s ^ 0x5BD1E995))
+                guides = self._tiles(gimg, len(group))
+            for k, (c, tile) in enumerate(zip(group, tiles)):
+                v = {"color": np.ascontiguousarray(tile[..., :3], dtype=np.float32)}
+                if aux:
+                    v["albedo"] = np.ascontiguousarray(guides[k][..., 0:3], dtype=np.float32)
+                    v["normal"] = np.ascontiguousarray(guides[k][..., 3:6], dtype=np.float32)
+                out[c] = v
+        return [out[c] for c in (range(len(self.rig)) if cams is None else cams)]
+
+    def finish_view(self, c: int, view: dict[str, np.ndarray], denoise: str | None = None) -> np.ndarray:
+        """(H, W, 3) float32 linear image of camera ``c`` from its :meth:`render_views` entry:
+        denoised with OIDN at quality ``denoise`` (guided by the view's albedo and normal, when
+        present), then lens-warped (bilinear)."""
+        rgb = view["color"]
+        if denoise is not None:
+            from .denoise import denoise as oidn
+
+            rgb = oidn(rgb, view.get("albedo"), view.get("normal"), quality=denoise)
+        return self._finish_linear(c, rgb)
+
     def render_color(self, cam_index: int, spp: int = 16, seed: int = 0) -> np.ndarray:
         """Path-traced colour image ``(H, W, 3) uint8`` sRGB of camera ``cam_index``; the same
         ``seed`` gives a bit-identical image."""
@@ -488,12 +558,16 @@ class Renderer:
         img = mi.render(self.scene, sensor=self._color_sensors[cam_index], spp=int(spp), seed=int(seed) & 0xFFFFFFFF)
         return self._finish_color(cam_index, np.array(img))
 
-    def render_colors(self, spp: int = 16, seed: int = 0, cams: Sequence[int] | None = None) -> list[np.ndarray]:
+    def render_colors(self, spp: int = 16, seed: int = 0, cams: Sequence[int] | None = None,
+                      denoise: str | None = None) -> list[np.ndarray]:
         """Colour images of ``cams`` (default all), rendered together: one batched
         ``mi.render`` per image size (group ``g`` of the sizes, in camera order, uses seed
         ``seed + g * 0x9E3779B9`` mod 2^32). The same ``seed`` and ``cams`` give bit-identical
         images; the noise of a camera depends on which cameras are rendered with it (its
-        tile's place in the batch), so these are not the images of :meth:`render_color`."""
+        tile's place in the batch), so these are not the images of :meth:`render_color`.
+        ``denoise``: as :meth:`render_colors_linear`."""
+        if denoise is not None:
+            return [_linear_to_srgb8(x) for x in self.render_colors_linear(spp, seed, cams, denoise=denoise)]
         mi, _ = _mitsuba()
         out: dict[int, np.ndarray] = {}
         for g, group in enumerate(self._groups(cams)):

@@ -12,11 +12,23 @@ Actors as :class:`mhhi.synth.pipeline.SynthConfig`'s defaults (15k faces, 2048 p
 background plates are black (their cost is per sequence, not per frame). Every frame of a round
 uses another pose, so the vertex update and the BVH rebuild are real.
 
+The rendering options side by side (:data:`OPTIONS`: ``<integrator><spp>[+oidn[-quality]]``,
+the config's ``spp``, ``integrator`` and ``denoise``): ``color_option`` times the colour stage
+(render + denoise) and ``frame_option`` the whole frame with each; ``extra_info`` holds the
+samples per second (cameras x W x H x spp / median s) and the Mitsuba variant. ``quality``
+renders cameras :data:`QUALITY_CAMS` of the ``small`` preset with each option and stores PSNR and
+SSIM (8-bit sRGB, as written) against a 256-spp render of the current renderer (``path16``) in
+``extra_info`` (``--benchmark-json`` keeps them; scripts/synth_quality.py prints the full table).
+
 In ``make test`` (``--benchmark-disable``) the ``small`` benchmarks run once, untimed, as smoke
-tests and the ``paper`` ones are skipped (a paper frame takes a minute on two cores). Timings
-on a shared machine are noisy: compare medians. ``--benchmark-timer=time.process_time``
-measures CPU seconds of the process (all Dr.Jit threads), less sensitive to other load.
+tests and the ``paper`` ones are skipped (a paper frame takes a minute on two cores); the option
+and quality comparisons run only timed. Timings on a shared machine are noisy: compare medians.
+``--benchmark-timer=time.process_time`` measures CPU seconds of the process (all Dr.Jit threads),
+less sensitive to other load. ``MHHI_MITSUBA_VARIANT=cuda_ad_rgb`` runs them on a GPU
+(benchmark/gpu_check.sh runs cuda and llvm side by side).
 """
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -89,7 +101,7 @@ def test_bench_synth_color_all_cameras(benchmark, synth_state):
     r = st["renderer"]
     _run(benchmark, preset, lambda: r.render_colors(spp=16, seed=st["counter"][0]),
          setup=lambda: _set_poses(st, _next_pose(st)[1]))
-    benchmark.extra_info.update(preset=preset, n_cameras=len(st["rig"]), spp=16)
+    benchmark.extra_info.update(preset=preset, n_cameras=len(st["rig"]), spp=16, **_rate(benchmark, st["rig"], 16))
 
 
 def test_bench_synth_color_before_batching(benchmark, synth_state):
@@ -161,4 +173,131 @@ def test_bench_synth_whole_frame(benchmark, synth_state):
     preset, st = synth_state
     res = _run(benchmark, preset, lambda: pipeline.render_frame_with(st, *_next_pose(st)))
     assert res["color_renders"] == len(st["rig"])
-    benchmark.extra_info.update(preset=preset, n_cameras=len(st["rig"]), stages=res["seconds"])
+    benchmark.extra_info.update(preset=preset, n_cameras=len(st["rig"]), stages=res["seconds"], variant=_variant())
+
+
+# --------------------------------------------------------------------------- the options side by side
+
+#: option -> (integrator, spp, denoise): today's ``path16`` and the faster ones
+OPTIONS = {
+    "path16": ("path", 16, None),
+    "path4+oidn": ("path", 4, "high"),
+    "path2+oidn": ("path", 2, "high"),
+    "path4+oidn-fast": ("path", 4, "fast"),
+    "path2+oidn-fast": ("path", 2, "fast"),
+    "direct16": ("direct", 16, None),
+}
+QUALITY_CAMS = ("cam00", "cam06")
+
+
+def _variant() -> str:
+    from mhhi.synth.render import _mitsuba
+
+    return _mitsuba()[0].variant()
+
+
+def _rate(benchmark, rig, spp) -> dict:
+    """Samples per second of a colour render of ``rig`` at ``spp`` from the benchmark's median."""
+    stats = getattr(benchmark, "stats", None)
+    med = getattr(getattr(stats, "stats", None), "median", None)
+    n = sum(c.width * c.height for c in rig) * spp
+    out = {"samples": n, "variant": _variant()}
+    if med:
+        out["Msamples_per_s"] = round(n / med / 1e6, 3)
+    return out
+
+
+def _option_renderer(st, integrator):
+    from mhhi.synth.render import Renderer
+
+    key = f"renderer-{integrator}"
+    if integrator == "path":
+        return st["renderer"]
+    if key not in st:
+        st[key] = Renderer(st["rig"], st["actors"], studio={"integrator": integrator})
+    return st[key]
+
+
+def _needs(option):
+    if OPTIONS[option][2] is not None:
+        from mhhi.synth.denoise import available
+
+        if not available():
+            pytest.skip("pyoidn (mhhi[denoise]) is not installed")
+
+
+@pytest.mark.parametrize("option", list(OPTIONS))
+def test_bench_synth_color_option(benchmark, synth_state, option):
+    """The colour stage of all cameras with ``option`` (render, and denoise where it has one)."""
+    preset, st = synth_state
+    if benchmark.disabled:
+        pytest.skip("comparison only")
+    _needs(option)
+    integrator, spp, den = OPTIONS[option]
+    r = _option_renderer(st, integrator)
+
+    def setup():
+        r.set_poses([a.skin(p) for a, p in zip(st["actors"], _next_pose(st)[1])])
+
+    setup()
+    r.render_colors(spp=spp, seed=0, denoise=den)  # compile, load the network
+    _run(benchmark, preset, lambda: r.render_colors(spp=spp, seed=st["counter"][0], denoise=den), setup=setup)
+    benchmark.extra_info.update(preset=preset, option=option, n_cameras=len(st["rig"]), spp=spp,
+                                integrator=integrator, denoise=den, **_rate(benchmark, st["rig"], spp))
+
+
+@pytest.mark.parametrize("option", list(OPTIONS))
+def test_bench_synth_frame_option(benchmark, synth_state, option):
+    """The whole frame (:func:`mhhi.synth.pipeline.render_frame_with`) with ``option`` in the config."""
+    from mhhi.synth import pipeline
+
+    preset, st = synth_state
+    if benchmark.disabled:
+        pytest.skip("comparison only")
+    _needs(option)
+    integrator, spp, den = OPTIONS[option]
+    cfg = dataclasses.replace(st["config"], spp=spp, integrator=None if integrator == "path" else integrator,
+                              denoise=den)
+    sto = dict(st, config=cfg, renderer=_option_renderer(st, integrator))
+    pipeline.render_frame_with(sto, *_next_pose(st))  # warm up
+    res = _run(benchmark, preset, lambda: pipeline.render_frame_with(sto, *_next_pose(st)))
+    benchmark.extra_info.update(preset=preset, option=option, stages=res["seconds"], variant=_variant())
+
+
+@pytest.fixture(scope="module")
+def quality_state(actors):
+    """The small rig's :data:`QUALITY_CAMS`, one pose, and the 256-spp reference of ``path16``."""
+    from mhhi.app.demo import wave_motion
+    from mhhi.rig import rig_preset
+    from mhhi.synth.render import Renderer
+
+    rig = rig_preset("small").subset(list(QUALITY_CAMS))
+    verts = [a.skin(p) for a, p in zip(actors, wave_motion(actors, N_POSES)[N_POSES // 2])]
+    st = {"rig": rig, "actors": actors, "renderer": Renderer(rig, actors)}
+    st["renderer"].set_poses(verts)
+    st["verts"] = verts
+    st["reference"] = [np.asarray(x) for x in st["renderer"].render_colors(spp=256, seed=10_000)]
+    return st
+
+
+@pytest.mark.parametrize("option", list(OPTIONS))
+def test_bench_synth_quality(benchmark, quality_state, option):
+    """PSNR (dB) and SSIM of ``option``'s 8-bit images against the 256-spp reference, in
+    ``extra_info`` (the time is that of rendering the :data:`QUALITY_CAMS`)."""
+    from skimage.metrics import structural_similarity
+
+    if benchmark.disabled:
+        pytest.skip("comparison only")
+    _needs(option)
+    st = quality_state
+    integrator, spp, den = OPTIONS[option]
+    r = _option_renderer(st, integrator)
+    r.set_poses(st["verts"])
+    imgs = benchmark.pedantic(lambda: r.render_colors(spp=spp, seed=7, denoise=den), rounds=1, iterations=1)
+    X, R = np.stack(imgs).astype(np.float64), np.stack(st["reference"]).astype(np.float64)
+    psnr = 10 * np.log10(255.0 ** 2 / np.mean((X - R) ** 2))
+    ssim = np.mean([structural_similarity(x, y, channel_axis=2, gaussian_weights=True, sigma=1.5,
+                                          use_sample_covariance=False, data_range=255)
+                    for x, y in zip(imgs, st["reference"])])
+    benchmark.extra_info.update(option=option, psnr_db=round(float(psnr), 2), ssim=round(float(ssim), 4),
+                                cams=list(QUALITY_CAMS), reference_spp=256, variant=_variant())
