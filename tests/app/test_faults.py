@@ -428,7 +428,9 @@ def test_synth_interrupted_then_killed_resumes_byte_identical(tmp_path):
             and (out / "images" / "cam01" / f"{k:06d}.png").is_file()
 
     p = _mhhi(*args, "--workers", "2")
-    _wait_for(frame_done(0), p)
+    # the first finished frame, whichever it is: frame 0 may go to the worker that starts last and
+    # then finish last, when the run is already ending
+    _wait_for(lambda: any(frame_done(k)() for k in range(SYNTH["n_frames"])), p)
     os.killpg(p.pid, signal.SIGINT)
     so, se = p.communicate(timeout=120)
     assert p.returncode == 130, (so, se)
