@@ -10,8 +10,11 @@ install:
 demo: install
 	$(PY) -m mhhi demo
 
+# All tests, one pytest-xdist worker per core (TEST_JOBS=0: in this process); a file's tests stay
+# in one worker (module fixtures are built once), the CI suite's bench once per run (tests/conftest.py).
+TEST_JOBS ?= auto
 test: install
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n $(TEST_JOBS) --dist loadfile
 
 # The quick loop: every test not marked slow (no rendering, no tracking over frames, no CI suite).
 test-fast: install

@@ -85,9 +85,36 @@ def capsule_actor(skeleton):
 CI_SUITE = __import__("pathlib").Path(__file__).resolve().parents[1] / "benchmark" / "suites" / "ci.toml"
 
 
+def _once_per_run(tmp_path_factory, name: str, build):
+    """``build(folder)`` once per test run, even with ``pytest -n N`` (pytest-xdist, as ``make
+    test`` runs): the first worker to get here builds ``folder`` under the temporary root all
+    workers share, holding a lock; the others wait and reuse it. Returns the folder."""
+    import fcntl
+    import os
+
+    base = tmp_path_factory.getbasetemp()
+    root = base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base  # xdist: one basetemp per worker
+    folder, done = root / f"shared-{name}", root / f"shared-{name}.done"
+    with open(root / f"shared-{name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        try:
+            if not done.is_file():
+                if folder.exists():
+                    import shutil
+
+                    shutil.rmtree(folder)  # a failed build of another worker
+                folder.mkdir()
+                build(folder)
+                done.write_text("ok")
+        finally:
+            fcntl.flock(lock, fcntl.LOCK_UN)
+    return folder
+
+
 @pytest.fixture(scope="session")
 def ci_bench(tmp_path_factory):
-    """The CI suite run once per session (local process pool): its results folder.
+    """The CI suite run once per test run (local process pool): its results folder. Tests read
+    it and never change it (those that change results work on a copy).
 
     For a quicker edit-test loop, ``MHHI_TEST_CI_BENCH=DIR`` starts from a copy of a results
     folder made earlier by ``mhhi bench benchmark/suites/ci.toml --out DIR`` (the runner then
@@ -97,13 +124,14 @@ def ci_bench(tmp_path_factory):
 
     from mhhi.benchmark.runner import run_suite
 
-    out = tmp_path_factory.mktemp("ci_bench")
-    cached = os.environ.get("MHHI_TEST_CI_BENCH")
-    if cached:
-        shutil.copytree(cached, out, dirs_exist_ok=True)
-    res = run_suite(CI_SUITE, out, progress=False)
-    assert res.ok, res.failures
-    return out
+    def build(out):
+        cached = os.environ.get("MHHI_TEST_CI_BENCH")
+        if cached:
+            shutil.copytree(cached, out, dirs_exist_ok=True)
+        res = run_suite(CI_SUITE, out, progress=False)
+        assert res.ok, res.failures
+
+    return _once_per_run(tmp_path_factory, "ci_bench", build)
 
 
 @pytest.fixture(scope="session")
@@ -120,7 +148,9 @@ def small_sequence(tmp_path_factory):
 
     cfg = SynthConfig(preset="small", interaction="handshake", seed=3, n_frames=4, n_cameras=4, spp=8,
                       actor_faces=8000, texture_size=512, name="small-handshake")
-    return synthesize(cfg, tmp_path_factory.mktemp("small_seq") / "seq", workers=1, progress=False)
+    folder = _once_per_run(tmp_path_factory, "small_sequence",
+                           lambda d: synthesize(cfg, d / "seq", workers=1, progress=False))
+    return folder / "seq"
 
 
 def shared_fixture(relpath: str):

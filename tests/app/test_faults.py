@@ -378,10 +378,22 @@ def _with_func(parser, fn):
 # --------------------------------------------------------------------------- kills, as a user would
 
 
+#: ``python -m mhhi`` as a terminal starts it: SIGINT unblocked and handled by Python, whatever the
+#: test process's own mask and handlers are (a blocked or ignored SIGINT is inherited through exec)
+_AS_FROM_A_TERMINAL = ("import runpy, signal, sys; signal.pthread_sigmask(signal.SIG_SETMASK, []); "
+                       "signal.signal(signal.SIGINT, signal.default_int_handler); sys.argv[0] = 'mhhi'; "
+                       "runpy.run_module('mhhi', run_name='__main__', alter_sys=True)")
+
+
 def _mhhi(*args: str, **kw) -> subprocess.Popen:
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
-    return subprocess.Popen([sys.executable, "-m", "mhhi", *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, env=env, start_new_session=True, **kw)
+    return subprocess.Popen([sys.executable, "-c", _AS_FROM_A_TERMINAL, *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=env, start_new_session=True, **kw)
+
+
+def _signal_state(pid: int) -> list[str]:
+    """The process's signal masks (/proc), for a failure message."""
+    return [ln for ln in Path(f"/proc/{pid}/status").read_text().splitlines() if ln.startswith("Sig")]
 
 
 def _wait_for(pred: Callable[[], bool], proc: subprocess.Popen, timeout: float = 240.0) -> None:
@@ -392,7 +404,9 @@ def _wait_for(pred: Callable[[], bool], proc: subprocess.Popen, timeout: float =
         time.sleep(0.05)
 
 
-SYNTH = dict(preset="tiny", interaction="handshake", n_frames=4, spp=2, seed=5, actor_faces=5000, texture_size=64, n_cameras=2)
+#: 8 frames: after the first finished one, seconds of work are left for the interrupt to land in,
+#: even when the test's own polling is slowed down by a loaded machine
+SYNTH = dict(preset="tiny", interaction="handshake", n_frames=8, spp=2, seed=5, actor_faces=5000, texture_size=64, n_cameras=2)
 
 
 def _files(root: Path) -> dict[str, bytes]:
@@ -431,9 +445,10 @@ def test_synth_interrupted_then_killed_resumes_byte_identical(tmp_path):
     # the first finished frame, whichever it is: frame 0 may go to the worker that starts last and
     # then finish last, when the run is already ending
     _wait_for(lambda: any(frame_done(k)() for k in range(SYNTH["n_frames"])), p)
+    state = _signal_state(p.pid)
     os.killpg(p.pid, signal.SIGINT)
     so, se = p.communicate(timeout=120)
-    assert p.returncode == 130, (so, se)
+    assert p.returncode == 130, (state, so, se)
     assert "Traceback" not in so + se, se
     msg = [ln for ln in se.splitlines() if ln.startswith("mhhi synth: interrupted")]
     assert len(msg) == 1 and "frames are complete and kept" in msg[0] and "run the same command again" in msg[0], se

@@ -85,11 +85,20 @@ def _mhhi(*args):
     return subprocess.run([sys.executable, "-m", "mhhi", *args], capture_output=True, text=True, timeout=600, cwd=root)
 
 
+def _cheap_config(tmp_path):
+    """A `mhhi synth --config` of the cheapest sequence: two frames, two cameras, small actors."""
+    import json
+
+    p = tmp_path / "cfg.json"
+    p.write_text(json.dumps(dict(preset="tiny", n_frames=2, spp=1, n_cameras=2, actor_faces=5000, texture_size=64)))
+    return str(p)
+
+
 def test_mhhi_synth_refuses_another_sequence_in_out_naming_the_flag(tmp_path):
     rig = _rig()
     SequenceWriter(tmp_path / "s", _meta(rig), rig)
     before = (tmp_path / "s" / "meta.json").read_bytes()
-    r = _mhhi("synth", "--preset", "tiny", "--frames", "2", "--spp", "1", "--workers", "1", "--out", str(tmp_path / "s"))
+    r = _mhhi("synth", "--config", _cheap_config(tmp_path), "--workers", "1", "--out", str(tmp_path / "s"))
     assert r.returncode == 2, r.stdout + r.stderr
     assert r.stderr.startswith(f"mhhi synth: {tmp_path / 's'}: already holds a sequence")
     assert "Rerun with --overwrite to replace it" in r.stderr and "generator.name: 'tests' -> 'mhhi.synth'" in r.stderr
@@ -99,7 +108,7 @@ def test_mhhi_synth_refuses_another_sequence_in_out_naming_the_flag(tmp_path):
 @pytest.mark.slow
 def test_mhhi_synth_overwrite_replaces_a_sequence_made_with_another_seed(tmp_path):
     out = str(tmp_path / "s")
-    common = ("synth", "--preset", "tiny", "--frames", "2", "--spp", "1", "--workers", "1", "--out", out)
+    common = ("synth", "--config", _cheap_config(tmp_path), "--workers", "1", "--out", out)
     assert _mhhi(*common).returncode == 0
     r = _mhhi(*common, "--seed", "1")
     assert r.returncode == 2 and "generator.seed: 0 -> 1" in r.stderr and "--overwrite" in r.stderr
