@@ -21,29 +21,19 @@ from scipy.spatial import cKDTree
 from mhhi.geometry import vertex_normals
 from mhhi.raster import depth_crop
 
+from .windows import mask_box, window_min_at
+
 __all__ = ["mask_boundary", "boundary_pixels", "rim_vertices", "contour_normals_from_mask", "contour_normals_pca",
            "projected_normals", "contour_matches"]
 
 # ----------------------------------------------------------------------------- helpers
 
 
-def _window_min_at(depth: np.ndarray, uv: np.ndarray, radius: int = 1) -> np.ndarray:
-    """Minimum of ``depth`` (inf = empty) over the (2 r + 1)^2 window around the nearest pixel of
-    each ``uv (N, 2)`` (inf outside the image); only the N windows are read."""
-    H, W = depth.shape
-    if len(uv) == 0:
-        return np.zeros(0)
-    if depth.size == 0:
-        return np.full(len(uv), np.inf)
-    ok = np.isfinite(uv).all(1)
-    c = np.where(ok, np.rint(np.where(ok[:, None], uv, 0.0)[:, 0]), -10 * (radius + 1)).astype(np.int64)
-    r = np.where(ok, np.rint(np.where(ok[:, None], uv, 0.0)[:, 1]), -10 * (radius + 1)).astype(np.int64)
-    o = np.arange(-radius, radius + 1)
-    cc = c[:, None, None] + o[None, None, :]
-    rr = r[:, None, None] + o[None, :, None]
-    inside = (cc >= 0) & (cc < W) & (rr >= 0) & (rr < H)
-    vals = np.where(inside, np.asarray(depth)[rr.clip(0, H - 1), cc.clip(0, W - 1)], np.inf)
-    return vals.reshape(len(uv), -1).min(1)
+def _window_min_at(depth, uv: np.ndarray, radius: int = 1) -> np.ndarray:
+    """Minimum of ``depth`` (inf = empty; a full map or a :class:`mhhi.tracker.windows.DepthWindow`)
+    over the (2 r + 1)^2 window around the nearest pixel of each ``uv (N, 2)`` (inf outside the
+    image); only the N windows are read (:func:`mhhi.tracker.windows.window_min_at`)."""
+    return window_min_at(depth, uv, radius)
 
 
 def mask_boundary(mask: np.ndarray) -> np.ndarray:
@@ -85,6 +75,8 @@ def rim_vertices(
     occluder_tol: float = 0.02,
     occluder_radius: int = 2,
     depth_origin: tuple[int, int] = (0, 0),
+    uv: np.ndarray | None = None,
+    z: np.ndarray | None = None,
 ) -> np.ndarray:
     """Ids of the vertices of one person's posed mesh that lie on its projected silhouette
     contour in ``camera`` (sorted int array).
@@ -112,6 +104,8 @@ def rim_vertices(
     fresh :func:`mhhi.raster.depth_crop` of the mesh. ``depth`` may be a window of the image's
     map whose top-left pixel is ``depth_origin`` (x0, y0) (the map being inf outside it, as
     :func:`mhhi.raster.depth_crop` returns it): the result is the same as with the whole map.
+    ``occluder_depth`` may be a :class:`mhhi.tracker.windows.DepthWindow`; ``uv``, ``z``:
+    ``camera.project(vertices)`` and ``camera.depth(vertices)`` if computed already.
     """
     V = np.asarray(vertices, np.float64)
     if depth is None:
@@ -121,8 +115,8 @@ def rim_vertices(
         org = np.asarray(depth_origin, np.float64).reshape(2)
     depth = np.asarray(depth)
     mask = np.isfinite(depth)
-    z = camera.depth(V)
-    uv = camera.project(V)
+    z = camera.depth(V) if z is None else z
+    uv = camera.project(V) if uv is None else uv
     H, W = camera.height, camera.width
     cand = (z > 1e-6) & np.isfinite(uv).all(1)
     cand &= (uv[:, 0] > -rim_px) & (uv[:, 0] < W - 1 + rim_px) & (uv[:, 1] > -rim_px) & (uv[:, 1] < H - 1 + rim_px)
@@ -139,7 +133,7 @@ def rim_vertices(
     ids = ids[z[ids] <= zmin + depth_tol]
     # 5. other person in front
     if occluder_depth is not None and len(ids):
-        omin = _window_min_at(np.asarray(occluder_depth), uv[ids], occluder_radius)
+        omin = _window_min_at(occluder_depth, uv[ids], occluder_radius)
         ids = ids[~(omin < z[ids] - occluder_tol)]
     # 2. on the boundary of the projected mask (outside the window is outside the mask)
     bnd = boundary_pixels(mask) + org
@@ -152,14 +146,47 @@ def rim_vertices(
 # ----------------------------------------------------------------------------- contour matches
 
 
+def _simd_columns(x0: int, x1: int, W: int, lanes: int = 64) -> tuple[int, int]:
+    """Columns ``[x0, x1)`` widened so that OpenCV's row-vectorised filters compute every column
+    of the box as on the whole ``W``-wide image: the vector loops leave the last ``width mod
+    lanes`` columns of a row to scalar code, whose rounding differs. A box that ends ``lanes``
+    or more columns before the image's right edge gets a width that is a multiple of
+    ``lanes`` (no scalar columns); one that ends nearer is extended to the edge with a width
+    congruent to ``W`` (the same scalar columns as the image)."""
+    if x1 < W - lanes:
+        x1 = x0 + -(-(x1 - x0) // lanes) * lanes
+    if x1 >= W - lanes:
+        x1 = W
+        w = x1 - x0
+        x0 = max(x1 - (w + (W - w) % lanes), 0)
+    return x0, x1
+
+
 def contour_normals_from_mask(mask: np.ndarray, contour_px: np.ndarray, sigma: float = 1.5) -> np.ndarray:
     """(N, 2) unit *outward* normals of a person's contour at ``contour_px (N, 2)`` (u, v): minus
-    the gradient of the Gaussian-smoothed person mask ``mask (H, W)`` (e.g. ``labels == k``)."""
-    m = cv2.GaussianBlur(np.asarray(mask, np.float32), (0, 0), sigma)
+    the gradient of the Gaussian-smoothed person mask ``mask (H, W)`` (e.g. ``labels == k``).
+
+    Computed in the bounding box of the mask and the pixels, grown by the reach of the blur and
+    the 3x3 Sobel (clipped to the image): the values at the pixels are those of the whole image."""
+    mask = np.asarray(mask)
+    px = np.asarray(contour_px).astype(np.int64).reshape(-1, 2)
+    H, W = mask.shape
+    x0, y0, x1, y1 = 0, 0, W, H
+    if len(px):
+        reach = int(np.ceil(sigma * 4.0)) + 3  # OpenCV's float kernel radius is round(4 sigma); + Sobel + 1
+        box = mask_box(mask, reach)
+        xs0, ys0 = px.min(0) - reach
+        xs1, ys1 = px.max(0) + reach + 1
+        if box is not None:
+            xs0, ys0 = min(xs0, box[1].start), min(ys0, box[0].start)
+            xs1, ys1 = max(xs1, box[1].stop), max(ys1, box[0].stop)
+        x0, y0, x1, y1 = max(int(xs0), 0), max(int(ys0), 0), min(int(xs1), W), min(int(ys1), H)
+        x0, x1 = _simd_columns(x0, x1, W)
+    m = cv2.GaussianBlur(np.asarray(mask[y0:y1, x0:x1], np.float32), (0, 0), sigma)
     gx = cv2.Sobel(m, cv2.CV_32F, 1, 0, ksize=3)
     gy = cv2.Sobel(m, cv2.CV_32F, 0, 1, ksize=3)
-    px = np.asarray(contour_px).astype(np.int64)
-    g = -np.stack([gx[px[:, 1], px[:, 0]], gy[px[:, 1], px[:, 0]]], 1).astype(np.float64)
+    r, c = px[:, 1] - y0, px[:, 0] - x0
+    g = -np.stack([gx[r, c], gy[r, c]], 1).astype(np.float64)
     n = np.linalg.norm(g, axis=1, keepdims=True)
     return np.where(n > 1e-9, g / np.maximum(n, 1e-12), 0.0)
 

@@ -233,11 +233,10 @@ def _render_one(i, proj, faces, codes, code_person, C, bbox, overlap, offsets, o
             dist_out[s, c] = sil_area[c]
         return
     uvz = proj[i]
-    for layer in range(2):
-        for y in range(by0, by1 + 1):
-            for x in range(bx0, bx1 + 1):
-                zbuf[layer, y, x] = np.inf
-                lbuf[layer, y, x] = 0
+    for y in range(by0, by1 + 1):
+        for x in range(bx0, bx1 + 1):
+            zbuf[0, y, x] = np.inf
+            lbuf[0, y, x] = 0
     fbx0 = np.float32(bx0)
     fbx1 = np.float32(bx1)
     fby0 = np.float32(by0)
@@ -253,6 +252,15 @@ def _render_one(i, proj, faces, codes, code_person, C, bbox, overlap, offsets, o
     else:
         gx0, gy0, gx1, gy1 = fbx0, fby0, fbx1, fby1
     no_back = skip_back or gx1 < gx0 or gy1 < gy0
+    # B~ is drawn (and read) only in the pixels of that box: cleared there alone
+    lx0, lx1, ly0, ly1 = 0, -1, 0, -1
+    if not no_back:
+        lx0, lx1 = int(np.ceil(gx0)), int(np.floor(gx1))
+        ly0, ly1 = int(np.ceil(gy0)), int(np.floor(gy1))
+        for y in range(ly0, ly1 + 1):
+            for x in range(lx0, lx1 + 1):
+                zbuf[1, y, x] = np.inf
+                lbuf[1, y, x] = 0
     for ty in range(by0 >> 3, (by1 >> 3) + 1):
         for tx in range(bx0 >> 3, (bx1 >> 3) + 1):
             tiles[ty, tx] = 0
@@ -319,10 +327,10 @@ def _render_one(i, proj, faces, codes, code_person, C, bbox, overlap, offsets, o
         row = o + (y - by0) * bw - bx0
         for x in range(bx0, bx1 + 1):
             if mode == MODE_CULLED:
-                lab = lbuf[1, y, x]
+                lab = lbuf[1, y, x] if lx0 <= x <= lx1 and ly0 <= y <= ly1 else np.uint8(0)
             else:
                 lab = lbuf[0, y, x]
-                if mode == MODE_COMBINED and lab != 0:
+                if mode == MODE_COMBINED and lab != 0 and lx0 <= x <= lx1 and ly0 <= y <= ly1:
                     l2 = lbuf[1, y, x]
                     if l2 != 0 and code_person[l2] != code_person[lab]:
                         lab = l2

@@ -61,9 +61,11 @@ only its own correspondences and the other's previous surface as occluder). The 
 Each step above is a method of :class:`Liu2011Tracker`, timed
 (:class:`mhhi.tracker.stage_timer.StageTimer`) as a stage of the run's ``timings.csv``:
 ``silhouettes`` (0), ``seg_prior``, ``seg_appearance``, ``seg_graphcut``, ``seg_contours`` (1, 2),
-``sift`` (feature detection and matching), ``depth`` (the previous estimate's depth maps),
+``sift`` (feature detection, in the silhouette's bounding box, and matching), ``depth`` (the
+previous estimate's z-buffers, on which the previous frame's features are lifted too),
 ``contours`` (the contour inputs of 3), ``pose_local`` (3), ``consistency`` and ``pose_global``
-(4), ``texture`` (5), ``surface`` (6).
+(4), ``texture`` (5), ``surface`` (6). Depth maps and z-buffers are kept as the window where a
+person projects (:mod:`mhhi.tracker.windows`); docs/performance.md has the stages' seconds.
 """
 from __future__ import annotations
 
@@ -71,7 +73,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from mhhi.raster import depth_crop, depth_map, rasterize
+from mhhi.raster import depth_crop
 from mhhi.skeleton import PARTS
 
 from .consistency import ConsistencyEnergy, error_floor, needs_global, part_outside_fractions, stuck_parts, visible_parts
@@ -88,6 +90,7 @@ from .silhouette_refine import background_noise_sigma, complete_silhouette, refi
 from .stage_timer import StageTimer
 from .surface import SurfaceConfig, refine_surface
 from .texture_search import learn_vertex_colours, search_rotation
+from .windows import DepthWindow, RasterWindow
 
 __all__ = ["Liu2011Tracker", "Liu2011Config", "PersonInputs", "TRACK_DEFAULTS", "VARIANTS"]
 
@@ -104,6 +107,15 @@ class _Observation:
     labels: list
     contours: list
     features: list | None
+
+
+@dataclass
+class _Previous:
+    """Per view and person the previous estimate's depth (:class:`DepthWindow`) and, with
+    SIFT, its z-buffer (:class:`RasterWindow`, else None)."""
+
+    depths: list
+    rasters: list | None
 
 
 @dataclass
@@ -198,13 +210,23 @@ class Liu2011Tracker(Tracker):
         the frame's silhouettes, segmentation and features as :meth:`step` computes them."""
         timer = StageTimer()
         obs = self._observe(frame, timer)
-        depths_prev = self._depths(self.verts)
-        return [self._person_inputs(k, obs, depths_prev, timer) for k in range(len(self.actors))]
+        prev = self._previous()
+        return [self._person_inputs(k, obs, prev, timer) for k in range(len(self.actors))]
 
     # ------------------------------------------------------------------ helpers
-    def _depths(self, verts) -> list[np.ndarray]:
-        """Per view (2, H, W) depth of each person's mesh (inf = absent)."""
-        return [np.stack([depth_map(cam, v, a.faces) for a, v in zip(self.actors, verts)]) for cam in self.cams]
+    def _depths(self, verts) -> list[list[DepthWindow]]:
+        """Per view the depth of each person's mesh (inf = absent), as the window where it
+        projects (:class:`mhhi.tracker.windows.DepthWindow`)."""
+        return [[DepthWindow.of_mesh(cam, v, a.faces) for a, v in zip(self.actors, verts)] for cam in self.cams]
+
+    def _previous(self) -> "_Previous":
+        """The previous estimate's z-buffers: with SIFT per view each person's
+        :class:`mhhi.tracker.windows.RasterWindow` (face ids for lifting the previous frame's
+        features) and its depth from it, else the depths alone."""
+        if not self.config.use_sift:
+            return _Previous(self._depths(self.verts), None)
+        rasters = [[RasterWindow.of_mesh(cam, v, a.faces) for a, v in zip(self.actors, self.verts)] for cam in self.cams]
+        return _Previous([[r.depth_window() for r in rv] for rv in rasters], rasters)
 
     def _model_masks(self) -> list[np.ndarray]:
         """Per view the (H, W) union of the persons' projections at the current estimate
@@ -268,7 +290,8 @@ class Liu2011Tracker(Tracker):
         takes those under its label (:func:`select_features`). Images wider than
         ``sift_max_width`` are searched at that width (keypoints in full-size pixels)."""
         scale = min(1.0, self.config.sift_max_width / images[0].shape[1])
-        return [sift_features(img, sil, scale=scale) for img, sil in zip(images, sils)]
+        margin = None if not self.config.sift_box_px else int(round(self.config.sift_box_px * images[0].shape[1] / 324.0))
+        return [sift_features(img, sil, scale=scale, box_margin=margin) for img, sil in zip(images, sils)]
 
     def _observe(self, frame: int, timer: StageTimer) -> _Observation:
         """Stages 0-2 and the feature detection: silhouettes (``silhouettes``), segmentation and
@@ -292,7 +315,7 @@ class Liu2011Tracker(Tracker):
             timer.add(f"seg_{stage}", seconds)
         return seg
 
-    def _person_inputs(self, k: int, obs: _Observation, depths_prev, timer: StageTimer) -> PersonInputs:
+    def _person_inputs(self, k: int, obs: _Observation, prev: _Previous, timer: StageTimer) -> PersonInputs:
         """Stage 3's inputs for person k in every view (``contours``, the SIFT matching in it
         ``sift``): its labelled contour (with outward normals) and its SIFT correspondences to
         the previous frame and the key frame."""
@@ -314,20 +337,20 @@ class Liu2011Tracker(Tracker):
                     sift.append(None)
                     continue
                 with timer("sift"):
-                    sift.append(self._sift_matches(k, c, cam, mask, obs, depths_prev))
+                    sift.append(self._sift_matches(k, c, cam, mask, obs, prev))
         return PersonInputs(masks, contours, sift)
 
-    def _sift_matches(self, k: int, c: int, cam, mask, obs: _Observation, depths_prev):
+    def _sift_matches(self, k: int, c: int, cam, mask, obs: _Observation, prev: _Previous):
         """Person k's SIFT correspondences in view c: the previous frame's features lifted onto
-        the previous estimate and matched (within 40 px at 324 px wide), then the key frame's
-        (within ``sift_keyframe_px``)."""
+        the previous estimate (its z-buffer ``prev``) and matched (within 40 px at 324 px wide),
+        then the key frame's (within ``sift_keyframe_px``)."""
         prev_mask = self._person_mask(k, self.labels_prev, self.sils_prev, c)
         faces = self.actors[k].faces
-        raster = rasterize(cam, self.verts[k], faces)
+        raster = prev.rasters[c][k]
         curr = select_features(obs.features[c], mask)
         max_px = 40.0 * cam.width / 324.0
         corr = sift_correspondences(cam, self.verts[k], faces, self.images_prev[c], prev_mask, obs.images[c], mask,
-                                    raster_prev=raster, occluder_depth_prev=depths_prev[c][1 - k], max_px=max_px,
+                                    raster_prev=raster, occluder_depth_prev=prev.depths[c][1 - k], max_px=max_px,
                                     features_prev=select_features(self.features_prev[c], prev_mask),
                                     features_curr=curr)
         if self.keyframe is not None:
@@ -383,13 +406,14 @@ class Liu2011Tracker(Tracker):
                              max_match_px=cfg.surface_max_match_px, n_iterations=cfg.surface_iterations,
                              occlusion_px=cfg.surface_occlusion_px)
         skinned = [a.skin(p) for a, p in zip(self.actors, poses)] if cfg.use_surface else []
+        # each skinned mesh's z-buffers: the person's own first rim pass and the other's occluder
+        depths = [[DepthWindow.of_mesh(cam, v, a.faces) for cam in self.cams] for a, v in zip(self.actors, skinned)]
         verts = []
         for k, actor in enumerate(self.actors):
             if cfg.use_surface:
-                others = [(skinned[j], self.actors[j].faces) for j in range(len(self.actors)) if j != k]
                 verts.append(refine_surface(actor, poses[k], self.cams,
                                             [c[0] if isinstance(c, tuple) else c for c in contours[k]], scfg,
-                                            vertices=skinned[k], occluders=others or None))
+                                            vertices=skinned[k], occluder_depths=depths[1 - k], depths=depths[k]))
             else:
                 verts.append(actor.skin(poses[k]))
         return verts
@@ -426,14 +450,15 @@ class Liu2011Tracker(Tracker):
         if frame == self.first:
             return self._first_frame(obs, timer)
         with timer("depth"):
-            depths_prev = self._depths(self.verts)
+            prev = self._previous()
+        depths_prev = prev.depths
         timer.declare("contours", "pose_local", "pose_global", "consistency", "texture")
         new_poses = self.poses.copy()
         contours = []
         # the sets J_v^k of Eq. 11: visible parts of both persons in the previous estimate
         vis_all = visible_parts(self.actors, self.poses, self.cams) if cfg.use_global else None
         for k in range(len(self.actors)):
-            inputs = self._person_inputs(k, obs, depths_prev, timer)
+            inputs = self._person_inputs(k, obs, prev, timer)
             contours.append(inputs.contours)
             occ = [d[1 - k] for d in depths_prev]
             with timer("pose_local"):

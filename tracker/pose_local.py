@@ -27,7 +27,7 @@ estimate (rim vertices, nearest contour pixels; the SIFT correspondences are fix
 ``lm_iterations`` Levenberg-Marquardt steps with the correspondences fixed. The vertex Jacobian
 comes from :meth:`mhhi.actor.Actor.jacobian` (exact) and only for the vertices in use, chained
 with the exact projection Jacobian (distortion included,
-:meth:`mhhi.camera.Camera.projection_jacobian`).
+:meth:`mhhi.camera.Camera.projection_jacobian`), evaluated again after every accepted step.
 
 * **Scaling.** The damping is Marquardt's ``λ diag(JᵀWJ)`` (plus a tiny floor), which is
   invariant to the units of each DOF, so metres of pelvis translation and radians of rotation are
@@ -48,11 +48,11 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from mhhi.geometry import vertex_face_incidence, vertex_normals
-from mhhi.raster import depth_crop
 from mhhi.skeleton import DOFS, LOWER, UPPER, clamp_to_limits, dof_index
 from mhhi.skinning import skin_vertices
 
 from .contour_matching import contour_matches, contour_normals_pca, rim_vertices
+from .windows import DepthWindow
 
 _IS_T = np.array([d.kind == "t" for d in DOFS])
 
@@ -142,7 +142,11 @@ class _Problem:
         return np.concatenate(rs), np.concatenate(mags), np.concatenate(wts)
 
     def cost(self, pose, pose0, X=None):
-        r, m, w = self.residuals(pose, X)
+        return self.cost_of(self.residuals(pose, X), pose, pose0)
+
+    def cost_of(self, res, pose, pose0):
+        """:meth:`cost` from the :meth:`residuals` ``res`` of ``pose``."""
+        r, m, w = res
         c = self.cfg
         # SIFT magnitudes are repeated per (u, v) row: halve their contribution
         data = _huber_cost(m, c.huber_px)
@@ -220,9 +224,11 @@ def _build_terms(actor, pose, cameras, conts, sift_terms, occluder_depths, cfg, 
         px, cn, signed, tree = conts[v]
         if len(px) == 0:
             continue
-        depth, x0, y0 = depth_crop(cam, V, actor.faces)
+        uv, z = cam.project(V), cam.depth(V)  # once for the z-buffer and the rim test
+        dw = DepthWindow.of_projected(uv, z, actor.faces, cam.height, cam.width)
         occ = None if occluder_depths is None else occluder_depths[v]
-        rim = rim_vertices(cam, V, actor.faces, N, depth, occluder_depth=occ, depth_origin=(x0, y0), **cfg.rim_kwargs)
+        rim = rim_vertices(cam, V, actor.faces, N, dw.crop, occluder_depth=occ, depth_origin=(dw.x0, dw.y0),
+                           uv=uv, z=z, **cfg.rim_kwargs)
         ids, tg, n = contour_matches(cam, V, rim, px, max_dist, normals=N, contour_normals=cn, signed=signed,
                                      max_angle_deg=cfg.max_angle_deg, tree=tree)
         if len(ids) == 0:
@@ -302,10 +308,11 @@ def fit_pose(
             info["cost"].append([])
             break
         X = prob.points(pose)
-        r, m, w = prob.residuals(pose, X)
+        res = prob.residuals(pose, X)
+        r, m, w = res
         nc = prob.n_contour
         info["rms_px"].append(float(np.sqrt(np.mean(r[:nc] ** 2))) if nc else float("nan"))
-        cost = prob.cost(pose, pose0, X)
+        cost = prob.cost_of(res, pose, pose0)
         hist = [cost]
         lam = cfg.lambda_init
         pd = prior_diag(cfg)
@@ -323,11 +330,12 @@ def fit_pose(
                 g = np.einsum("ri,r->i", JW, r) + pd * (pose - pose0) + pn * pose
             cand = _solve(H, g, lam, pose)
             Xc = prob.points(cand)
-            ccost = prob.cost(cand, pose0, Xc)
+            res = prob.residuals(cand, Xc)
+            ccost = prob.cost_of(res, cand, pose0)
             if ccost < cost:
                 rel = (cost - ccost) / max(cost, 1e-12)
                 pose, X, cost = cand, Xc, ccost
-                r, m, w = prob.residuals(pose, X)
+                r, m, w = res
                 J = None
                 lam = max(lam / 3.0, 1e-7)
                 hist.append(cost)

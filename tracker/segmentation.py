@@ -24,12 +24,14 @@ silhouettes (background subtraction):
 :class:`SegmentationConfig` holds every switch of the paper's comparisons. The prior is
 computed at about ``prior_width`` pixels wide and sampled bilinearly at the foreground
 pixels only (never upsampled as a whole), the colour likelihood is looked up only at the
-foreground pixels.
+foreground pixels. Steps 2-4 work in the bounding box of each view's foreground (grown by a
+few pixels): every pixel outside it is background, so the labels are those of the whole view.
 """
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
 
+import numba
 import numpy as np
 
 from mhhi.raster import depth_map
@@ -41,6 +43,7 @@ from .mrf import SegmentParams, segment_view
 from .shape_prior import ShapePriorConfig, diffused_prior, shape_prior
 from .stage_timer import StageTimer
 from .typed_config import check_config, param
+from .windows import mask_box
 
 __all__ = ["SegmentationConfig", "Segmenter", "FrameSegmentation", "PRIORS", "APPEARANCES", "MODES", "SWITCHES"]
 
@@ -141,19 +144,32 @@ def prior_scale_for(width: int, height: int, target_width: int) -> float:
     return min(1.0, m / g)
 
 
+@numba.njit(cache=True)
+def _bilinear_kernel(grid, y0, x0, y1, x1, wy, wx, out):  # pragma: no cover - compiled
+    one = np.float32(1.0)
+    for i in range(out.shape[0]):
+        a, b = wy[i], wx[i]
+        ra, rb = one - a, one - b
+        for c in range(out.shape[1]):
+            top = rb * grid[y0[i], x0[i], c] + b * grid[y0[i], x1[i], c]
+            bot = rb * grid[y1[i], x0[i], c] + b * grid[y1[i], x1[i], c]
+            out[i, c] = ra * top + a * bot
+
+
 def bilinear_at(grid: np.ndarray, ys: np.ndarray, xs: np.ndarray, scale: float) -> np.ndarray:
-    """``grid (h, w, ...)`` sampled bilinearly at full-resolution pixel centres (ys, xs): a
-    pixel centre ``x`` maps to ``(x + 0.5) * scale - 0.5`` (as ``Camera.scaled``)."""
+    """``grid (h, w, ...)`` float32 sampled bilinearly at full-resolution pixel centres (ys, xs):
+    a pixel centre ``x`` maps to ``(x + 0.5) * scale - 0.5`` (as ``Camera.scaled``); in float32,
+    ``(1 - wy) ((1 - wx) g00 + wx g01) + wy ((1 - wx) g10 + wx g11)``."""
     h, w = grid.shape[:2]
     fy = np.clip((ys + 0.5) * scale - 0.5, 0, h - 1)
     fx = np.clip((xs + 0.5) * scale - 0.5, 0, w - 1)
     y0, x0 = np.floor(fy).astype(np.int64), np.floor(fx).astype(np.int64)
     y1, x1 = np.minimum(y0 + 1, h - 1), np.minimum(x0 + 1, w - 1)
     wy, wx = (fy - y0).astype(np.float32), (fx - x0).astype(np.float32)
-    extra = (slice(None),) + (None,) * (grid.ndim - 2)
-    wy, wx = wy[extra], wx[extra]
-    return ((1 - wy) * ((1 - wx) * grid[y0, x0] + wx * grid[y0, x1])
-            + wy * ((1 - wx) * grid[y1, x0] + wx * grid[y1, x1])).astype(np.float32)
+    g = np.ascontiguousarray(grid, np.float32).reshape(h, w, -1)
+    out = np.empty((len(y0), g.shape[2]), np.float32)
+    _bilinear_kernel(g, y0, x0, y1, x1, wy, wx, out)
+    return out.reshape((len(y0),) + grid.shape[2:])
 
 
 class Segmenter:
@@ -201,21 +217,19 @@ class Segmenter:
 
     def _contours(self, labels: np.ndarray, depth_small: np.ndarray) -> np.ndarray:
         """Contour labels of one view, computed on the bounding box of the foreground only,
-        with the low-resolution model depth repeated to full resolution there (nearest)."""
+        with the low-resolution model depth read at full resolution there (nearest, through
+        index arrays: :func:`mhhi.tracker.contour.label_contours` ``rows``, ``cols``)."""
         out = np.zeros_like(labels)
-        ys, xs = np.nonzero(labels)
-        if ys.size == 0:
+        box = mask_box(labels, self.config.contour_radius + 2)
+        if box is None:
             return out
-        m = self.config.contour_radius + 2
-        H, W = labels.shape
-        y0, y1 = max(ys.min() - m, 0), min(ys.max() + m + 1, H)
-        x0, x1 = max(xs.min() - m, 0), min(xs.max() + m + 1, W)
+        (y0, y1), (x0, x1) = (box[0].start, box[0].stop), (box[1].start, box[1].stop)
         scale = self.prior_config.scale
         h, w = depth_small.shape[1:]
         yy = np.clip(((np.arange(y0, y1) + 0.5) * scale).astype(int), 0, h - 1)
         xx = np.clip(((np.arange(x0, x1) + 0.5) * scale).astype(int), 0, w - 1)
-        depth = depth_small[:, yy][:, :, xx]
-        out[y0:y1, x0:x1] = label_contours(labels[y0:y1, x0:x1], depth, radius=self.config.contour_radius)
+        out[y0:y1, x0:x1] = label_contours(labels[y0:y1, x0:x1], depth_small, radius=self.config.contour_radius,
+                                           rows=yy, cols=xx)
         return out
 
     def segment(self, images, silhouettes, prev_poses, frame: int) -> FrameSegmentation:
@@ -229,14 +243,23 @@ class Segmenter:
         timer.declare("appearance", "graphcut")
         labels = []
         for c, (img, fg) in enumerate(zip(images, sils)):
+            lab = np.zeros(fg.shape, np.uint8)
+            labels.append(lab)
+            # the MRF's variables are the foreground pixels: the view is cut to their bounding
+            # box (plus a pixel), outside of which every pixel is background (segment_view's
+            # result, in the same pixel order, is the same as on the whole view)
+            box = mask_box(fg, 1)
+            if box is None:
+                continue
+            fgc, imgc = fg[box], img[box]
             with timer("appearance"):
-                ys, xs = np.nonzero(fg)
-                lik = self.appearance.likelihood_at(img, fg) if self.config.mode != "prior_only" else None
+                ys, xs = np.nonzero(fgc)
+                lik = self.appearance.likelihood_at(imgc, fgc) if self.config.mode != "prior_only" else None
                 prior_fg = None
                 if pr is not None:
-                    prior_fg = bilinear_at(pr.prob[c], ys, xs, pr.scale)
+                    prior_fg = bilinear_at(pr.prob[c], ys + box[0].start, xs + box[1].start, pr.scale)
             with timer("graphcut"):
-                labels.append(segment_view(img, fg, prior_fg, lik, self.params))
+                lab[box] = segment_view(imgc, fgc, prior_fg, lik, self.params)
         with timer("contours"):
             depths = self.model_depths(prev_poses)
             contours = [self._contours(lab, d) for lab, d in zip(labels, depths)]

@@ -24,21 +24,20 @@ import cv2
 import numpy as np
 
 from mhhi.geometry import face_normals
-from mhhi.raster import Raster, rasterize
+from mhhi.raster import Raster
+
+from .windows import DepthWindow, RasterWindow, mask_box, sample
 
 __all__ = ["sift_features", "select_features", "lift_to_mesh", "match_features", "sift_correspondences",
            "keyframe_features", "keyframe_correspondences"]
 
 
-def _sample(img: np.ndarray, uv: np.ndarray, fill) -> np.ndarray:
-    """Nearest-pixel lookup of ``img`` at ``uv (N, 2)``; ``fill`` outside the image."""
-    H, W = img.shape[:2]
-    c = np.rint(uv[:, 0]).astype(np.int64) if len(uv) else np.zeros(0, np.int64)
-    r = np.rint(uv[:, 1]).astype(np.int64) if len(uv) else np.zeros(0, np.int64)
-    ok = np.isfinite(uv).all(1) & (c >= 0) & (c < W) & (r >= 0) & (r < H)
-    out = np.full((len(uv),) + img.shape[2:], fill, dtype=np.result_type(img.dtype, np.asarray(fill).dtype))
-    out[ok] = img[r[ok], c[ok]]
-    return out
+def _sample(img, uv: np.ndarray, fill) -> np.ndarray:
+    """Nearest-pixel lookup of ``img`` at ``uv (N, 2)``; ``fill`` outside the image. ``img`` is a
+    full map, or a :class:`mhhi.tracker.windows.DepthWindow` (its depth, ``inf`` outside)."""
+    if isinstance(img, DepthWindow):
+        return img.sample(uv)
+    return sample(img, uv, fill)
 
 
 _SIFT = None
@@ -51,8 +50,14 @@ def _sift():
     return _SIFT
 
 
+#: the crop of :func:`sift_features` starts at a multiple of this many pixels (of the searched
+#: image): SIFT's octaves take every 2nd pixel of the one before, so a crop aligned to 2^6
+#: samples its first seven octaves at the pixels the whole image's do
+SIFT_ALIGN = 64
+
+
 def sift_features(image: np.ndarray, mask: np.ndarray | None, *, erode_px: int = 0,
-                  scale: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+                  scale: float = 1.0, box_margin: int | None = None) -> tuple[np.ndarray, np.ndarray]:
     """SIFT keypoints and descriptors of ``image`` (H, W[, 3]) uint8 (RGB or grey) restricted to
     ``mask`` (H, W) bool, e.g. ``labels == k`` for person k (``erode_px`` shrinks the mask first
     to keep features off the silhouette border).
@@ -60,6 +65,12 @@ def sift_features(image: np.ndarray, mask: np.ndarray | None, *, erode_px: int =
     ``scale`` < 1 detects on the image resized by that factor (area averaging; the mask by
     nearest neighbour) and returns keypoints in the full image's pixels: at 1296x972, half
     size takes about a quarter of the time and still gives enough features per view.
+
+    ``box_margin`` (pixels of the full image): search only the bounding box of the mask grown
+    by that margin (its corner aligned to :data:`SIFT_ALIGN` pixels of the searched image), not
+    the whole image. The features inside the mask are those of the whole image but for the
+    few whose scale-space neighbourhood reaches the box's edge, and the coarsest octave(s),
+    which a smaller image does not have.
 
     Returns ``keypoints (K, 2)`` float (u, v) and ``descriptors (K, 128)`` float32."""
     if not 0.0 < scale <= 1.0:
@@ -80,10 +91,17 @@ def sift_features(image: np.ndarray, mask: np.ndarray | None, *, erode_px: int =
         size = (max(1, round(img.shape[1] * scale)), max(1, round(img.shape[0] * scale)))
         img = cv2.resize(img, size, interpolation=cv2.INTER_AREA)
         m = None if m is None else cv2.resize(m, size, interpolation=cv2.INTER_NEAREST)
-    kps, desc = _sift().detectAndCompute(img, m)
+    off = (0, 0)
+    if box_margin is not None and m is not None:
+        r = int(np.ceil(box_margin * scale))
+        box = mask_box(m, r)
+        y0, x0 = (box[0].start // SIFT_ALIGN) * SIFT_ALIGN, (box[1].start // SIFT_ALIGN) * SIFT_ALIGN
+        img, m = img[y0:box[0].stop, x0:box[1].stop], m[y0:box[0].stop, x0:box[1].stop]
+        off = (x0, y0)
+    kps, desc = _sift().detectAndCompute(np.ascontiguousarray(img), None if m is None else np.ascontiguousarray(m))
     if desc is None or not kps:
         return np.zeros((0, 2)), np.zeros((0, 128), np.float32)
-    kp = np.array([k.pt for k in kps], np.float64)
+    kp = np.array([k.pt for k in kps], np.float64) + np.array(off, np.float64)
     if scale < 1.0:  # pixel centres: u_full + 0.5 = (u_small + 0.5) * W / w
         kp = (kp + 0.5) * (np.array([image.shape[1], image.shape[0]]) / np.array(size)) - 0.5
     return kp, np.asarray(desc, np.float32)
@@ -108,7 +126,7 @@ def lift_to_mesh(
     vertices: np.ndarray,
     faces: np.ndarray,
     keypoints: np.ndarray,
-    raster: Raster | None = None,
+    raster: Raster | RasterWindow | None = None,
     *,
     occluder_depth: np.ndarray | None = None,
     occluder_tol: float = 0.02,
@@ -128,15 +146,17 @@ def lift_to_mesh(
     V = np.asarray(vertices, np.float64)
     kp = np.asarray(keypoints, np.float64).reshape(-1, 2)
     if raster is None:
-        raster = rasterize(camera, V, faces)
-    fid = _sample(raster.face_id, kp, -1).astype(np.int64)
-    if edge_px > 0:
-        bg = (~raster.mask).astype(np.uint8)
+        raster = RasterWindow.of_mesh(camera, V, faces)
+    # a RasterWindow holds the mesh's box alone: outside it no face (-1), depth inf, background
+    win = dict(origin=raster.origin, shape=raster.shape) if isinstance(raster, RasterWindow) else {}
+    fid = sample(raster.face_id, kp, -1, **win).astype(np.int64)
+    if edge_px > 0 and raster.face_id.size:
+        bg = (raster.face_id < 0).astype(np.uint8)
         near_bg = cv2.dilate(bg, np.ones((2 * edge_px + 1,) * 2, np.uint8), borderType=cv2.BORDER_CONSTANT, borderValue=1)
-        fid[_sample(near_bg, kp, 1) > 0] = -1
+        fid[sample(near_bg, kp, 1, **win) > 0] = -1
     if occluder_depth is not None:
-        zk = _sample(raster.depth, kp, np.inf)
-        oz = _sample(np.asarray(occluder_depth), kp, np.inf)
+        zk = sample(raster.depth, kp, np.inf, **win)
+        oz = _sample(occluder_depth, kp, np.inf)
         fid[oz < zk - occluder_tol] = -1
     bary = np.zeros((len(kp), 3))
     ok = fid >= 0
@@ -174,7 +194,9 @@ def match_features(
     B = np.asarray(desc_curr, np.float32)
     if len(A) == 0 or len(B) == 0:
         return np.zeros((0, 2), np.int64)
-    D2 = (A * A).sum(1)[:, None] + (B * B).sum(1)[None, :] - 2.0 * (A @ B.T)
+    # einsum, not BLAS: the threaded BLAS product of these small matrices costs more than it
+    # computes where its threads compete with others (as in the pose fit's normal equations)
+    D2 = (A * A).sum(1)[:, None] + (B * B).sum(1)[None, :] - 2.0 * np.einsum("ik,jk->ij", A, B)
     D = np.sqrt(np.maximum(D2, 0.0)).astype(np.float64)
     if max_px is not None and kp_prev is not None and kp_curr is not None:
         g = np.asarray(kp_prev, np.float64)[:, None, :] - np.asarray(kp_curr, np.float64)[None, :, :]
@@ -205,7 +227,7 @@ def sift_correspondences(
     image_curr: np.ndarray,
     mask_curr: np.ndarray,
     *,
-    raster_prev: Raster | None = None,
+    raster_prev: Raster | RasterWindow | None = None,
     occluder_depth_prev: np.ndarray | None = None,
     ratio: float = 0.8,
     max_px: float | None = None,
@@ -249,7 +271,7 @@ def keyframe_correspondences(
     faces: np.ndarray,
     features_curr: tuple[np.ndarray, np.ndarray],
     *,
-    raster_prev: Raster | None = None,
+    raster_prev: Raster | RasterWindow | None = None,
     max_px: float,
     ratio: float = 0.8,
     visible_tol: float = 0.02,
@@ -285,8 +307,9 @@ def keyframe_correspondences(
     uv = camera.project(X)
     z = camera.depth(X)
     if raster_prev is None:
-        raster_prev = rasterize(camera, V, faces)
-    zb = _sample(raster_prev.depth, uv, np.inf)
+        raster_prev = RasterWindow.of_mesh(camera, V, faces)
+    win = dict(origin=raster_prev.origin, shape=raster_prev.shape) if isinstance(raster_prev, RasterWindow) else {}
+    zb = sample(raster_prev.depth, uv, np.inf, **win)
     vis = np.isfinite(zb) & (z <= zb + visible_tol)
     if not vis.any():
         return np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros((0, 2))

@@ -61,6 +61,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from .windows import mask_box, nonzero_2d
+
 __all__ = ["refine_silhouette", "complete_silhouette", "background_noise_sigma"]
 
 
@@ -94,14 +96,20 @@ def complete_silhouette(image: np.ndarray, plate: np.ndarray, silhouette: np.nda
     if erode_px < 0 or min_contrast < 0 or blur_sigma < 0 or not np.isfinite(sigma) or sigma <= 0:
         raise ValueError(f"complete_silhouette: erode_px {erode_px}, min_contrast {min_contrast} and blur_sigma "
                          f"{blur_sigma} must be >= 0 and sigma {sigma} > 0")
+    # the model's bounding box (with a margin of background for the erosion) holds every candidate
+    box = mask_box(model, erode_px + 1)
+    if box is None:
+        return sil.copy()
+    m_box = model[box]
     if erode_px:
-        model = cv2.erode(model.astype(np.uint8), np.ones((2 * erode_px + 1,) * 2, np.uint8)) > 0
-    cand = model & ~sil
+        m_box = cv2.erode(m_box.astype(np.uint8), np.ones((2 * erode_px + 1,) * 2, np.uint8)) > 0
+    cand = m_box & ~sil[box]
     if not cand.any():
         return sil.copy()
     # only the candidates' bounding box, with a margin wider than the blur's kernel radius
     # (OpenCV's 2 ceil(4 sigma) + 1 taps), so the values equal those of a whole-image blur
-    ys, xs = np.nonzero(cand)
+    ys, xs = nonzero_2d(cand)
+    ys, xs = ys + box[0].start, xs + box[1].start
     m = int(np.ceil(4.0 * blur_sigma)) + 1
     y0, y1 = max(ys.min() - m, 0), min(ys.max() + m + 1, sil.shape[0])
     x0, x1 = max(xs.min() - m, 0), min(xs.max() + m + 1, sil.shape[1])
@@ -129,6 +137,18 @@ def refine_silhouette(image: np.ndarray, plate: np.ndarray, silhouette: np.ndarr
                          "must be (H, W, 3), (H, W, 3) and (H, W)")
     if radius < 1 or not sil.any():
         return sil.copy()
+    if sigma is None:
+        sigma = background_noise_sigma(image, plate, sil)
+    # every pixel read lies within 2 radius of the silhouette: the rest of the image is left out
+    # (erosion and dilation see background beyond the box's margin either way)
+    box = mask_box(sil, 2 * radius + 2)
+    out = sil.copy()
+    out[box] = _refine_box(image[box], plate[box], sil[box], radius, threshold, min_contrast, sigma, grow)
+    return out
+
+
+def _refine_box(image, plate, sil, radius, threshold, min_contrast, sigma, grow) -> np.ndarray:
+    """:func:`refine_silhouette` on a box holding the silhouette with a margin of ``2 radius``."""
     I = image.astype(np.float32)
     d = I - plate.astype(np.float32)
     s8 = sil.astype(np.uint8)
@@ -137,8 +157,6 @@ def refine_silhouette(image: np.ndarray, plate: np.ndarray, silhouette: np.ndarr
     if not grow:
         band &= sil
     ys, xs = np.nonzero(band)
-    if sigma is None:
-        sigma = background_noise_sigma(image, plate, sil)
     h, w = sil.shape
     dp = d[ys, xs]                                            # (N, 3) I - B at the band pixels
     bp = plate[ys, xs].astype(np.float32)

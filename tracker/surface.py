@@ -60,9 +60,9 @@ from scipy.sparse.linalg import splu
 from scipy.spatial import cKDTree
 
 from mhhi.geometry import face_normals, join_meshes, vertex_normals
-from mhhi.raster import depth_crop, depth_map
 
 from .contour_matching import _window_min_at, boundary_pixels
+from .windows import DepthWindow
 
 
 @dataclass
@@ -120,22 +120,26 @@ def _window_min(depth: np.ndarray) -> np.ndarray:
 
 
 def rim_targets(camera, vertices: np.ndarray, faces: np.ndarray, normals: np.ndarray, contour: np.ndarray,
-                config: SurfaceConfig, occluder_depth: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+                config: SurfaceConfig, occluder_depth: np.ndarray | None = None,
+                depth: DepthWindow | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Rim vertices of one view and their 3D targets: ``ids (M,)``, ``targets (M, 3)``
-    (module docstring, steps 2-5). ``occluder_depth (H, W)``: the camera depth of the other
-    persons (inf where none); a rim vertex, or its matched contour pixel, within
-    ``occlusion_px`` of a pixel where another person is nearer than the vertex is dropped (step 4)."""
+    (module docstring, steps 2-5). ``occluder_depth (H, W)`` (or a
+    :class:`mhhi.tracker.windows.DepthWindow`): the camera depth of the other persons (inf
+    where none); a rim vertex, or its matched contour pixel, within ``occlusion_px`` of a pixel
+    where another person is nearer than the vertex is dropped (step 4). ``depth``: the mesh's
+    own :class:`~mhhi.tracker.windows.DepthWindow` in this view if computed already."""
     cfg = config
     empty = (np.zeros(0, np.int64), np.zeros((0, 3)))
     contour = np.asarray(contour, np.float64).reshape(-1, 2)
     if len(contour) == 0:
         return empty
-    depth, x0, y0 = depth_crop(camera, vertices, faces)  # inf outside the crop
+    uv = camera.project(vertices)  # once for the z-buffer and the rim test
+    z = camera.depth(vertices)
+    dw = DepthWindow.of_projected(uv, z, faces, camera.height, camera.width) if depth is None else depth
+    depth, x0, y0 = dw.crop, dw.x0, dw.y0
     bnd = boundary_pixels(np.isfinite(depth)) + [x0, y0]
     if len(bnd) == 0:
         return empty
-    uv = camera.project(vertices)
-    z = camera.depth(vertices)
     h, w = depth.shape
     ui, vi = np.rint(uv[:, 0]).astype(np.int64) - x0, np.rint(uv[:, 1]).astype(np.int64) - y0
     inside = (z > 0) & (ui >= 0) & (ui < w) & (vi >= 0) & (vi < h)
@@ -181,16 +185,17 @@ def rim_targets(camera, vertices: np.ndarray, faces: np.ndarray, normals: np.nda
 
 
 def laplacian_solve(L: sp.csr_matrix, V: np.ndarray, ids: np.ndarray, targets: np.ndarray, w_contour: float,
-                    w_anchor: float) -> np.ndarray:
+                    w_anchor: float, LtL: sp.csr_matrix | None = None) -> np.ndarray:
     """``V'`` minimising ``||L (V' - V)||^2 + w_contour sum ||V'_i - t_i||^2 + w_anchor ||V' - V||^2``
-    (one constraint per row of ``ids``/``targets``; repeated ids add up)."""
+    (one constraint per row of ``ids``/``targets``; repeated ids add up). ``LtL``: ``L.T @ L``
+    if computed already (the solves of one surface share it)."""
     n = len(V)
     w = np.full(n, float(w_anchor))
     rhs = np.zeros((n, 3))
     if len(ids):
         np.add.at(w, ids, w_contour)
         np.add.at(rhs, ids, w_contour * (targets - V[ids]))
-    A = (L.T @ L + sp.diags(w)).tocsc()
+    A = ((L.T @ L if LtL is None else LtL) + sp.diags(w)).tocsc()
     # A is symmetric positive definite: a symmetric fill-reducing ordering and no pivoting
     # (1.5x faster than the default COLAMD on a 7460-vertex body, same solution to 1e-12)
     D = splu(A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True}).solve(rhs)
@@ -221,7 +226,8 @@ def unfold(skinned: np.ndarray, refined: np.ndarray, faces: np.ndarray, rounds: 
 
 def refine_surface(actor, pose: np.ndarray, cameras, contours, config: SurfaceConfig | None = None,
                    *, vertices: np.ndarray | None = None, info: dict | None = None,
-                   occluders: list | None = None) -> np.ndarray:
+                   occluders: list | None = None, occluder_depths: list | None = None,
+                   depths: list | None = None) -> np.ndarray:
     """Refined vertices ``(V, 3)`` of ``actor`` in ``pose`` (or of given skinned ``vertices``).
 
     contours: per view ``(N, 2)`` pixel coordinates (u, v) of this person's contour at the
@@ -229,23 +235,30 @@ def refine_surface(actor, pose: np.ndarray, cameras, contours, config: SurfaceCo
     for a view without contour. ``info`` (a dict) receives ``n_rim`` per iteration and
     ``n_unfolded``, the vertices whose displacement :func:`unfold` reduced. ``occluders``: the
     other persons' meshes ``[(vertices (V', 3), faces (F', 3)), ...]``, whose projections hide
-    this person's outline (:func:`rim_targets`)."""
+    this person's outline (:func:`rim_targets`); ``occluder_depths``: instead, their depth per
+    view (full maps or :class:`mhhi.tracker.windows.DepthWindow`). ``depths``: per view the
+    :class:`~mhhi.tracker.windows.DepthWindow` of ``vertices`` if computed already (the first
+    pass's z-buffers)."""
     cfg = config or SurfaceConfig()
     occ_depth = [None] * len(cameras)
-    if occluders and cfg.occlusion_px > 0:  # the same for every iteration: once per view
+    if cfg.occlusion_px > 0 and occluder_depths is not None:
+        occ_depth = list(occluder_depths)
+    elif occluders and cfg.occlusion_px > 0:  # the same for every iteration: once per view
         ov, of = join_meshes(occluders)
-        occ_depth = [depth_map(cam, ov, of) for cam in cameras]
+        occ_depth = [DepthWindow.of_mesh(cam, ov, of) for cam in cameras]
     V = np.asarray(actor.skin(np.asarray(pose, np.float64)) if vertices is None else vertices, np.float64)
     faces = actor.faces
     L = laplacian(V, faces, cfg.laplacian)
+    LtL = L.T @ L
     cur = V
     ids_all, tg_all = [], []
     n_rim = []
-    for _ in range(max(1, cfg.n_iterations)):
+    for it in range(max(1, cfg.n_iterations)):
         normals = vertex_normals(cur, faces)
         ids_it, tg_it = [], []
-        for cam, cont, occ in zip(cameras, contours, occ_depth):
-            ids, tg = rim_targets(cam, cur, faces, normals, cont, cfg, occ)
+        own = depths if (it == 0 and depths is not None and vertices is not None) else [None] * len(cameras)
+        for cam, cont, occ, dw in zip(cameras, contours, occ_depth, own):
+            ids, tg = rim_targets(cam, cur, faces, normals, cont, cfg, occ, dw)
             ids_it.append(ids)
             tg_it.append(tg)
         ids = np.concatenate(ids_it) if ids_it else np.zeros(0, np.int64)
@@ -257,7 +270,7 @@ def refine_surface(actor, pose: np.ndarray, cameras, contours, config: SurfaceCo
             ids_all, tg_all = [np.concatenate([ids_all[-1][keep], ids])], [np.concatenate([tg_all[-1][keep], tg])]
         else:
             ids_all, tg_all = [ids], [tg]
-        cur = laplacian_solve(L, V, ids_all[0], tg_all[0], cfg.w_contour, cfg.w_anchor)
+        cur = laplacian_solve(L, V, ids_all[0], tg_all[0], cfg.w_contour, cfg.w_anchor, LtL)
     cur, n_unfolded = unfold(V, cur, faces)
     if info is not None:
         info["n_rim"] = n_rim

@@ -34,7 +34,10 @@ import numpy as np
 
 from mhhi.geometry import vertex_normals
 from mhhi.raster import depth_map
+from mhhi.skinning import skin_vertices
 from mhhi.skeleton import LOWER, UPPER, dof_index
+
+from .windows import DepthWindow
 
 __all__ = ["VertexColours", "learn_vertex_colours", "moved_vertices", "colour_cost", "search_rotation"]
 
@@ -71,7 +74,8 @@ def learn_vertex_colours(vertices: np.ndarray, faces: np.ndarray, cameras, image
     """Mean image colour of each vertex over the views where it is visible.
 
     ``vertices (V, 3)`` of the person, ``images`` per view (H, W, 3) uint8, ``occluder_depths``
-    per view (H, W) depth of everything else (the other person; inf = nothing) or None. A
+    per view (H, W) depth of everything else (the other person; inf = nothing; or a
+    :class:`mhhi.tracker.windows.DepthWindow`) or None. A
     vertex is visible in a view when it projects into the image, faces the camera and is
     within :data:`VISIBLE_TOL_M` of the depth buffer of its own mesh and the occluders."""
     V = np.asarray(vertices, np.float64)
@@ -81,7 +85,8 @@ def learn_vertex_colours(vertices: np.ndarray, faces: np.ndarray, cameras, image
     for v, cam in enumerate(cameras):
         d = depth_map(cam, V, faces)
         if occluder_depths is not None and occluder_depths[v] is not None:
-            d = np.minimum(d, occluder_depths[v])
+            o = occluder_depths[v]
+            d = np.minimum(d, o.full() if isinstance(o, DepthWindow) else o)
         iu, iv, ok = _pixels(cam, V)
         z = cam.depth(V)
         ok &= _facing(cam, V, normals) & (z <= d[iv, iu] + VISIBLE_TOL_M)
@@ -106,7 +111,8 @@ def colour_cost(vertex_batch: np.ndarray, normal_batch: np.ndarray, ids: np.ndar
 
     ``vertex_batch (N, M, 3)`` / ``normal_batch (N, M, 3)``: positions and normals of the
     scored vertices ``ids (M,)`` in each pose; ``scene_depths`` per view (H, W) depth of the
-    rest of the scene. Vertices the model has not seen are not scored.
+    rest of the scene (or an object whose ``at(rows, cols)`` gives it at integer pixels).
+    Vertices the model has not seen are not scored.
 
     Returns ``cost (N,)`` (inf where no sample is visible) and ``count (N,)`` samples."""
     X = np.asarray(vertex_batch, np.float64)
@@ -118,7 +124,9 @@ def colour_cost(vertex_batch: np.ndarray, normal_batch: np.ndarray, ids: np.ndar
     for v, cam in enumerate(cameras):
         iu, iv, ok = _pixels(cam, X)
         z = cam.depth(X.reshape(-1, 3)).reshape(X.shape[:2])
-        ok &= known[None, :] & _facing(cam, X, Nn) & (z <= scene_depths[v][iv, iu] + VISIBLE_TOL_M)
+        sd = scene_depths[v]
+        zs = sd[iv, iu] if isinstance(sd, np.ndarray) else sd.at(iv, iu)
+        ok &= known[None, :] & _facing(cam, X, Nn) & (z <= zs + VISIBLE_TOL_M)
         seen = np.asarray(images[v])[iv, iu, :3].astype(np.float64)  # index first: no full-size float copy
         e = np.minimum(np.abs(seen - target[None]).sum(-1), truncation)
         total += np.where(ok, e, 0.0).sum(1)
@@ -126,6 +134,27 @@ def colour_cost(vertex_batch: np.ndarray, normal_batch: np.ndarray, ids: np.ndar
     with np.errstate(invalid="ignore", divide="ignore"):
         cost = np.where(count > 0, total / np.maximum(count, 1), np.inf)
     return cost, count
+
+
+class _SceneDepth:
+    """The depth of the rest of the scene in one view (the person's static faces and the
+    occluder, the nearer), at the pixels the scored vertices of any candidate pose can reach:
+    the static faces are rasterised in the box of those pixels only (the values of the full
+    map there), the occluder (a full map or a :class:`mhhi.tracker.windows.DepthWindow`) read
+    where asked."""
+
+    def __init__(self, cam, vertices, static_faces, points, occluder):
+        iu, iv, _ = _pixels(cam, points)
+        box = (iu.min(), iv.min(), iu.max(), iv.max()) if iu.size else (0, 0, -1, -1)
+        self.static = DepthWindow.of_mesh_in(cam, vertices, static_faces, box)
+        self.occluder = occluder
+
+    def at(self, rows, cols) -> np.ndarray:
+        d = self.static.at(rows, cols)
+        if self.occluder is not None:
+            o = self.occluder
+            d = np.minimum(d, o[rows, cols] if isinstance(o, np.ndarray) else o.at(rows, cols))
+        return d
 
 
 def search_rotation(actor, pose: np.ndarray, dof: str, model: VertexColours, cameras, images, occluder_depths, *,
@@ -146,20 +175,23 @@ def search_rotation(actor, pose: np.ndarray, dof: str, model: VertexColours, cam
     moved = moved_vertices(actor, pose, dof, skinned=base)
     ids = np.where(moved)[0]
     static_faces = actor.faces[~moved[actor.faces].any(1)]
-    scene = []
-    for v, cam in enumerate(cameras):
-        d = depth_map(cam, base, static_faces)
-        if occluder_depths is not None and occluder_depths[v] is not None:
-            d = np.minimum(d, occluder_depths[v])
-        scene.append(d)
     offs = np.arange(-half_range_deg, half_range_deg + 1e-9, step_deg)
     vals = np.clip(pose[j] + np.deg2rad(offs), LOWER[j], UPPER[j])
     vals = np.unique(np.concatenate([[pose[j]], vals]))
     P = np.repeat(pose[None], len(vals), 0)
     P[:, j] = vals
-    Vb = actor.skin(P)
-    Nb = vertex_normals(Vb, actor.faces)[:, ids]
-    cost, count = colour_cost(Vb[:, ids], Nb, ids, model, cameras, images, scene, truncation=truncation)
+    # only the moved vertices and their one-ring are skinned (per-vertex skinning, so the same
+    # values); their normals sum the same faces in the same order as over the whole mesh
+    ring_faces = actor.faces[moved[actor.faces].any(1)]
+    used = np.unique(ring_faces)
+    local = np.full(actor.n_vertices, -1, np.int64)
+    local[used] = np.arange(len(used))
+    Vb = skin_vertices(actor.skeleton, actor.weights[used], actor.vertices[used], P, method=actor.skinning)
+    Nb = vertex_normals(Vb, local[ring_faces])[:, local[ids]]
+    Xb = Vb[:, local[ids]]
+    scene = [_SceneDepth(cam, base, static_faces, Xb, None if occluder_depths is None else occluder_depths[v])
+             for v, cam in enumerate(cameras)]
+    cost, count = colour_cost(Xb, Nb, ids, model, cameras, images, scene, truncation=truncation)
     i0 = int(np.argmin(np.abs(vals - pose[j])))
     info = {"offsets_deg": np.rad2deg(vals - pose[j]), "costs": cost, "samples": int(count[i0]), "chosen_deg": 0.0}
     if count[i0] < min_samples or not np.isfinite(cost).any():

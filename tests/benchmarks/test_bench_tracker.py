@@ -1,8 +1,10 @@
 """Benchmark (``make bench``): one frame of the full reference tracker ``liu2011`` (paper
 sections 4-5) on the ``paper`` preset (12 cameras at 1296x972) and on ``small`` (12 x
 324x243), split by stage (the tracker's own timings: ``silhouettes`` (reading, completion and refinement),
-``seg_*`` segmentation stages, ``contours``, ``sift``, ``pose_local``, ``pose_global``,
-``consistency``, ``texture``, ``surface``).
+``seg_*`` segmentation stages, ``depth``, ``contours``, ``sift``, ``pose_local``, ``pose_global``,
+``consistency``, ``texture``, ``surface``), with ``segmentation``, the sum of the ``seg_*``
+stages (all of section 4 and the contour labelling), and ``total``, the whole ``step`` (reading
+the frame's images included). The stages and the profile are in docs/performance.md.
 
 Input: a synthesized 2-frame handshake (4 spp; the timing does not depend on image noise).
 Each round starts the tracker on frame 0 (learning the appearance) and times ``step(1)``.
@@ -47,7 +49,9 @@ def test_liu2011_frame(benchmark, sequence):
     def step(trk):
         t0 = time.perf_counter()
         est = trk.step(1)
-        stages.append({**est.timings, "total": time.perf_counter() - t0})
+        total = time.perf_counter() - t0
+        seg = sum(v for k, v in est.timings.items() if k.startswith("seg_"))
+        stages.append({**est.timings, "segmentation": seg, "total": total})
 
     benchmark.pedantic(step, setup=setup, rounds=2 if preset == "paper" else 3, iterations=1)
     med = {k: float(np.median([s.get(k, 0.0) for s in stages])) for k in stages[0]}
