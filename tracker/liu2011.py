@@ -290,8 +290,7 @@ class Liu2011Tracker(Tracker):
         takes those under its label (:func:`select_features`). Images wider than
         ``sift_max_width`` are searched at that width (keypoints in full-size pixels)."""
         scale = min(1.0, self.config.sift_max_width / images[0].shape[1])
-        margin = None if not self.config.sift_box_px else int(round(self.config.sift_box_px * images[0].shape[1] / 324.0))
-        return [sift_features(img, sil, scale=scale, box_margin=margin) for img, sil in zip(images, sils)]
+        return [sift_features(img, sil, scale=scale) for img, sil in zip(images, sils)]
 
     def _observe(self, frame: int, timer: StageTimer) -> _Observation:
         """Stages 0-2 and the feature detection: silhouettes (``silhouettes``), segmentation and

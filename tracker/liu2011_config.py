@@ -34,9 +34,6 @@ class Liu2011Config:
         fitted to the unlabelled silhouettes (Fig. 7b)
     use_sift : SIFT texture correspondences in the local fit (section 5)
     sift_max_width : images wider than this are searched for SIFT features at this width
-    sift_box_px : 0 = SIFT features are searched in the whole image; else only in the
-        silhouette's bounding box grown by this many pixels (at 324 pixels wide), faster at high
-        resolution but not the same features (docs/performance.md: 94-98 % of them for 16-64 px)
     sift_keyframe : also match the first frame's features lifted onto its known pose (an
         addition to the paper: they hold the pose absolutely where frame-to-frame matches let
         errors add up), within ``sift_keyframe_px`` of where the previous estimate puts them
@@ -74,7 +71,6 @@ class Liu2011Config:
     segmentation: bool = True
     use_sift: bool = True
     sift_max_width: int = param(648, ge=1)
-    sift_box_px: int = param(0, ge=0)
     sift_keyframe: bool = True
     sift_keyframe_px: float = param(8.0, gt=0)
     use_global: bool = True
