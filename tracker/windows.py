@@ -117,6 +117,18 @@ def mask_box(mask: np.ndarray, margin: int) -> tuple[slice, slice] | None:
             slice(max(cols[0] - margin, 0), min(cols[-1] + margin + 1, W)))
 
 
+def _front_box(uv: np.ndarray, z: np.ndarray, height: int, width: int) -> tuple[int, int, int, int]:
+    """``(x0, y0, x1, y1)``, inclusive: the pixel box of the projected vertices in front of the
+    camera (``z > 0``, finite ``uv``), floor and ceiling, clipped to the image; ``x1 < x0`` or
+    ``y1 < y0`` when nothing projects into it (:func:`mhhi.raster.depth_crop`'s box)."""
+    front = (z > 0.0) & np.isfinite(uv).all(1)
+    if not front.any():
+        return 0, 0, -1, -1
+    lo = np.floor(uv[front].min(0)).astype(np.int64)
+    hi = np.ceil(uv[front].max(0)).astype(np.int64)
+    return max(int(lo[0]), 0), max(int(lo[1]), 0), min(int(hi[0]), width - 1), min(int(hi[1]), height - 1)
+
+
 @dataclass
 class DepthWindow:
     """A ``height x width`` camera-depth map that is ``inf`` outside the window ``crop (h, w)``
@@ -140,14 +152,7 @@ class DepthWindow:
         ``z = camera.depth(V)`` computed already (the same box and values)."""
         uv = np.ascontiguousarray(uv, dtype=np.float64)
         z = np.ascontiguousarray(z, dtype=np.float64)
-        front = (z > 0.0) & np.isfinite(uv).all(1)
-        x0 = y0 = 0
-        x1 = y1 = -1
-        if front.any():
-            lo = np.floor(uv[front].min(0)).astype(np.int64)
-            hi = np.ceil(uv[front].max(0)).astype(np.int64)
-            x0, y0 = max(int(lo[0]), 0), max(int(lo[1]), 0)
-            x1, y1 = min(int(hi[0]), width - 1), min(int(hi[1]), height - 1)
+        x0, y0, x1, y1 = _front_box(uv, z, height, width)
         if x1 < x0 or y1 < y0:
             return cls(np.full((0, 0), np.inf), 0, 0, height, width)
         crop = np.full((y1 - y0 + 1, x1 - x0 + 1), np.inf)
@@ -222,14 +227,7 @@ class RasterWindow:
         uv = np.ascontiguousarray(camera.project(v), dtype=np.float64)
         z = np.ascontiguousarray(camera.depth(v), dtype=np.float64)
         H, W = camera.height, camera.width
-        front = (z > 0.0) & np.isfinite(uv).all(1)
-        x0 = y0 = 0
-        x1 = y1 = -1
-        if front.any():
-            lo = np.floor(uv[front].min(0)).astype(np.int64)
-            hi = np.ceil(uv[front].max(0)).astype(np.int64)
-            x0, y0 = max(int(lo[0]), 0), max(int(lo[1]), 0)
-            x1, y1 = min(int(hi[0]), W - 1), min(int(hi[1]), H - 1)
+        x0, y0, x1, y1 = _front_box(uv, z, H, W)
         if x1 < x0 or y1 < y0:
             x0 = y0 = 0
             x1 = y1 = -1
