@@ -56,8 +56,8 @@ for name, by in rows.items():
     print(f"| {name} | {mc:.3f} | {ml:.3f} | {ml / mc:.1f} | {rc} | {rl} |")
 EOF
 
-# tracker
-# (the tracker's GPU benchmarks go here; maintained by the tracker's owner)
+# tracker: no GPU path yet (the shape prior's 300 sample renders stay on the CPU; docs/performance.md),
+# so these are its CPU figures on the GPU machine, to set beside the synth's
 "$PY" -m pytest -q -p no:cacheprovider tests/benchmarks/test_bench_tracker.py --benchmark-enable --benchmark-only \
     --benchmark-columns=min,median,max,rounds --benchmark-json="$OUT/tracker.json" || status=1
 
