@@ -85,6 +85,7 @@ def _plot(rows: list[dict], path: Path) -> None:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import FormatStrFormatter, NullFormatter, ScalarFormatter
 
     axes = [a for a in AXES if any(r["axis"] == a for r in rows)]
     fig, ax = plt.subplots(1, len(axes), figsize=(4 * len(axes), 3.6), squeeze=False)
@@ -99,16 +100,12 @@ def _plot(rows: list[dict], path: Path) -> None:
                 a.annotate(f"{mi / 1024:.1f} GB", (xi, si), textcoords="offset points", xytext=(3, 5), fontsize=7,
                            color=colour)
         a.set_xlabel(name + ("  (px wide)" if name == "width" else ""))
-        from matplotlib.ticker import NullFormatter, ScalarFormatter
-
         a.set_xticks(AXES[name])
         a.set_xticklabels([str(v) for v in AXES[name]])
         a.xaxis.set_minor_formatter(NullFormatter())
         a.yaxis.set_major_formatter(ScalarFormatter())
         lo, hi = a.get_ylim()
         if hi / lo < 10:  # within a decade: label the minor ticks too
-            from matplotlib.ticker import FormatStrFormatter
-
             a.yaxis.set_minor_formatter(FormatStrFormatter("%.1f"))
         else:
             a.yaxis.set_minor_formatter(NullFormatter())
@@ -141,6 +138,8 @@ def main() -> int:
 
         _plot(pd.read_csv(args.out / "growth.csv").to_dict("records"), args.out / "growth.png")
         return 0
+    import pandas as pd
+
     rows = []
     measured: dict[tuple, dict] = {}  # the base point is on every axis: measured once
     axes = QUICK if args.quick else AXES
@@ -162,8 +161,6 @@ def main() -> int:
         measured[key] = res
         rows.append({"kind": kind, "axis": name, **p, **res})
         print(f"[{i + 1}/{len(todo)}] {kind} {name}={v}: {res['seconds']:.2f} s/frame, {res['peak_mb']:.0f} MB", flush=True)
-        import pandas as pd
-
         csv = args.out / "growth.csv"
         pd.DataFrame(rows).to_csv(csv.with_suffix(".tmp"), index=False)
         csv.with_suffix(".tmp").replace(csv)
