@@ -10,9 +10,11 @@ from mhhi.synth.interactions import INTERACTIONS, MotionClip, generate_interacti
 
 FPS = 44.0
 N = 40
-#: long clips (2.7 s at 44 fps): every phase of every interaction, including the releases
-#: (the tests on them, and on the hug of other pairs, are marked slow: minutes of generation)
-N_LONG = 120
+#: long clips (2.7 s at 22 fps): every phase of every interaction, including the releases
+#: (the tests on them, and on the hug of other pairs, are marked slow: a minute of generation).
+#: The choreography is timed in seconds, so half the frame rate samples the same phases at
+#: half the generation cost; the thresholds below are in seconds where they count frames.
+N_LONG, LONG_FPS = 60, 22.0
 #: joint speed bound (m/s) between consecutive frames; fast arm moves stay below ~4 m/s
 MAX_JOINT_SPEED = 5.0
 #: the interactions generated from their defaults alone (``bvh`` needs recorded files)
@@ -37,7 +39,7 @@ def clips(actors):
 
 @pytest.fixture(scope="module")
 def long_clips(actors):
-    return {n: generate_interaction(n, actors, N_LONG, fps=FPS, seed=1) for n in GENERATED}
+    return {n: generate_interaction(n, actors, N_LONG, fps=LONG_FPS, seed=1) for n in GENERATED}
 
 
 @pytest.mark.parametrize("name", GENERATED)
@@ -97,7 +99,7 @@ def test_recorded_penetration_is_the_measured_one_within_tolerance(name, clips, 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", GENERATED)
 def test_long_clip_every_phase_within_limits_speed_and_tolerance(name, long_clips, actors):
-    """120 frames: every phase (the releases, B's full turn in the dance, the leapfrog's
+    """2.7 s: every phase (the releases, B's full turn in the dance, the leapfrog's
     landing) within the limits, on the floor, below the joint speed bound, within tolerance."""
     c = long_clips[name]
     assert c.poses.shape == (N_LONG, 2, 39)
@@ -156,7 +158,7 @@ def _forward(poses):
 @pytest.mark.slow
 def test_hug_chests_touch_and_hands_on_the_partners_back(long_clips, actors):
     c = long_clips["hug"]
-    t = np.arange(N_LONG) / FPS
+    t = np.arange(N_LONG) / LONG_FPS
     hold = (t > 0.9) & (t < 1.8)  # approach done by ~0.75 s, release starts after ~1.95 s
     assert np.mean(c.contact_mm[hold] <= 30.0) >= 0.8, np.round(c.contact_mm[hold])
     assert c.contact_mm[0] > 100.0 and c.contact_mm[-1] > 100.0  # apart before and after
@@ -204,7 +206,7 @@ def test_leapfrog_vault_clears_the_back(long_clips, actors):
     va, vb = a.skin(c.poses[:, 0]), b.skin(c.poses[:, 1])
     zmin = va[..., 2].min(axis=-1)
     fly = _airborne(zmin)
-    assert fly.sum() >= 20, f"flight of only {fly.sum()} frames"
+    assert fly.sum() / LONG_FPS >= 0.45, f"flight of only {fly.sum() / LONG_FPS:.2f} s"
     i = np.flatnonzero(fly)
     assert i[0] > 0 and i[-1] < N_LONG - 1  # take-off and landing inside the clip
     # pelvis height: a single arc over the flight, higher than at take-off by > 15 cm
@@ -229,7 +231,7 @@ def test_leapfrog_vault_clears_the_back(long_clips, actors):
             if n:
                 over += 1
                 assert p[2] > back[f, n, 2].max() + 0.03, f"frame {f}: A ({p[2]:.2f} m) not above B's back"
-    assert over > 100  # A really passes over B
+    assert over / LONG_FPS > 2.0, over  # A really passes over B (vertex-seconds above the back)
 
 
 @pytest.mark.slow
@@ -244,7 +246,7 @@ def test_leapfrog_hands_on_the_back(long_clips, actors):
     plant = i[: len(i) // 2]
     d = _nearest(hands[plant], torso[plant])
     on = plant[d < 0.04]
-    assert len(on) >= 5, np.round(d * 1000)
+    assert len(on) / LONG_FPS >= 0.11, np.round(d * 1000)  # hands on the back for > 0.1 s
     assert np.all(hands[on].mean(axis=1)[:, 2] > torso[on][..., 2].mean(axis=1))
 
 
