@@ -231,7 +231,7 @@ def test_leapfrog_vault_clears_the_back(long_clips, actors):
             if n:
                 over += 1
                 assert p[2] > back[f, n, 2].max() + 0.03, f"frame {f}: A ({p[2]:.2f} m) not above B's back"
-    assert over / LONG_FPS > 2.0, over  # A really passes over B (vertex-seconds above the back)
+    assert over / LONG_FPS > 100 / FPS, over / LONG_FPS  # A really passes over B (> 100 vertex-frames at 44 fps)
 
 
 @pytest.mark.slow
