@@ -36,17 +36,23 @@ def sequence(request, tmp_path_factory):
     return request.param, Sequence.open(synthesize(cfg, tmp_path_factory.mktemp("trk") / "seq", progress=False))
 
 
-def test_liu2011_frame(benchmark, sequence):
+def _after_frame0(seq):
+    """A fresh ``liu2011`` started on frame 0 with the true poses and stepped once (the
+    appearance learnt), ready for the timed ``step(1)``."""
     from mhhi.tracker.registry import make_tracker
 
+    trk = make_tracker("liu2011")
+    trk.start(seq, 0, seq.gt.frame(0).poses)
+    trk.step(0)
+    return trk
+
+
+def test_liu2011_frame(benchmark, sequence):
     preset, seq = sequence
     stages = []
 
     def setup():
-        trk = make_tracker("liu2011")
-        trk.start(seq, 0, seq.gt.frame(0).poses)
-        trk.step(0)
-        return (trk,), {}
+        return (_after_frame0(seq),), {}
 
     def step(trk):
         t0 = time.perf_counter()
@@ -81,8 +87,6 @@ def test_liu2011_frame_before_and_after_windows(benchmark, sequence):
     :func:`full_image_reference.install`) and with today's windows ("after"), interleaved
     (after, before, before, after, ...: the same load for both), medians and their ratio; the
     two give the same poses bit for bit (asserted), so the ratio is the speed-up alone."""
-    from mhhi.tracker.registry import make_tracker
-
     preset, seq = sequence
     ref = _full_image_reference()
     rounds = 2 if preset == "paper" else 3
@@ -93,9 +97,7 @@ def test_liu2011_frame_before_and_after_windows(benchmark, sequence):
         with pytest.MonkeyPatch.context() as m:
             if kind == "before":
                 ref.install(m)
-            trk = make_tracker("liu2011")
-            trk.start(seq, 0, seq.gt.frame(0).poses)
-            trk.step(0)
+            trk = _after_frame0(seq)
             t0 = time.perf_counter()
             est = trk.step(1)
             seconds[kind].append(time.perf_counter() - t0)
